@@ -1,0 +1,263 @@
+//! Tight axis-aligned bounding boxes of faces: the extremes of x, y and z
+//! found on the surface itself (interior critical points by Newton's
+//! method, boundary extremes by golden-section search), not on the control
+//! hull.
+
+use glam::DVec3;
+
+use crate::face::{BoundaryCurve, Face};
+
+/// An axis-aligned box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    /// Smallest corner.
+    pub min: DVec3,
+    /// Largest corner.
+    pub max: DVec3,
+}
+
+impl Default for Aabb {
+    fn default() -> Self {
+        Self::EMPTY
+    }
+}
+
+impl Aabb {
+    /// The empty box (includes nothing).
+    pub const EMPTY: Self = Self {
+        min: DVec3::splat(f64::INFINITY),
+        max: DVec3::splat(f64::NEG_INFINITY),
+    };
+
+    /// Grows the box to include `p`.
+    #[inline]
+    pub fn include(&mut self, p: DVec3) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+
+    /// The union of two boxes.
+    pub fn union(self, o: Self) -> Self {
+        Self {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
+    }
+
+    /// True when nothing was included.
+    pub fn is_empty(&self) -> bool {
+        self.min.x > self.max.x
+    }
+
+    /// Size along each axis.
+    pub fn size(&self) -> DVec3 {
+        self.max - self.min
+    }
+}
+
+/// Settings of [`face_bbox`].
+#[derive(Clone, Copy, Debug)]
+pub struct BboxOptions {
+    /// Surface samples per polynomial piece in each direction.
+    pub samples_per_span: usize,
+    /// Cap on surface samples per direction.
+    pub max_samples: usize,
+    /// Boundary-curve samples per polynomial piece.
+    pub curve_samples_per_span: usize,
+    /// Golden-section iterations on a bracketed boundary extreme.
+    pub golden_iterations: usize,
+    /// Newton iterations on an interior critical point.
+    pub newton_iterations: usize,
+}
+
+impl Default for BboxOptions {
+    fn default() -> Self {
+        Self {
+            samples_per_span: 8,
+            max_samples: 160,
+            curve_samples_per_span: 16,
+            golden_iterations: 80,
+            newton_iterations: 40,
+        }
+    }
+}
+
+/// Golden-section search for the maximum of `f` on `[a, b]`.
+fn golden_max(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, iters: usize) -> (f64, f64) {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..iters {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+        if b - a <= f64::EPSILON * (a.abs() + b.abs()) {
+            break;
+        }
+    }
+    let t = 0.5 * (a + b);
+    (t, f(t))
+}
+
+/// Extremes of each coordinate along a boundary curve.
+fn curve_extremes(c: &BoundaryCurve<'_>, opts: &BboxOptions, bb: &mut Aabb) {
+    let bps = c.breakpoints();
+    let per = opts.curve_samples_per_span.max(2);
+    let mut ts = Vec::with_capacity((bps.len() - 1) * per + 1);
+    for w in bps.windows(2) {
+        for k in 0..per {
+            ts.push(w[0] + (w[1] - w[0]) * k as f64 / per as f64);
+        }
+    }
+    ts.push(*bps.last().unwrap_or(&0.0));
+    let pts: Vec<DVec3> = ts.iter().map(|&t| c.point(t)).collect();
+    for p in &pts {
+        bb.include(*p);
+    }
+    for axis in 0..3 {
+        for sign in [1.0, -1.0] {
+            let val = |p: &DVec3| sign * p[axis];
+            for i in 0..pts.len() {
+                let here = val(&pts[i]);
+                let left = if i > 0 {
+                    val(&pts[i - 1])
+                } else {
+                    f64::NEG_INFINITY
+                };
+                let right = if i + 1 < pts.len() {
+                    val(&pts[i + 1])
+                } else {
+                    f64::NEG_INFINITY
+                };
+                if here >= left && here >= right {
+                    let a = ts[i.saturating_sub(1)];
+                    let b = ts[(i + 1).min(ts.len() - 1)];
+                    if b > a {
+                        let (t, _) =
+                            golden_max(|t| sign * c.point(t)[axis], a, b, opts.golden_iterations);
+                        bb.include(c.point(t));
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Tight bounding box of the real part of a face.
+pub fn face_bbox(face: &Face, opts: &BboxOptions) -> Aabb {
+    let mut bb = Aabb::EMPTY;
+    for c in face.boundary() {
+        curve_extremes(&c, opts, &mut bb);
+    }
+    let s = &face.surface;
+    let us = s.sample_params(0, opts.samples_per_span, opts.max_samples);
+    let vs = s.sample_params(1, opts.samples_per_span, opts.max_samples);
+    let (nu, nv) = (us.len(), vs.len());
+    let mut pts = Vec::with_capacity(nu * nv);
+    let mut inside = Vec::with_capacity(nu * nv);
+    for &v in &vs {
+        for &u in &us {
+            let p = s.point(u, v);
+            let ins = face.contains_uv(u, v);
+            if ins {
+                bb.include(p);
+            }
+            pts.push(p);
+            inside.push(ins);
+        }
+    }
+    // Interior critical points of each coordinate.
+    for axis in 0..3 {
+        for sign in [1.0, -1.0] {
+            for j in 1..nv.saturating_sub(1) {
+                for i in 1..nu.saturating_sub(1) {
+                    let idx = j * nu + i;
+                    if !inside[idx] {
+                        continue;
+                    }
+                    let here = sign * pts[idx][axis];
+                    let mut is_max = true;
+                    'nb: for dj in [-1i64, 0, 1] {
+                        for di in [-1i64, 0, 1] {
+                            let k = ((j as i64 + dj) as usize) * nu + (i as i64 + di) as usize;
+                            if k != idx && sign * pts[k][axis] > here {
+                                is_max = false;
+                                break 'nb;
+                            }
+                        }
+                    }
+                    if is_max {
+                        if let Some(p) = newton_extreme(face, us[i], vs[j], axis, opts) {
+                            bb.include(p);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    bb
+}
+
+/// Newton's method on the gradient of one coordinate, from `(u, v)`;
+/// returns the critical point when it converges inside the face.
+fn newton_extreme(
+    face: &Face,
+    mut u: f64,
+    mut v: f64,
+    axis: usize,
+    opts: &BboxOptions,
+) -> Option<DVec3> {
+    let s = &face.surface;
+    let [(u0, u1), (v0, v1)] = s.domain();
+    for _ in 0..opts.newton_iterations {
+        let d = s.derivs(u, v);
+        let (gu, gv) = (d.su[axis], d.sv[axis]);
+        let (huu, huv, hvv) = (d.suu[axis], d.suv[axis], d.svv[axis]);
+        let det = huu * hvv - huv * huv;
+        let scale = (huu.abs() + hvv.abs() + huv.abs()).max(1e-300);
+        let (du, dv) = if det.abs() > 1e-12 * scale * scale {
+            ((-gu * hvv + gv * huv) / det, (-gv * huu + gu * huv) / det)
+        } else {
+            // A ridge: move along the directions where the coordinate bends.
+            (
+                if huu.abs() > 1e-12 * scale {
+                    -gu / huu
+                } else {
+                    0.0
+                },
+                if hvv.abs() > 1e-12 * scale {
+                    -gv / hvv
+                } else {
+                    0.0
+                },
+            )
+        };
+        u += du;
+        v += dv;
+        if u < u0 || u > u1 || v < v0 || v > v1 {
+            return None;
+        }
+        if (d.su * du + d.sv * dv).length() < 1e-12 * (1.0 + d.point.length()) {
+            break;
+        }
+    }
+    let d = s.derivs(u, v);
+    let g = (d.su[axis].powi(2) + d.sv[axis].powi(2)).sqrt();
+    let scale = d.su.length() + d.sv.length();
+    if g <= 1e-9 * scale.max(1e-300) && face.contains_uv(u, v) {
+        Some(d.point)
+    } else {
+        None
+    }
+}

@@ -1,0 +1,237 @@
+//! Faces: a surface and the part of it that is real (IGES 144 / 143 / 510
+//! trimming loops). A loop keeps its exact curves, in parameter space, in
+//! model space or both, and a parameter-space polygon for inside tests.
+
+use glam::{DVec2, DVec3};
+
+use crate::project::{refine, ProjectOptions, SeedGrid};
+use crate::{NurbsCurve, NurbsSurface};
+
+/// One curve of a trimming loop.
+#[derive(Clone, Debug)]
+pub struct TrimEdge {
+    /// The curve in the surface's `(u, v)` space (`z` = 0), if the file
+    /// gave one that is usable.
+    pub uv: Option<NurbsCurve>,
+    /// The curve in model space, if the file gave one.
+    pub model: Option<NurbsCurve>,
+}
+
+/// A closed trimming loop.
+#[derive(Clone, Debug)]
+pub struct TrimLoop {
+    /// Its curves, in order.
+    pub edges: Vec<TrimEdge>,
+    polygon: Vec<DVec2>,
+}
+
+/// Where a face came from in its file.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct FaceOrigin {
+    /// Entity type of the face (144, 143, 510, or the surface's own type
+    /// for an untrimmed surface).
+    pub entity_type: u32,
+    /// Directory-entry number of the face entity (0 for built-in models).
+    pub de: usize,
+    /// Entity type of the underlying surface (128, 120, 108, ...).
+    pub surface_type: u32,
+    /// Directory-entry number of the surface.
+    pub surface_de: usize,
+}
+
+/// A (possibly trimmed) face.
+#[derive(Clone, Debug)]
+pub struct Face {
+    /// The underlying surface, as exact NURBS.
+    pub surface: NurbsSurface,
+    /// The outer trimming loop; `None` means the whole parameter domain.
+    pub outer: Option<TrimLoop>,
+    /// Inner loops (holes).
+    pub holes: Vec<TrimLoop>,
+    /// Provenance.
+    pub origin: FaceOrigin,
+}
+
+/// Samples per polynomial piece when a trimming curve is turned into the
+/// inside-test polygon.
+pub const TRIM_POLYGON_SAMPLES_PER_SPAN: usize = 24;
+
+impl TrimLoop {
+    /// Builds a loop on `surface`; curves with only a model-space form are
+    /// projected onto the surface for the polygon.
+    pub fn new(surface: &NurbsSurface, edges: Vec<TrimEdge>) -> Self {
+        let opts = ProjectOptions::default();
+        let mut grid: Option<SeedGrid> = None;
+        let mut polygon = Vec::new();
+        for e in &edges {
+            if let Some(c) = &e.uv {
+                let per = if c.degree() == 1 {
+                    1
+                } else {
+                    TRIM_POLYGON_SAMPLES_PER_SPAN
+                };
+                polygon.extend(c.sample(per).into_iter().map(|(_, p)| p.truncate()));
+            } else if let Some(c) = &e.model {
+                let g = grid.get_or_insert_with(|| SeedGrid::new(surface, &opts));
+                let per = if c.degree() == 1 {
+                    2
+                } else {
+                    TRIM_POLYGON_SAMPLES_PER_SPAN
+                };
+                let mut last: Option<(f64, f64)> = None;
+                for (_, p) in c.sample(per) {
+                    let pr = match last {
+                        Some((u, v)) => {
+                            let near = refine(surface, p, u, v, &opts);
+                            if near.distance < 1e-6 {
+                                near
+                            } else {
+                                crate::project::closest_point_with(surface, g, p, &opts)
+                            }
+                        }
+                        None => crate::project::closest_point_with(surface, g, p, &opts),
+                    };
+                    last = Some((pr.u, pr.v));
+                    polygon.push(DVec2::new(pr.u, pr.v));
+                }
+            }
+        }
+        Self { edges, polygon }
+    }
+
+    /// The loop with its model-space curves mapped by `m` (the
+    /// parameter-space data is unchanged by a map of the whole face).
+    pub fn transformed(&self, m: &glam::DAffine3) -> Self {
+        let edges = self
+            .edges
+            .iter()
+            .map(|e| TrimEdge {
+                uv: e.uv.clone(),
+                model: e.model.as_ref().map(|c| c.transformed(m)),
+            })
+            .collect();
+        Self {
+            edges,
+            polygon: self.polygon.clone(),
+        }
+    }
+
+    /// The parameter-space polygon used for inside tests.
+    pub fn polygon(&self) -> &[DVec2] {
+        &self.polygon
+    }
+
+    /// Number of crossings of the ray from `q` towards +u (even-odd rule).
+    fn crossings(&self, q: DVec2) -> usize {
+        let n = self.polygon.len();
+        let mut count = 0;
+        for i in 0..n {
+            let a = self.polygon[i];
+            let b = self.polygon[(i + 1) % n];
+            if (a.y > q.y) != (b.y > q.y) {
+                let x = a.x + (q.y - a.y) * (b.x - a.x) / (b.y - a.y);
+                if x > q.x {
+                    count += 1;
+                }
+            }
+        }
+        count
+    }
+}
+
+impl Face {
+    /// An untrimmed face.
+    pub fn untrimmed(surface: NurbsSurface, origin: FaceOrigin) -> Self {
+        Self {
+            surface,
+            outer: None,
+            holes: Vec::new(),
+            origin,
+        }
+    }
+
+    /// True when the face has trimming loops.
+    pub fn is_trimmed(&self) -> bool {
+        self.outer.is_some() || !self.holes.is_empty()
+    }
+
+    /// True when `(u, v)` lies on the real part of the face.
+    pub fn contains_uv(&self, u: f64, v: f64) -> bool {
+        let q = DVec2::new(u, v);
+        let mut count = 0;
+        if let Some(o) = &self.outer {
+            count += o.crossings(q);
+        } else {
+            count += 1;
+        }
+        for h in &self.holes {
+            count += h.crossings(q);
+        }
+        count % 2 == 1
+    }
+
+    /// The boundary as 3-D curves: each trimming curve (its model-space form
+    /// when present, else its parameter-space form mapped by the surface),
+    /// and the four domain edges when there is no outer loop.
+    pub fn boundary(&self) -> Vec<BoundaryCurve<'_>> {
+        let mut out = Vec::new();
+        let s = &self.surface;
+        if self.outer.is_none() {
+            let [(u0, u1), (v0, v1)] = s.domain();
+            let corners = [(u0, v0), (u1, v0), (u1, v1), (u0, v1)];
+            for i in 0..4 {
+                let (a, b) = (corners[i], corners[(i + 1) % 4]);
+                out.push(BoundaryCurve::OnSurface(
+                    s,
+                    NurbsCurve::line(DVec3::new(a.0, a.1, 0.0), DVec3::new(b.0, b.1, 0.0)),
+                ));
+            }
+        }
+        for l in self.outer.iter().chain(&self.holes) {
+            for e in &l.edges {
+                if let Some(m) = &e.model {
+                    out.push(BoundaryCurve::Model(m.clone()));
+                } else if let Some(c) = &e.uv {
+                    out.push(BoundaryCurve::OnSurface(s, c.clone()));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// A boundary curve of a face in model space.
+#[derive(Clone, Debug)]
+pub enum BoundaryCurve<'a> {
+    /// A model-space curve.
+    Model(NurbsCurve),
+    /// A parameter-space curve on a surface.
+    OnSurface(&'a NurbsSurface, NurbsCurve),
+}
+
+impl BoundaryCurve<'_> {
+    /// Parameter range.
+    pub fn domain(&self) -> (f64, f64) {
+        match self {
+            Self::Model(c) | Self::OnSurface(_, c) => c.domain(),
+        }
+    }
+    /// Breakpoints of the defining curve.
+    pub fn breakpoints(&self) -> Vec<f64> {
+        match self {
+            Self::Model(c) | Self::OnSurface(_, c) => c.breakpoints(),
+        }
+    }
+    /// Model-space point at `t`.
+    #[inline]
+    pub fn point(&self, t: f64) -> DVec3 {
+        match self {
+            Self::Model(c) => c.point(t),
+            Self::OnSurface(s, c) => {
+                let q = c.point(t);
+                let (u, v) = s.clamp_uv(q.x, q.y);
+                s.point(u, v)
+            }
+        }
+    }
+}

@@ -1,0 +1,72 @@
+//! Exact NURBS geometry for trusurf: B-spline basis, curves and surfaces
+//! (rational, degrees 1 to [`basis::MAX_DEGREE`]), differential geometry in
+//! the conventions of `DESIGN.md`, closest-point projection, tight bounding
+//! boxes, trimmed faces and the model they make up. No IO happens here.
+
+pub mod basis;
+pub mod bbox;
+mod compat;
+pub mod curve;
+pub mod differential;
+pub mod face;
+pub mod model;
+pub mod project;
+pub mod sample;
+pub mod surface;
+
+pub use bbox::{face_bbox, Aabb, BboxOptions};
+pub use curve::{CurveDerivs, NurbsCurve};
+pub use differential::{
+    steepest_ascent, FirstForm, PrincipalCurvatures, SecondForm, SurfaceDerivs,
+};
+pub use face::{BoundaryCurve, Face, FaceOrigin, TrimEdge, TrimLoop};
+pub use model::{BuildOrientation, Model, ModelInfo};
+pub use project::{closest_point, ProjectOptions, Projection, SeedGrid};
+pub use surface::{NurbsSurface, SurfaceSpec};
+
+pub use glam;
+
+/// What can be wrong with geometry handed to this crate.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GeometryError {
+    /// Degree outside `1..=MAX_DEGREE`.
+    #[error("degree {0} is outside 1..={max}", max = basis::MAX_DEGREE)]
+    Degree(usize),
+    /// Fewer control points than the order.
+    #[error("{n_ctrl} control points are too few for degree {degree}")]
+    TooFewControlPoints {
+        /// Control points given.
+        n_ctrl: usize,
+        /// Degree.
+        degree: usize,
+    },
+    /// Knot vector of the wrong length.
+    #[error("{got} knots given, {want} needed")]
+    KnotCount {
+        /// Knots given.
+        got: usize,
+        /// Knots needed.
+        want: usize,
+    },
+    /// A NaN or infinite value.
+    #[error("non-finite {0}")]
+    NonFinite(&'static str),
+    /// Knots must not decrease.
+    #[error("knot {index} is smaller than the knot before it")]
+    DecreasingKnots {
+        /// Index of the offending knot.
+        index: usize,
+    },
+    /// The knot domain has zero length.
+    #[error("the parameter domain is empty")]
+    EmptyDomain,
+    /// Point and weight counts disagree.
+    #[error("the numbers of control points and weights disagree")]
+    WeightCount,
+    /// A weight that is not strictly positive.
+    #[error("weight {0} is not positive")]
+    Weight(f64),
+    /// An arc or axis that cannot be built.
+    #[error("degenerate arc or axis")]
+    BadArc,
+}

@@ -1,0 +1,186 @@
+//! Closest-point projection onto a NURBS surface: a seed from a sample
+//! grid over the knot spans, then Newton's method on
+//! `f = (s - p) . s_u = 0`, `g = (s - p) . s_v = 0` (Piegl & Tiller 6.1),
+//! kept inside the parameter domain.
+
+use glam::DVec3;
+
+use crate::NurbsSurface;
+
+/// Settings of the projection.
+#[derive(Clone, Copy, Debug)]
+pub struct ProjectOptions {
+    /// Seed samples per polynomial piece in each direction.
+    pub seeds_per_span: usize,
+    /// Cap on seed samples per direction.
+    pub max_seeds: usize,
+    /// Newton iterations at most.
+    pub max_iterations: usize,
+    /// Stop when the parameter step moves the point less than this (mm).
+    pub step_tolerance: f64,
+    /// How many of the best seeds are refined.
+    pub candidates: usize,
+}
+
+impl Default for ProjectOptions {
+    fn default() -> Self {
+        Self {
+            seeds_per_span: 6,
+            max_seeds: 96,
+            max_iterations: 60,
+            step_tolerance: 1e-13,
+            candidates: 4,
+        }
+    }
+}
+
+/// Result of a projection.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Projection {
+    /// Parameters of the closest point.
+    pub u: f64,
+    /// Parameters of the closest point.
+    pub v: f64,
+    /// The closest point.
+    pub point: DVec3,
+    /// Its distance to the query point.
+    pub distance: f64,
+}
+
+/// A precomputed seed grid for repeated projections onto one surface.
+#[derive(Clone, Debug)]
+pub struct SeedGrid {
+    us: Vec<f64>,
+    vs: Vec<f64>,
+    points: Vec<DVec3>,
+}
+
+impl SeedGrid {
+    /// Samples the surface on the grid `options` asks for.
+    pub fn new(s: &NurbsSurface, options: &ProjectOptions) -> Self {
+        let us = s.sample_params(0, options.seeds_per_span, options.max_seeds);
+        let vs = s.sample_params(1, options.seeds_per_span, options.max_seeds);
+        let mut points = Vec::with_capacity(us.len() * vs.len());
+        for &v in &vs {
+            for &u in &us {
+                points.push(s.point(u, v));
+            }
+        }
+        Self { us, vs, points }
+    }
+
+    /// The `k` grid parameters nearest to `p`.
+    fn nearest(&self, p: DVec3, k: usize, out: &mut Vec<(f64, f64, f64)>) {
+        out.clear();
+        for (idx, q) in self.points.iter().enumerate() {
+            let d = q.distance_squared(p);
+            if out.len() < k || d < out[out.len() - 1].0 {
+                let (i, j) = (idx % self.us.len(), idx / self.us.len());
+                let pos = out.partition_point(|e| e.0 <= d);
+                out.insert(pos, (d, self.us[i], self.vs[j]));
+                out.truncate(k);
+            }
+        }
+    }
+}
+
+/// Newton refinement of a closest point from `(u, v)`.
+pub fn refine(
+    s: &NurbsSurface,
+    p: DVec3,
+    mut u: f64,
+    mut v: f64,
+    options: &ProjectOptions,
+) -> Projection {
+    let [(u0, u1), (v0, v1)] = s.domain();
+    for _ in 0..options.max_iterations {
+        let d = s.derivs(u, v);
+        let r = d.point - p;
+        let f = r.dot(d.su);
+        let g = r.dot(d.sv);
+        let a11 = d.su.dot(d.su) + r.dot(d.suu);
+        let a12 = d.su.dot(d.sv) + r.dot(d.suv);
+        let a22 = d.sv.dot(d.sv) + r.dot(d.svv);
+        let det = a11 * a22 - a12 * a12;
+        let (mut du, mut dv) = if det.abs() > 1e-300 && det > 0.0 {
+            ((-f * a22 + g * a12) / det, (-g * a11 + f * a12) / det)
+        } else {
+            // Not a descent Newton system: a gradient step scaled by |s_u|².
+            let e = d.su.length_squared().max(1e-300);
+            let gg = d.sv.length_squared().max(1e-300);
+            (-f / e, -g / gg)
+        };
+        // Keep the step inside the domain.
+        let nu = (u + du).clamp(u0, u1);
+        let nv = (v + dv).clamp(v0, v1);
+        du = nu - u;
+        dv = nv - v;
+        u = nu;
+        v = nv;
+        let moved = (d.su * du + d.sv * dv).length();
+        if moved < options.step_tolerance.max(1e-15 * d.point.length()) {
+            break;
+        }
+    }
+    let point = s.point(u, v);
+    Projection {
+        u,
+        v,
+        point,
+        distance: point.distance(p),
+    }
+}
+
+/// Closest point of the surface to `p`, using a prepared seed grid.
+pub fn closest_point_with(
+    s: &NurbsSurface,
+    grid: &SeedGrid,
+    p: DVec3,
+    options: &ProjectOptions,
+) -> Projection {
+    let mut seeds = Vec::with_capacity(options.candidates);
+    grid.nearest(p, options.candidates.max(1), &mut seeds);
+    let mut best: Option<Projection> = None;
+    for &(_, u, v) in &seeds {
+        let pr = refine(s, p, u, v, options);
+        if best.is_none_or(|b| pr.distance < b.distance) {
+            best = Some(pr);
+        }
+    }
+    best.unwrap_or_else(|| refine(s, p, s.domain()[0].0, s.domain()[1].0, options))
+}
+
+/// Closest point of the surface to `p`.
+pub fn closest_point(s: &NurbsSurface, p: DVec3, options: &ProjectOptions) -> Projection {
+    let grid = SeedGrid::new(s, options);
+    closest_point_with(s, &grid, p, options)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::NurbsCurve;
+    use std::f64::consts::{PI, TAU};
+
+    #[test]
+    fn projects_onto_sphere_radially() {
+        let arc =
+            NurbsCurve::arc(DVec3::ZERO, DVec3::X, DVec3::Z, 50.0, -PI / 2.0, PI / 2.0).unwrap();
+        let s = NurbsSurface::revolve(&arc, DVec3::ZERO, DVec3::Z, 0.0, TAU).unwrap();
+        let opts = ProjectOptions::default();
+        for q in [
+            DVec3::new(10.0, 20.0, 30.0),
+            DVec3::new(-70.0, 3.0, -20.0),
+            DVec3::new(0.1, -80.0, 1.0),
+        ] {
+            let pr = closest_point(&s, q, &opts);
+            let want = q.normalize() * 50.0;
+            assert!(
+                (pr.point - want).length() < 1e-9,
+                "{:?} vs {want}",
+                pr.point
+            );
+            assert!((pr.distance - (q.length() - 50.0).abs()).abs() < 1e-9);
+        }
+    }
+}

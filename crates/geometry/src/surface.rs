@@ -1,0 +1,337 @@
+//! Rational B-spline surfaces (IGES 128) and the exact NURBS forms of the
+//! surfaces trusurf builds or converts (revolved, ruled, planar patches).
+
+use glam::{DAffine3, DVec3, DVec4};
+
+use crate::basis::{basis_derivs, breakpoints, validate_knots};
+use crate::curve::{clamp_domain, homogeneous, NurbsCurve};
+use crate::differential::SurfaceDerivs;
+use crate::GeometryError;
+
+/// A tensor-product NURBS surface. Control points are homogeneous
+/// `(w x, w y, w z, w)`, stored with `u` running fastest (IGES order):
+/// `control[j * n_u + i]` is `P_{i,j}`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NurbsSurface {
+    degree_u: usize,
+    degree_v: usize,
+    n_u: usize,
+    n_v: usize,
+    knots_u: Vec<f64>,
+    knots_v: Vec<f64>,
+    control: Vec<DVec4>,
+    rational: bool,
+    domain: [(f64, f64); 2],
+    periodic: [bool; 2],
+}
+
+/// Everything needed to build a [`NurbsSurface`].
+#[derive(Clone, Debug)]
+pub struct SurfaceSpec {
+    /// Degree in `u` and in `v`.
+    pub degree: (usize, usize),
+    /// Number of control points in `u` and in `v`.
+    pub count: (usize, usize),
+    /// Knot vectors in `u` and `v`.
+    pub knots: (Vec<f64>, Vec<f64>),
+    /// Control points, `u` fastest.
+    pub points: Vec<DVec3>,
+    /// Weights, same order (all > 0).
+    pub weights: Vec<f64>,
+    /// Parameter ranges in use (IGES U0, U1, V0, V1), defaulting to the
+    /// knot domains.
+    pub domain: Option<[(f64, f64); 2]>,
+    /// The file's "periodic" flags (IGES PROP4, PROP5); informative only.
+    pub periodic: [bool; 2],
+}
+
+impl NurbsSurface {
+    /// Validates and builds a surface.
+    pub fn new(spec: SurfaceSpec) -> Result<Self, GeometryError> {
+        let (pu, pv) = spec.degree;
+        let (nu, nv) = spec.count;
+        if spec.points.len() != nu.saturating_mul(nv) || spec.weights.len() != spec.points.len() {
+            return Err(GeometryError::WeightCount);
+        }
+        validate_knots(&spec.knots.0, pu, nu)?;
+        validate_knots(&spec.knots.1, pv, nv)?;
+        let control = homogeneous(&spec.points, &spec.weights)?;
+        let full_u = (spec.knots.0[pu], spec.knots.0[nu]);
+        let full_v = (spec.knots.1[pv], spec.knots.1[nv]);
+        let domain = [
+            clamp_domain(spec.domain.map(|d| d[0]), full_u)?,
+            clamp_domain(spec.domain.map(|d| d[1]), full_v)?,
+        ];
+        let rational = spec.weights.iter().any(|&w| w != spec.weights[0]);
+        Ok(Self {
+            degree_u: pu,
+            degree_v: pv,
+            n_u: nu,
+            n_v: nv,
+            knots_u: spec.knots.0,
+            knots_v: spec.knots.1,
+            control,
+            rational,
+            domain,
+            periodic: spec.periodic,
+        })
+    }
+
+    /// Degrees `(p, q)` in `u` and `v`.
+    pub fn degree(&self) -> (usize, usize) {
+        (self.degree_u, self.degree_v)
+    }
+    /// Control net size `(n_u, n_v)`.
+    pub fn control_count(&self) -> (usize, usize) {
+        (self.n_u, self.n_v)
+    }
+    /// Knot vectors `(u, v)`.
+    pub fn knots(&self) -> (&[f64], &[f64]) {
+        (&self.knots_u, &self.knots_v)
+    }
+    /// Homogeneous control points, `u` fastest.
+    pub fn control(&self) -> &[DVec4] {
+        &self.control
+    }
+    /// True when the weights are not all equal.
+    pub fn is_rational(&self) -> bool {
+        self.rational
+    }
+    /// Parameter ranges `[(u0, u1), (v0, v1)]` in use.
+    pub fn domain(&self) -> [(f64, f64); 2] {
+        self.domain
+    }
+    /// The periodic flags as read.
+    pub fn periodic(&self) -> [bool; 2] {
+        self.periodic
+    }
+
+    /// Clamps `(u, v)` into the domain.
+    #[inline]
+    pub fn clamp_uv(&self, u: f64, v: f64) -> (f64, f64) {
+        (
+            u.clamp(self.domain[0].0, self.domain[0].1),
+            v.clamp(self.domain[1].0, self.domain[1].1),
+        )
+    }
+
+    /// Point at `(u, v)`.
+    #[inline]
+    pub fn point(&self, u: f64, v: f64) -> DVec3 {
+        self.derivs(u, v).point
+    }
+
+    /// Point and all partial derivatives up to second order at `(u, v)`,
+    /// in one pass over the control net and exact for rational surfaces
+    /// (Piegl & Tiller A3.6 on the homogeneous net, then A4.4). Allocates
+    /// nothing.
+    #[inline]
+    pub fn derivs(&self, u: f64, v: f64) -> SurfaceDerivs {
+        let (p, q) = (self.degree_u, self.degree_v);
+        let bu = basis_derivs(&self.knots_u, p, self.n_u, u);
+        let bv = basis_derivs(&self.knots_v, q, self.n_v, v);
+        let (u0, v0) = (bu.span - p, bv.span - q);
+        let mut a = [DVec4::ZERO; 6]; // 00, 10, 01, 20, 11, 02
+        for l in 0..=q {
+            let row = &self.control[(v0 + l) * self.n_u + u0..][..=p];
+            let (mut t0, mut t1, mut t2) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
+            for (k, pw) in row.iter().enumerate() {
+                t0 += bu.values[0][k] * *pw;
+                t1 += bu.values[1][k] * *pw;
+                t2 += bu.values[2][k] * *pw;
+            }
+            let (n0, n1, n2) = (bv.values[0][l], bv.values[1][l], bv.values[2][l]);
+            a[0] += n0 * t0;
+            a[1] += n0 * t1;
+            a[2] += n1 * t0;
+            a[3] += n0 * t2;
+            a[4] += n1 * t1;
+            a[5] += n2 * t0;
+        }
+        SurfaceDerivs::from_homogeneous(&a)
+    }
+
+    /// Distinct knots of `u` (dir 0) or `v` (dir 1) inside the domain, ends
+    /// included.
+    pub fn breakpoints(&self, dir: usize) -> Vec<f64> {
+        let (knots, p, n) = if dir == 0 {
+            (&self.knots_u, self.degree_u, self.n_u)
+        } else {
+            (&self.knots_v, self.degree_v, self.n_v)
+        };
+        let (a, b) = self.domain[dir];
+        let mut out: Vec<f64> = breakpoints(knots, p, n)
+            .into_iter()
+            .filter(|&k| k > a && k < b)
+            .collect();
+        out.insert(0, a);
+        out.push(b);
+        out
+    }
+
+    /// Parameter values in direction `dir`: every polynomial piece split
+    /// into `per_span` equal steps, ends included, at most `max` values
+    /// (pieces are merged evenly past that).
+    pub fn sample_params(&self, dir: usize, per_span: usize, max: usize) -> Vec<f64> {
+        let bps = self.breakpoints(dir);
+        let pieces = bps.len() - 1;
+        let per = per_span.max(1);
+        if pieces * per + 1 <= max.max(2) {
+            let mut out = Vec::with_capacity(pieces * per + 1);
+            for w in bps.windows(2) {
+                for k in 0..per {
+                    out.push(w[0] + (w[1] - w[0]) * k as f64 / per as f64);
+                }
+            }
+            out.push(bps[pieces]);
+            out
+        } else {
+            let (a, b) = self.domain[dir];
+            let n = max.max(2) - 1;
+            (0..=n).map(|k| a + (b - a) * k as f64 / n as f64).collect()
+        }
+    }
+
+    /// Applies an affine map to the control points (exact for NURBS).
+    pub fn transformed(&self, m: &DAffine3) -> Self {
+        let mut s = self.clone();
+        for pw in &mut s.control {
+            let w = pw.w;
+            let p = m.transform_point3(pw.truncate() / w);
+            *pw = (p * w).extend(w);
+        }
+        s
+    }
+
+    /// The same surface with the `u` direction reversed (flips the natural
+    /// normal `s_u x s_v`).
+    pub fn reversed_u(&self) -> Self {
+        let (a, b) = (self.knots_u[0], *self.knots_u.last().unwrap_or(&0.0));
+        let mut s = self.clone();
+        s.knots_u = self.knots_u.iter().rev().map(|k| a + b - k).collect();
+        for j in 0..self.n_v {
+            s.control[j * self.n_u..(j + 1) * self.n_u].reverse();
+        }
+        s.domain[0] = (a + b - self.domain[0].1, a + b - self.domain[0].0);
+        s
+    }
+
+    /// Surface of revolution: `profile` swept about the axis through
+    /// `axis_point` along unit `axis_dir`, from angle `a0` to `a1` (right
+    /// hand about the axis). `u` runs around the axis (the exact rational
+    /// circle of A7.1, parameter = angle at the quarter breaks), `v` along
+    /// the profile (Piegl & Tiller A8.1). With the profile running bottom
+    /// to top on the outside of a solid about +z, `s_u x s_v` points out.
+    pub fn revolve(
+        profile: &NurbsCurve,
+        axis_point: DVec3,
+        axis_dir: DVec3,
+        a0: f64,
+        a1: f64,
+    ) -> Result<Self, GeometryError> {
+        let axis_dir = axis_dir.try_normalize().ok_or(GeometryError::BadArc)?;
+        let unit = NurbsCurve::arc(DVec3::ZERO, DVec3::X, DVec3::Y, 1.0, a0, a1)?;
+        let nu = unit.control().len();
+        let nv = profile.control().len();
+        let mut points = Vec::with_capacity(nu * nv);
+        let mut weights = Vec::with_capacity(nu * nv);
+        for pw in profile.control() {
+            let wp = pw.w;
+            let p = pw.truncate() / wp;
+            let rel = p - axis_point;
+            let h = rel.dot(axis_dir);
+            let o = axis_point + h * axis_dir;
+            let x = p - o;
+            let r = x.length();
+            let xa = if r > 0.0 {
+                x / r
+            } else {
+                axis_dir.any_orthonormal_vector()
+            };
+            let ya = axis_dir.cross(xa);
+            for cw in unit.control() {
+                let wc = cw.w;
+                let c = cw.truncate() / wc;
+                points.push(o + r * (c.x * xa + c.y * ya));
+                weights.push(wc * wp);
+            }
+        }
+        let (kv_a, kv_b) = profile.domain();
+        Self::new(SurfaceSpec {
+            degree: (2, profile.degree()),
+            count: (nu, nv),
+            knots: (unit.knots().to_vec(), profile.knots().to_vec()),
+            points,
+            weights,
+            domain: Some([unit.domain(), (kv_a, kv_b)]),
+            periodic: [false, false],
+        })
+    }
+
+    /// Ruled surface between two curves (IGES 118 form 1 style: both
+    /// parameterised over their own domains), `u` along the curves, `v`
+    /// from `c0` (v = 0) to `c1` (v = 1). The curves are made compatible by
+    /// degree elevation and knot refinement.
+    pub fn ruled(c0: &NurbsCurve, c1: &NurbsCurve) -> Result<Self, GeometryError> {
+        let (a, b) = crate::compat::make_compatible(c0, c1)?;
+        let n = a.control().len();
+        let mut points = Vec::with_capacity(2 * n);
+        let mut weights = Vec::with_capacity(2 * n);
+        for c in [&a, &b] {
+            for pw in c.control() {
+                points.push(pw.truncate() / pw.w);
+                weights.push(pw.w);
+            }
+        }
+        Self::new(SurfaceSpec {
+            degree: (a.degree(), 1),
+            count: (n, 2),
+            knots: (a.knots().to_vec(), vec![0.0, 0.0, 1.0, 1.0]),
+            points,
+            weights,
+            domain: Some([a.domain(), (0.0, 1.0)]),
+            periodic: [false, false],
+        })
+    }
+
+    /// A bilinear planar patch with corners `p00 + s e_u + t e_v`,
+    /// `s, t` in 0..1.
+    pub fn planar_patch(origin: DVec3, e_u: DVec3, e_v: DVec3) -> Self {
+        let pts = [origin, origin + e_u, origin + e_v, origin + e_u + e_v];
+        Self {
+            degree_u: 1,
+            degree_v: 1,
+            n_u: 2,
+            n_v: 2,
+            knots_u: vec![0.0, 0.0, 1.0, 1.0],
+            knots_v: vec![0.0, 0.0, 1.0, 1.0],
+            control: pts.iter().map(|p| p.extend(1.0)).collect(),
+            rational: false,
+            domain: [(0.0, 1.0), (0.0, 1.0)],
+            periodic: [false, false],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::TAU;
+
+    #[test]
+    fn revolved_line_is_a_cylinder_with_outward_normal() {
+        let line = NurbsCurve::line(DVec3::new(40.0, 0.0, 0.0), DVec3::new(40.0, 0.0, 100.0));
+        let s = NurbsSurface::revolve(&line, DVec3::ZERO, DVec3::Z, 0.0, TAU).unwrap();
+        for i in 0..=20 {
+            for j in 0..=4 {
+                let (u, v) = (TAU * i as f64 / 20.0, j as f64 / 4.0);
+                let d = s.derivs(u, v);
+                let r = (d.point.x.hypot(d.point.y) - 40.0).abs();
+                assert!(r < 1e-12, "off the cylinder by {r}");
+                let n = d.su.cross(d.sv).normalize();
+                let radial = DVec3::new(d.point.x, d.point.y, 0.0).normalize();
+                assert!((n - radial).length() < 1e-12);
+            }
+        }
+    }
+}
