@@ -160,6 +160,33 @@ pub fn make_compatible(
     Ok((assemble(&pa)?, assemble(&pb)?))
 }
 
+/// Joins curves end to end into one curve over `0..n` (curve `k` over
+/// `k..k+1`), elevating all to the highest degree. Exact; C0 at the joins.
+pub fn join(curves: &[NurbsCurve]) -> Result<NurbsCurve, GeometryError> {
+    let p = curves
+        .iter()
+        .map(NurbsCurve::degree)
+        .max()
+        .ok_or(GeometryError::EmptyDomain)?;
+    let n = curves.len() as f64;
+    let mut all = Vec::new();
+    for (k, c) in curves.iter().enumerate() {
+        for mut piece in bezier_pieces(c) {
+            while piece.ctrl.len() - 1 < p {
+                piece.ctrl = elevate(&piece.ctrl);
+            }
+            piece.t0 = (k as f64 + piece.t0) / n;
+            piece.t1 = (k as f64 + piece.t1) / n;
+            all.push(piece);
+        }
+    }
+    let c = assemble(&all)?;
+    let knots: Vec<f64> = c.knots().iter().map(|k| k * n).collect();
+    let pts: Vec<_> = c.control().iter().map(|q| q.truncate() / q.w).collect();
+    let w: Vec<_> = c.control().iter().map(|q| q.w).collect();
+    NurbsCurve::new(p, knots, &pts, &w, None)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

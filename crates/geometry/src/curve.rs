@@ -132,6 +132,15 @@ impl NurbsCurve {
         })
     }
 
+    /// Joins curves end to end (each curve's end meeting the next one's
+    /// start) into one exact curve over `0..n`.
+    pub fn join(curves: &[NurbsCurve]) -> Result<Self, GeometryError> {
+        if curves.len() == 1 {
+            return Ok(curves[0].clone());
+        }
+        crate::compat::join(curves)
+    }
+
     /// Polynomial degree.
     pub fn degree(&self) -> usize {
         self.degree
@@ -207,8 +216,8 @@ impl NurbsCurve {
         c
     }
 
-    /// The same curve run backwards over `[-t1, -t0]`... re-parameterised to
-    /// the same domain `[t0, t1]`.
+    /// The same curve run backwards (parameter `t` becomes `a + b - t`
+    /// over the knot range `[a, b]`).
     pub fn reversed(&self) -> Self {
         let (a, b) = (self.knots[0], *self.knots.last().unwrap_or(&0.0));
         let knots = self.knots.iter().rev().map(|k| a + b - k).collect();

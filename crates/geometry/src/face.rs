@@ -4,24 +4,17 @@
 
 use glam::{DVec2, DVec3};
 
-use crate::project::{refine, ProjectOptions, SeedGrid};
+use crate::project::{closest_point_with, refine, ProjectOptions, SeedGrid};
 use crate::{NurbsCurve, NurbsSurface};
 
-/// One curve of a trimming loop.
-#[derive(Clone, Debug)]
-pub struct TrimEdge {
-    /// The curve in the surface's `(u, v)` space (`z` = 0), if the file
-    /// gave one that is usable.
-    pub uv: Option<NurbsCurve>,
-    /// The curve in model space, if the file gave one.
-    pub model: Option<NurbsCurve>,
-}
-
-/// A closed trimming loop.
+/// A closed trimming loop: its curves in the surface's `(u, v)` space
+/// (`z` = 0) and/or in model space, as the file gave them.
 #[derive(Clone, Debug)]
 pub struct TrimLoop {
-    /// Its curves, in order.
-    pub edges: Vec<TrimEdge>,
+    /// Curves in parameter space (may be empty).
+    pub uv: Vec<NurbsCurve>,
+    /// Curves in model space (may be empty).
+    pub model: Vec<NurbsCurve>,
     polygon: Vec<DVec2>,
 }
 
@@ -48,6 +41,10 @@ pub struct Face {
     pub outer: Option<TrimLoop>,
     /// Inner loops (holes).
     pub holes: Vec<TrimLoop>,
+    /// True when the file says the face's side is opposite the natural
+    /// normal `s_u x s_v` (a shell's face orientation flag). Outward
+    /// normals are decided from the contours later; this is the file's word.
+    pub reversed: bool,
     /// Provenance.
     pub origin: FaceOrigin,
 }
@@ -56,62 +53,55 @@ pub struct Face {
 /// inside-test polygon.
 pub const TRIM_POLYGON_SAMPLES_PER_SPAN: usize = 24;
 
+/// Largest distance (mm) at which a projected trimming point continued from
+/// its neighbour is accepted before a fresh global projection is made.
+pub const TRIM_PROJECTION_CONTINUITY: f64 = 1e-6;
+
 impl TrimLoop {
-    /// Builds a loop on `surface`; curves with only a model-space form are
-    /// projected onto the surface for the polygon.
-    pub fn new(surface: &NurbsSurface, edges: Vec<TrimEdge>) -> Self {
-        let opts = ProjectOptions::default();
-        let mut grid: Option<SeedGrid> = None;
+    /// Builds a loop on `surface`. The inside-test polygon comes from the
+    /// parameter-space curves, or, when there are none, from the
+    /// model-space curves projected onto the surface.
+    pub fn new(surface: &NurbsSurface, uv: Vec<NurbsCurve>, model: Vec<NurbsCurve>) -> Self {
         let mut polygon = Vec::new();
-        for e in &edges {
-            if let Some(c) = &e.uv {
+        if !uv.is_empty() {
+            for c in &uv {
                 let per = if c.degree() == 1 {
                     1
                 } else {
                     TRIM_POLYGON_SAMPLES_PER_SPAN
                 };
                 polygon.extend(c.sample(per).into_iter().map(|(_, p)| p.truncate()));
-            } else if let Some(c) = &e.model {
-                let g = grid.get_or_insert_with(|| SeedGrid::new(surface, &opts));
+            }
+        } else if !model.is_empty() {
+            let opts = ProjectOptions::default();
+            let grid = SeedGrid::new(surface, &opts);
+            let mut last: Option<(f64, f64)> = None;
+            for c in &model {
                 let per = if c.degree() == 1 {
                     2
                 } else {
                     TRIM_POLYGON_SAMPLES_PER_SPAN
                 };
-                let mut last: Option<(f64, f64)> = None;
                 for (_, p) in c.sample(per) {
-                    let pr = match last {
-                        Some((u, v)) => {
-                            let near = refine(surface, p, u, v, &opts);
-                            if near.distance < 1e-6 {
-                                near
-                            } else {
-                                crate::project::closest_point_with(surface, g, p, &opts)
-                            }
-                        }
-                        None => crate::project::closest_point_with(surface, g, p, &opts),
+                    let near = last.map(|(u, v)| refine(surface, p, u, v, &opts));
+                    let pr = match near {
+                        Some(n) if n.distance < TRIM_PROJECTION_CONTINUITY => n,
+                        _ => closest_point_with(surface, &grid, p, &opts),
                     };
                     last = Some((pr.u, pr.v));
                     polygon.push(DVec2::new(pr.u, pr.v));
                 }
             }
         }
-        Self { edges, polygon }
+        Self { uv, model, polygon }
     }
 
     /// The loop with its model-space curves mapped by `m` (the
     /// parameter-space data is unchanged by a map of the whole face).
     pub fn transformed(&self, m: &glam::DAffine3) -> Self {
-        let edges = self
-            .edges
-            .iter()
-            .map(|e| TrimEdge {
-                uv: e.uv.clone(),
-                model: e.model.as_ref().map(|c| c.transformed(m)),
-            })
-            .collect();
         Self {
-            edges,
+            uv: self.uv.clone(),
+            model: self.model.iter().map(|c| c.transformed(m)).collect(),
             polygon: self.polygon.clone(),
         }
     }
@@ -146,6 +136,7 @@ impl Face {
             surface,
             outer: None,
             holes: Vec::new(),
+            reversed: false,
             origin,
         }
     }
@@ -188,12 +179,10 @@ impl Face {
             }
         }
         for l in self.outer.iter().chain(&self.holes) {
-            for e in &l.edges {
-                if let Some(m) = &e.model {
-                    out.push(BoundaryCurve::Model(m.clone()));
-                } else if let Some(c) = &e.uv {
-                    out.push(BoundaryCurve::OnSurface(s, c.clone()));
-                }
+            if !l.model.is_empty() {
+                out.extend(l.model.iter().map(|c| BoundaryCurve::Model(c.clone())));
+            } else {
+                out.extend(l.uv.iter().map(|c| BoundaryCurve::OnSurface(s, c.clone())));
             }
         }
         out

@@ -19,7 +19,7 @@ pub use curve::{CurveDerivs, NurbsCurve};
 pub use differential::{
     steepest_ascent, FirstForm, PrincipalCurvatures, SecondForm, SurfaceDerivs,
 };
-pub use face::{BoundaryCurve, Face, FaceOrigin, TrimEdge, TrimLoop};
+pub use face::{BoundaryCurve, Face, FaceOrigin, TrimLoop};
 pub use model::{BuildOrientation, Model, ModelInfo};
 pub use project::{closest_point, ProjectOptions, Projection, SeedGrid};
 pub use surface::{NurbsSurface, SurfaceSpec};

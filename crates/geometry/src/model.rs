@@ -94,6 +94,7 @@ impl Model {
                     outer: f.outer.as_ref().map(|l| l.transformed(m)),
                     holes: f.holes.iter().map(|l| l.transformed(m)).collect(),
                     surface,
+                    reversed: f.reversed,
                     origin: f.origin.clone(),
                 }
             })

@@ -34,6 +34,14 @@ impl Default for ProjectOptions {
     }
 }
 
+/// Fraction of the way to the middle of the domain that a Newton start on a
+/// degenerate point (a pole) is moved.
+pub const POLE_STEP_OFF: f64 = 1e-3;
+
+/// Seed points closer than this (relative to the query's distance from the
+/// origin, mm) count as one: the images of a pole or a collapsed edge.
+pub const SEED_COINCIDENCE: f64 = 1e-9;
+
 /// Result of a projection.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Projection {
@@ -69,15 +77,21 @@ impl SeedGrid {
         Self { us, vs, points }
     }
 
-    /// The `k` grid parameters nearest to `p`.
-    fn nearest(&self, p: DVec3, k: usize, out: &mut Vec<(f64, f64, f64)>) {
+    /// The `k` grid parameters nearest to `p`, `(distance², u, v, index)`.
+    fn nearest(&self, p: DVec3, k: usize, out: &mut Vec<(f64, f64, f64, usize)>) {
         out.clear();
+        let same = SEED_COINCIDENCE * (1.0 + p.length());
         for (idx, q) in self.points.iter().enumerate() {
             let d = q.distance_squared(p);
             if out.len() < k || d < out[out.len() - 1].0 {
+                // Grid points that coincide (a pole, a collapsed edge) give
+                // one candidate, so the others come from around them.
+                if out.iter().any(|e| self.points[e.3].distance(*q) <= same) {
+                    continue;
+                }
                 let (i, j) = (idx % self.us.len(), idx / self.us.len());
                 let pos = out.partition_point(|e| e.0 <= d);
-                out.insert(pos, (d, self.us[i], self.vs[j]));
+                out.insert(pos, (d, self.us[i], self.vs[j], idx));
                 out.truncate(k);
             }
         }
@@ -110,9 +124,10 @@ pub fn refine(
             let gg = d.sv.length_squared().max(1e-300);
             (-f / e, -g / gg)
         };
-        // Keep the step inside the domain.
-        let nu = (u + du).clamp(u0, u1);
-        let nv = (v + dv).clamp(v0, v1);
+        // Keep the step inside the domain, going round a closed direction
+        // (a seam) instead of stopping at it.
+        let nu = wrap_or_clamp(u + du, (u0, u1), |a| s.point(a, v));
+        let nv = wrap_or_clamp(v + dv, (v0, v1), |b| s.point(u, b));
         du = nu - u;
         dv = nv - v;
         u = nu;
@@ -131,6 +146,28 @@ pub fn refine(
     }
 }
 
+/// Largest gap (relative to the model's size) between the two ends of a
+/// parameter direction for it to count as closed (a seam).
+pub const SEAM_CLOSURE: f64 = 1e-9;
+
+/// `t` clamped into `range`, or carried round when the surface is closed
+/// across that range (`at(range.0) == at(range.1)`).
+fn wrap_or_clamp(t: f64, range: (f64, f64), at: impl Fn(f64) -> DVec3) -> f64 {
+    let (a, b) = range;
+    if t >= a && t <= b {
+        return t;
+    }
+    let (pa, pb) = (at(a), at(b));
+    let closed = pa.distance(pb) <= SEAM_CLOSURE * (1.0 + pa.length());
+    if closed {
+        let len = b - a;
+        let w = (t - a).rem_euclid(len) + a;
+        w.clamp(a, b)
+    } else {
+        t.clamp(a, b)
+    }
+}
+
 /// Closest point of the surface to `p`, using a prepared seed grid.
 pub fn closest_point_with(
     s: &NurbsSurface,
@@ -141,7 +178,7 @@ pub fn closest_point_with(
     let mut seeds = Vec::with_capacity(options.candidates);
     grid.nearest(p, options.candidates.max(1), &mut seeds);
     let mut best: Option<Projection> = None;
-    for &(_, u, v) in &seeds {
+    for &(_, u, v, _) in &seeds {
         let pr = refine(s, p, u, v, options);
         if best.is_none_or(|b| pr.distance < b.distance) {
             best = Some(pr);

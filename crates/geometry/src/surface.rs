@@ -216,6 +216,29 @@ impl NurbsSurface {
         s
     }
 
+    /// The same surface with `u` and `v` exchanged (flips the natural
+    /// normal).
+    pub fn swapped_uv(&self) -> Self {
+        let mut control = Vec::with_capacity(self.control.len());
+        for i in 0..self.n_u {
+            for j in 0..self.n_v {
+                control.push(self.control[j * self.n_u + i]);
+            }
+        }
+        Self {
+            degree_u: self.degree_v,
+            degree_v: self.degree_u,
+            n_u: self.n_v,
+            n_v: self.n_u,
+            knots_u: self.knots_v.clone(),
+            knots_v: self.knots_u.clone(),
+            control,
+            rational: self.rational,
+            domain: [self.domain[1], self.domain[0]],
+            periodic: [self.periodic[1], self.periodic[0]],
+        }
+    }
+
     /// Surface of revolution: `profile` swept about the axis through
     /// `axis_point` along unit `axis_dir`, from angle `a0` to `a1` (right
     /// hand about the axis). `u` runs around the axis (the exact rational

@@ -1,0 +1,1027 @@
+//! From directory entries and parameter data to exact NURBS faces.
+
+use std::collections::{BTreeMap, HashSet};
+
+use trusurf_geometry::glam::{DAffine3, DMat3, DVec3};
+use trusurf_geometry::{Face, FaceOrigin, NurbsCurve, NurbsSurface, SurfaceSpec, TrimLoop};
+
+use crate::directory::DirEntry;
+use crate::error::{Ctx, EntityRef, IgesError};
+use crate::global::Global;
+use crate::params::{parse_int, parse_real, tokenize, Joined, Token};
+use crate::records::{field, Record, PARAM_COLUMNS};
+
+/// Deepest chain of pointers followed (124 chains, composite curves,
+/// groups, subfigures) before the file is taken as cyclic.
+pub const MAX_POINTER_DEPTH: usize = 64;
+
+/// Relative margin added around the boundary of a trimmed plane when its
+/// bounding NURBS patch is made.
+pub const PLANE_PATCH_MARGIN: f64 = 1e-3;
+
+/// The parameters of one entity, with typed access that reports the
+/// entity and line on failure.
+pub(crate) struct Params<'a> {
+    pub dir: &'a DirEntry,
+    pub toks: Vec<Token>,
+    ctx: Ctx<'a>,
+}
+
+impl Params<'_> {
+    fn eref(&self) -> Option<EntityRef> {
+        Some(self.dir.entity_ref())
+    }
+    fn line(&self, i: usize) -> usize {
+        self.toks
+            .get(i)
+            .or(self.toks.last())
+            .map_or(self.dir.line, |t| t.line)
+    }
+    pub fn err(&self, i: usize, msg: impl Into<String>) -> IgesError {
+        self.ctx.err(self.line(i), self.eref(), msg)
+    }
+    fn tok(&self, i: usize) -> Result<&Token, IgesError> {
+        self.toks.get(i).ok_or_else(|| {
+            self.err(
+                i,
+                format!(
+                    "parameter {i} is missing (only {} given)",
+                    self.toks.len().saturating_sub(1)
+                ),
+            )
+        })
+    }
+    /// Real parameter `i` (1-based after the entity type).
+    pub fn real(&self, i: usize) -> Result<f64, IgesError> {
+        let t = self.tok(i)?;
+        parse_real(&t.text).ok_or_else(|| {
+            self.err(
+                i,
+                format!("parameter {i}: {:?} is not a finite number", t.text),
+            )
+        })
+    }
+    /// Real parameter `i`, or `default` when absent or blank.
+    pub fn real_or(&self, i: usize, default: f64) -> Result<f64, IgesError> {
+        match self.toks.get(i) {
+            None => Ok(default),
+            Some(t) if t.text.is_empty() => Ok(default),
+            Some(_) => self.real(i),
+        }
+    }
+    /// Integer parameter `i`.
+    pub fn int(&self, i: usize) -> Result<i64, IgesError> {
+        let t = self.tok(i)?;
+        parse_int(&t.text)
+            .ok_or_else(|| self.err(i, format!("parameter {i}: {:?} is not an integer", t.text)))
+    }
+    /// Integer parameter `i`, or `default` when absent.
+    pub fn int_or(&self, i: usize, default: i64) -> Result<i64, IgesError> {
+        if i >= self.toks.len() {
+            Ok(default)
+        } else {
+            self.int(i)
+        }
+    }
+    /// A pointer (DE number; 0 = none). Negative pointers (used by some
+    /// writers to mean "the definition") are taken by absolute value.
+    pub fn ptr(&self, i: usize) -> Result<usize, IgesError> {
+        let v = self.int(i)?;
+        Ok(v.unsigned_abs() as usize)
+    }
+    /// A count that the remaining parameters must be able to hold:
+    /// `count * per_item` more parameters must follow parameter `i`.
+    pub fn count(&self, i: usize, per_item: usize) -> Result<usize, IgesError> {
+        let v = self.int(i)?;
+        if v < 0 {
+            return Err(self.err(i, format!("parameter {i}: count {v} is negative")));
+        }
+        let have = self.toks.len().saturating_sub(i + 1);
+        let need = (v as u128) * per_item as u128;
+        if need > have as u128 {
+            return Err(self.err(
+                i,
+                format!("parameter {i}: count {v} needs {need} more parameters, only {have} given"),
+            ));
+        }
+        Ok(v as usize)
+    }
+    pub fn point(&self, i: usize) -> Result<DVec3, IgesError> {
+        Ok(DVec3::new(
+            self.real(i)?,
+            self.real(i + 1)?,
+            self.real(i + 2)?,
+        ))
+    }
+}
+
+/// Whether curve coordinates are in model space (scaled to mm) or in a
+/// surface's parameter space (left alone).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Space {
+    Model,
+    Param,
+}
+
+/// A surface entity read from the file.
+enum Base {
+    /// A NURBS surface whose parameterisation is the file's own, so
+    /// parameter-space trimming curves apply directly.
+    Native(NurbsSurface),
+    /// An exact NURBS conversion whose parameterisation differs from the
+    /// entity's (revolved, ruled, tabulated): trim in model space.
+    Converted(NurbsSurface),
+    /// An unbounded plane: its patch is sized from the face's boundary.
+    Plane { origin: DVec3, normal: DVec3 },
+}
+
+pub(crate) struct Reader<'a> {
+    ctx: Ctx<'a>,
+    global: Global,
+    dir: &'a [DirEntry],
+    plines: Vec<Record<'a>>,
+    to_mm: f64,
+    pub warnings: Vec<String>,
+}
+
+fn type_name(t: u32) -> &'static str {
+    match t {
+        100 => "circular arc",
+        102 => "composite curve",
+        104 => "conic arc",
+        106 => "copious data",
+        108 => "plane",
+        110 => "line",
+        112 => "parametric spline curve",
+        114 => "parametric spline surface",
+        116 => "point",
+        118 => "ruled surface",
+        120 => "surface of revolution",
+        122 => "tabulated cylinder",
+        123 => "direction",
+        124 => "transformation matrix",
+        126 => "rational B-spline curve",
+        128 => "rational B-spline surface",
+        130 => "offset curve",
+        140 => "offset surface",
+        141 => "boundary",
+        142 => "curve on a parametric surface",
+        143 => "bounded surface",
+        144 => "trimmed surface",
+        186 => "manifold solid B-rep object",
+        190 => "plane surface",
+        192 => "right circular cylindrical surface",
+        194 => "right circular conical surface",
+        196 => "spherical surface",
+        198 => "toroidal surface",
+        308 => "subfigure definition",
+        314 => "color definition",
+        402 => "associativity instance",
+        406 => "property",
+        408 => "singular subfigure instance",
+        502 => "vertex list",
+        504 => "edge list",
+        508 => "loop",
+        510 => "face",
+        514 => "shell",
+        _ => "entity",
+    }
+}
+
+impl<'a> Reader<'a> {
+    pub fn new(ctx: Ctx<'a>, global: Global, dir: &'a [DirEntry], plines: Vec<Record<'a>>) -> Self {
+        let to_mm = global.unit_mm / global.model_scale;
+        let warnings = global.warnings.clone();
+        Self {
+            ctx,
+            global,
+            dir,
+            plines,
+            to_mm,
+            warnings,
+        }
+    }
+
+    pub fn to_mm(&self) -> f64 {
+        self.to_mm
+    }
+
+    pub fn entity_counts(&self) -> BTreeMap<u32, usize> {
+        let mut m = BTreeMap::new();
+        for d in self.dir {
+            *m.entry(d.entity_type).or_insert(0) += 1;
+        }
+        m
+    }
+
+    fn entry(&self, de: usize, from: &DirEntry) -> Result<&'a DirEntry, IgesError> {
+        let ok = de % 2 == 1 && (de - 1) / 2 < self.dir.len();
+        if !ok {
+            return Err(self.ctx.err(
+                from.line,
+                Some(from.entity_ref()),
+                format!(
+                    "points to directory entry {de}, which does not exist ({} entries)",
+                    self.dir.len()
+                ),
+            ));
+        }
+        Ok(&self.dir[(de - 1) / 2])
+    }
+
+    /// The parameters of an entity (checks the back pointers).
+    fn params(&self, d: &'a DirEntry) -> Result<Params<'a>, IgesError> {
+        let ctx = self.ctx.clone();
+        let eref = Some(d.entity_ref());
+        if d.param_start == 0 || d.param_start > self.plines.len() {
+            return Err(ctx.err(
+                d.line,
+                eref,
+                format!(
+                    "parameter data pointer {} is outside the P section ({} lines)",
+                    d.param_start,
+                    self.plines.len()
+                ),
+            ));
+        }
+        let n = d.param_lines.max(1);
+        let end = (d.param_start - 1).saturating_add(n).min(self.plines.len());
+        let mut j = Joined::new();
+        for r in &self.plines[d.param_start - 1..end] {
+            let back = String::from_utf8_lossy(field(r.data, 65, 72))
+                .trim()
+                .to_string();
+            if !back.is_empty() && back.parse::<usize>().ok() != Some(d.de) {
+                return Err(ctx.err(
+                    r.line,
+                    eref,
+                    format!("parameter line belongs to DE {back}, not to this entity"),
+                ));
+            }
+            j.push(r.line, r.data, PARAM_COLUMNS);
+        }
+        let toks = tokenize(
+            &j,
+            self.global.param_delim,
+            self.global.record_delim,
+            &ctx,
+            eref,
+        )?;
+        let p = Params { dir: d, toks, ctx };
+        let t = p.int(0)?;
+        if t != d.entity_type as i64 {
+            return Err(p.err(
+                0,
+                format!(
+                    "parameter data is for entity type {t}, the directory says {}",
+                    d.entity_type
+                ),
+            ));
+        }
+        Ok(p)
+    }
+
+    fn expect_type(
+        &self,
+        d: &DirEntry,
+        from: &DirEntry,
+        types: &[u32],
+        what: &str,
+    ) -> Result<(), IgesError> {
+        if types.contains(&d.entity_type) {
+            Ok(())
+        } else {
+            Err(self.ctx.err(
+                from.line,
+                Some(from.entity_ref()),
+                format!(
+                    "points to DE {} of type {} ({}), expected {what}",
+                    d.de,
+                    d.entity_type,
+                    type_name(d.entity_type)
+                ),
+            ))
+        }
+    }
+
+    /// The full transformation chain of an entity's transform pointer, in
+    /// file units.
+    fn transform_chain(&self, d: &'a DirEntry) -> Result<DAffine3, IgesError> {
+        let mut m = DAffine3::IDENTITY;
+        let mut seen = HashSet::new();
+        let mut cur = d;
+        while cur.transform != 0 {
+            let t = self.entry(cur.transform, cur)?;
+            self.expect_type(t, cur, &[124], "a transformation matrix (124)")?;
+            if !seen.insert(t.de) || seen.len() > MAX_POINTER_DEPTH {
+                return Err(self.ctx.err(
+                    t.line,
+                    Some(t.entity_ref()),
+                    "cyclic chain of transformation matrices",
+                ));
+            }
+            let p = self.params(t)?;
+            let mut r = [0.0; 12];
+            for (k, v) in r.iter_mut().enumerate() {
+                *v = p.real(k + 1)?;
+            }
+            let mat = DMat3::from_cols(
+                DVec3::new(r[0], r[4], r[8]),
+                DVec3::new(r[1], r[5], r[9]),
+                DVec3::new(r[2], r[6], r[10]),
+            );
+            let this = DAffine3::from_mat3_translation(mat, DVec3::new(r[3], r[7], r[11]));
+            // The referenced matrix applies after this one.
+            m = this * m;
+            cur = t;
+        }
+        Ok(m)
+    }
+
+    /// The map from an entity's own coordinates to model millimetres.
+    fn model_map(&self, d: &'a DirEntry) -> Result<DAffine3, IgesError> {
+        Ok(DAffine3::from_scale(DVec3::splat(self.to_mm)) * self.transform_chain(d)?)
+    }
+
+    fn space_map(&self, d: &'a DirEntry, space: Space) -> Result<DAffine3, IgesError> {
+        match space {
+            Space::Model => self.model_map(d),
+            Space::Param => self.transform_chain(d),
+        }
+    }
+
+    /// A curve entity as exact NURBS pieces (composites give several).
+    pub fn curve(
+        &self,
+        d: &'a DirEntry,
+        space: Space,
+        depth: usize,
+    ) -> Result<Vec<NurbsCurve>, IgesError> {
+        if depth > MAX_POINTER_DEPTH {
+            return Err(self.ctx.err(
+                d.line,
+                Some(d.entity_ref()),
+                "composite curves nested too deeply (cyclic?)",
+            ));
+        }
+        let p = self.params(d)?;
+        let geo = |r: Result<NurbsCurve, trusurf_geometry::GeometryError>| {
+            r.map_err(|e| p.err(1, e.to_string()))
+        };
+        let m = self.space_map(d, space)?;
+        let curves = match d.entity_type {
+            100 => {
+                let zt = p.real(1)?;
+                let c = DVec3::new(p.real(2)?, p.real(3)?, zt);
+                let s = DVec3::new(p.real(4)?, p.real(5)?, zt);
+                let e = DVec3::new(p.real(6)?, p.real(7)?, zt);
+                let r = (s - c).length();
+                if !(r > 0.0) {
+                    return Err(p.err(4, "circular arc of zero radius"));
+                }
+                let a0 = (s.y - c.y).atan2(s.x - c.x);
+                let mut a1 = (e.y - c.y).atan2(e.x - c.x);
+                let closure = 1e-9 * r.max(1.0);
+                if (e - s).length() <= closure {
+                    a1 = a0 + std::f64::consts::TAU;
+                } else if a1 <= a0 {
+                    a1 += std::f64::consts::TAU;
+                }
+                vec![geo(NurbsCurve::arc(c, DVec3::X, DVec3::Y, r, a0, a1))?]
+            }
+            102 => {
+                let n = p.count(1, 1)?;
+                let mut out = Vec::new();
+                for k in 0..n {
+                    let sub = self.entry(p.ptr(2 + k)?, d)?;
+                    out.extend(self.curve(sub, space, depth + 1)?);
+                }
+                // Members carry their own transforms; this one's applies on top.
+                let own = self.transform_chain(d)?;
+                return Ok(out.iter().map(|c| c.transformed(&own)).collect());
+            }
+            106 => {
+                let ip = p.int(1)?;
+                let (stride, n_at) = match ip {
+                    1 => (2, 2),
+                    2 => (3, 2),
+                    3 => (6, 2),
+                    _ => {
+                        return Err(p.err(
+                            1,
+                            format!("copious data interpretation flag {ip} is not 1, 2 or 3"),
+                        ))
+                    }
+                };
+                let first = if ip == 1 { 4 } else { 3 };
+                let n = p.count(n_at, stride)?;
+                if n < 2 {
+                    return Err(p.err(n_at, "copious data with fewer than two points"));
+                }
+                let zt = if ip == 1 { p.real(3)? } else { 0.0 };
+                let mut pts = Vec::with_capacity(n);
+                for k in 0..n {
+                    let i = first + k * stride;
+                    let z = if ip == 1 { zt } else { p.real(i + 2)? };
+                    pts.push(DVec3::new(p.real(i)?, p.real(i + 1)?, z));
+                }
+                pts.dedup_by(|a, b| (*a - *b).length() == 0.0);
+                pts.windows(2)
+                    .map(|w| NurbsCurve::line(w[0], w[1]))
+                    .collect()
+            }
+            110 => vec![NurbsCurve::line(p.point(1)?, p.point(4)?)],
+            112 => self.parametric_spline(&p)?,
+            126 => vec![self.bspline_curve(&p)?],
+            t => {
+                return Err(p.err(
+                    0,
+                    format!(
+                        "entity type {t} ({}) is not a curve trusurf can read here",
+                        type_name(t)
+                    ),
+                ))
+            }
+        };
+        Ok(curves.iter().map(|c| c.transformed(&m)).collect())
+    }
+
+    fn bspline_curve(&self, p: &Params<'_>) -> Result<NurbsCurve, IgesError> {
+        let k = p.int(1)?;
+        let deg = p.int(2)?;
+        if !(1..=trusurf_geometry::basis::MAX_DEGREE as i64).contains(&deg) {
+            return Err(p.err(
+                2,
+                format!(
+                    "degree {deg} is outside 1..={}",
+                    trusurf_geometry::basis::MAX_DEGREE
+                ),
+            ));
+        }
+        if k < deg {
+            return Err(p.err(1, format!("upper index {k} is too small for degree {deg}")));
+        }
+        let n_ctrl = (k as u64 + 1) as usize;
+        let n_knots = n_ctrl + deg as usize + 1;
+        // Knots, weights, points, V0 V1: check the parameters exist first.
+        let need = 6 + n_knots + n_ctrl * 4 + 2;
+        if (k as u128) > 1u128 << 40 || p.toks.len() < need + 1 {
+            return Err(p.err(
+                1,
+                format!(
+                    "{n_ctrl} control points need {need} parameters, only {} given",
+                    p.toks.len().saturating_sub(1)
+                ),
+            ));
+        }
+        let mut knots = Vec::with_capacity(n_knots);
+        for i in 0..n_knots {
+            knots.push(p.real(7 + i)?);
+        }
+        let wb = 7 + n_knots;
+        let mut w = Vec::with_capacity(n_ctrl);
+        for i in 0..n_ctrl {
+            w.push(p.real(wb + i)?);
+        }
+        let pb = wb + n_ctrl;
+        let mut pts = Vec::with_capacity(n_ctrl);
+        for i in 0..n_ctrl {
+            pts.push(p.point(pb + 3 * i)?);
+        }
+        let vb = pb + 3 * n_ctrl;
+        let (v0, v1) = (p.real(vb)?, p.real(vb + 1)?);
+        NurbsCurve::new(deg as usize, knots, &pts, &w, Some((v0, v1)))
+            .map_err(|e| p.err(7, e.to_string()))
+    }
+
+    /// IGES 112: piecewise cubic polynomials, converted to Bezier pieces.
+    fn parametric_spline(&self, p: &Params<'_>) -> Result<Vec<NurbsCurve>, IgesError> {
+        let n = p.count(4, 13)?;
+        let tb = 5;
+        let cb = tb + n + 1;
+        let mut out = Vec::with_capacity(n);
+        for s in 0..n {
+            let h = p.real(tb + s + 1)? - p.real(tb + s)?;
+            let mut c = [[0.0; 4]; 3];
+            for (axis, ca) in c.iter_mut().enumerate() {
+                for (k, v) in ca.iter_mut().enumerate() {
+                    *v = p.real(cb + 12 * s + 4 * axis + k)?;
+                }
+            }
+            let a = DVec3::new(c[0][0], c[1][0], c[2][0]);
+            let b = DVec3::new(c[0][1], c[1][1], c[2][1]) * h;
+            let cc = DVec3::new(c[0][2], c[1][2], c[2][2]) * h * h;
+            let dd = DVec3::new(c[0][3], c[1][3], c[2][3]) * h * h * h;
+            let pts = [
+                a,
+                a + b / 3.0,
+                a + 2.0 * b / 3.0 + cc / 3.0,
+                a + b + cc + dd,
+            ];
+            let knots = vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0];
+            out.push(
+                NurbsCurve::new(3, knots, &pts, &[1.0; 4], None)
+                    .map_err(|e| p.err(cb, e.to_string()))?,
+            );
+        }
+        Ok(out)
+    }
+
+    fn one_curve(&self, d: &'a DirEntry, space: Space) -> Result<NurbsCurve, IgesError> {
+        let pieces = self.curve(d, space, 0)?;
+        NurbsCurve::join(&pieces)
+            .map_err(|e| self.ctx.err(d.line, Some(d.entity_ref()), e.to_string()))
+    }
+
+    /// A surface entity.
+    fn surface(&self, d: &'a DirEntry) -> Result<Base, IgesError> {
+        let p = self.params(d)?;
+        let m = self.model_map(d)?;
+        let geo = |r: Result<NurbsSurface, trusurf_geometry::GeometryError>| {
+            r.map_err(|e| p.err(1, e.to_string()))
+        };
+        match d.entity_type {
+            128 => Ok(Base::Native(self.bspline_surface(&p)?.transformed(&m))),
+            108 => {
+                let n = DVec3::new(p.real(1)?, p.real(2)?, p.real(3)?);
+                let dd = p.real(4)?;
+                let len2 = n.length_squared();
+                if !(len2 > 0.0) {
+                    return Err(p.err(1, "plane with a zero normal"));
+                }
+                let origin = m.transform_point3(n * (dd / len2));
+                let normal = (m.matrix3 * n).normalize();
+                Ok(Base::Plane { origin, normal })
+            }
+            120 => {
+                let axis = self.entry(p.ptr(1)?, d)?;
+                self.expect_type(axis, d, &[110], "a line (110) as the axis")?;
+                let ap = self.params(axis)?;
+                let am = self.model_map(axis)?;
+                let (a0, a1) = (
+                    am.transform_point3(ap.point(1)?),
+                    am.transform_point3(ap.point(4)?),
+                );
+                let gen = self.entry(p.ptr(2)?, d)?;
+                let profile = self.one_curve(gen, Space::Model)?;
+                let (sa, ta) = (p.real(3)?, p.real(4)?);
+                let s = geo(NurbsSurface::revolve(&profile, a0, a1 - a0, sa, ta))?;
+                // IGES parameterises (t along the generatrix, theta): keep
+                // its natural normal s_t x s_theta.
+                Ok(Base::Converted(s.swapped_uv().transformed(&m)))
+            }
+            118 => {
+                let c0 = self.one_curve(self.entry(p.ptr(1)?, d)?, Space::Model)?;
+                let mut c1 = self.one_curve(self.entry(p.ptr(2)?, d)?, Space::Model)?;
+                if p.int_or(3, 0)? == 1 {
+                    c1 = c1.reversed();
+                }
+                Ok(Base::Converted(
+                    geo(NurbsSurface::ruled(&c0, &c1))?.transformed(&m),
+                ))
+            }
+            122 => {
+                let c0 = self.one_curve(self.entry(p.ptr(1)?, d)?, Space::Model)?;
+                let end = self.to_mm * p.point(2)?;
+                let start = c0.point(c0.domain().0);
+                let c1 = c0.transformed(&DAffine3::from_translation(end - start));
+                Ok(Base::Converted(
+                    geo(NurbsSurface::ruled(&c0, &c1))?.transformed(&m),
+                ))
+            }
+            t => Err(p.err(
+                0,
+                format!(
+                    "entity type {t} ({}) is not a surface trusurf can read",
+                    type_name(t)
+                ),
+            )),
+        }
+    }
+
+    fn bspline_surface(&self, p: &Params<'_>) -> Result<NurbsSurface, IgesError> {
+        let (k1, k2, m1, m2) = (p.int(1)?, p.int(2)?, p.int(3)?, p.int(4)?);
+        let maxd = trusurf_geometry::basis::MAX_DEGREE as i64;
+        for (i, m) in [(3, m1), (4, m2)] {
+            if !(1..=maxd).contains(&m) {
+                return Err(p.err(i, format!("degree {m} is outside 1..={maxd}")));
+            }
+        }
+        if k1 < m1 || k2 < m2 {
+            return Err(p.err(
+                1,
+                format!("upper indices {k1}, {k2} are too small for degrees {m1}, {m2}"),
+            ));
+        }
+        let have = p.toks.len() as u128;
+        let (nu, nv) = (k1 as u128 + 1, k2 as u128 + 1);
+        let need = 9 + (nu + m1 as u128 + 1) + (nv + m2 as u128 + 1) + 4 * nu * nv + 4;
+        if need > have {
+            return Err(p.err(
+                1,
+                format!(
+                    "a {nu} x {nv} control net needs {need} parameters, only {} given",
+                    have.saturating_sub(1)
+                ),
+            ));
+        }
+        let (nu, nv) = (nu as usize, nv as usize);
+        let periodic = [p.int(8)? == 1, p.int(9)? == 1];
+        let mut i = 10;
+        let mut read = |n: usize| -> Result<Vec<f64>, IgesError> {
+            let v = (0..n)
+                .map(|k| p.real(i + k))
+                .collect::<Result<Vec<_>, _>>()?;
+            i += n;
+            Ok(v)
+        };
+        let ku = read(nu + m1 as usize + 1)?;
+        let kv = read(nv + m2 as usize + 1)?;
+        let w = read(nu * nv)?;
+        let xyz = read(3 * nu * nv)?;
+        let r = read(4)?;
+        let points = xyz
+            .chunks_exact(3)
+            .map(|c| DVec3::new(c[0], c[1], c[2]))
+            .collect();
+        NurbsSurface::new(SurfaceSpec {
+            degree: (m1 as usize, m2 as usize),
+            count: (nu, nv),
+            knots: (ku, kv),
+            points,
+            weights: w,
+            domain: Some([(r[0], r[1]), (r[2], r[3])]),
+            periodic,
+        })
+        .map_err(|e| p.err(10, e.to_string()))
+    }
+
+    /// Curves of a 142 curve on a parametric surface: `(uv, model)`.
+    fn curve_on_surface(
+        &self,
+        d: &'a DirEntry,
+        from: &DirEntry,
+        native: bool,
+    ) -> Result<(Vec<NurbsCurve>, Vec<NurbsCurve>), IgesError> {
+        self.expect_type(d, from, &[142], "a curve on a parametric surface (142)")?;
+        let p = self.params(d)?;
+        let (bptr, cptr) = (p.ptr(3)?, p.ptr(4)?);
+        let uv = if bptr != 0 && native {
+            self.curve(self.entry(bptr, d)?, Space::Param, 0)?
+        } else {
+            Vec::new()
+        };
+        let model = if cptr != 0 {
+            self.curve(self.entry(cptr, d)?, Space::Model, 0)?
+        } else {
+            Vec::new()
+        };
+        Ok((uv, model))
+    }
+
+    /// Turns a base and its trimming curves into a face.
+    fn make_face(
+        &mut self,
+        d: &'a DirEntry,
+        base: Base,
+        outer: Option<(Vec<NurbsCurve>, Vec<NurbsCurve>)>,
+        holes: Vec<(Vec<NurbsCurve>, Vec<NurbsCurve>)>,
+        surface_de: &DirEntry,
+    ) -> Result<Option<Face>, IgesError> {
+        let origin = FaceOrigin {
+            entity_type: d.entity_type,
+            de: d.de,
+            surface_type: surface_de.entity_type,
+            surface_de: surface_de.de,
+        };
+        let surface = match base {
+            Base::Native(s) | Base::Converted(s) => s,
+            Base::Plane { origin: o, normal } => {
+                let Some((_, model)) = outer.as_ref().filter(|(_, m)| !m.is_empty()) else {
+                    self.warnings.push(format!(
+                        "DE {} ({}): an unbounded plane with no model-space boundary: skipped",
+                        d.de,
+                        type_name(d.entity_type)
+                    ));
+                    return Ok(None);
+                };
+                plane_patch(o, normal, model)
+            }
+        };
+        let mk =
+            |(uv, model): (Vec<NurbsCurve>, Vec<NurbsCurve>)| TrimLoop::new(&surface, uv, model);
+        let outer = outer
+            .filter(|(uv, m)| !uv.is_empty() || !m.is_empty())
+            .map(mk);
+        let holes = holes
+            .into_iter()
+            .filter(|(uv, m)| !uv.is_empty() || !m.is_empty())
+            .map(mk)
+            .collect();
+        Ok(Some(Face {
+            surface,
+            outer,
+            holes,
+            reversed: false,
+            origin,
+        }))
+    }
+
+    /// IGES 144.
+    fn trimmed_surface(&mut self, d: &'a DirEntry) -> Result<Option<Face>, IgesError> {
+        let p = self.params(d)?;
+        let sd = self.entry(p.ptr(1)?, d)?;
+        let base = self.surface(sd)?;
+        let native = matches!(base, Base::Native(_));
+        let n1 = p.int(2)?;
+        let n2 = p.count(3, 1)?;
+        let pto = p.ptr(4)?;
+        let outer = if n1 != 0 && pto != 0 {
+            Some(self.curve_on_surface(self.entry(pto, d)?, d, native)?)
+        } else {
+            None
+        };
+        let mut holes = Vec::with_capacity(n2);
+        for k in 0..n2 {
+            holes.push(self.curve_on_surface(self.entry(p.ptr(5 + k)?, d)?, d, native)?);
+        }
+        self.warn_unusable_trims(d, native, &outer, &holes);
+        self.make_face(d, base, outer, holes, sd)
+    }
+
+    fn warn_unusable_trims(
+        &mut self,
+        d: &DirEntry,
+        native: bool,
+        outer: &Option<(Vec<NurbsCurve>, Vec<NurbsCurve>)>,
+        holes: &[(Vec<NurbsCurve>, Vec<NurbsCurve>)],
+    ) {
+        let empty = outer
+            .iter()
+            .chain(holes)
+            .any(|(uv, m)| uv.is_empty() && m.is_empty());
+        if empty && !native {
+            self.warnings.push(format!(
+                "DE {}: a trimming loop given only in the parameter space of a converted analytic surface was ignored",
+                d.de
+            ));
+        }
+    }
+
+    /// IGES 143 with its 141 boundaries (the first is the outer one).
+    fn bounded_surface(&mut self, d: &'a DirEntry) -> Result<Option<Face>, IgesError> {
+        let p = self.params(d)?;
+        let sd = self.entry(p.ptr(2)?, d)?;
+        let base = self.surface(sd)?;
+        let native = matches!(base, Base::Native(_));
+        let n = p.count(3, 1)?;
+        let mut loops = Vec::with_capacity(n);
+        for k in 0..n {
+            let bd = self.entry(p.ptr(4 + k)?, d)?;
+            self.expect_type(bd, d, &[141], "a boundary (141)")?;
+            let bp = self.params(bd)?;
+            let nc = bp.count(4, 3)?;
+            let (mut uv, mut model) = (Vec::new(), Vec::new());
+            let mut i = 5;
+            for _ in 0..nc {
+                let c = bp.ptr(i)?;
+                let kk = bp.count(i + 2, 1)?;
+                model.extend(self.curve(self.entry(c, bd)?, Space::Model, 0)?);
+                if native {
+                    for q in 0..kk {
+                        uv.extend(self.curve(
+                            self.entry(bp.ptr(i + 3 + q)?, bd)?,
+                            Space::Param,
+                            0,
+                        )?);
+                    }
+                }
+                i += 3 + kk;
+            }
+            loops.push((uv, model));
+        }
+        let mut it = loops.into_iter();
+        let outer = it.next();
+        let holes: Vec<_> = it.collect();
+        self.make_face(d, base, outer, holes, sd)
+    }
+
+    /// IGES 186 -> 514 -> 510 (with 508 loops over 504 edges).
+    fn solid(&mut self, d: &'a DirEntry, out: &mut Vec<Face>) -> Result<(), IgesError> {
+        let p = self.params(d)?;
+        let mut shells = vec![(p.ptr(1)?, p.int_or(2, 1)? != 0)];
+        let nv = p.count(3, 2)?;
+        for k in 0..nv {
+            shells.push((p.ptr(4 + 2 * k)?, p.int(5 + 2 * k)? != 0));
+        }
+        for (sde, s_of) in shells {
+            let sh = self.entry(sde, d)?;
+            self.expect_type(sh, d, &[514], "a shell (514)")?;
+            let sp = self.params(sh)?;
+            let nf = sp.count(1, 2)?;
+            for k in 0..nf {
+                let fd = self.entry(sp.ptr(2 + 2 * k)?, sh)?;
+                let f_of = sp.int(3 + 2 * k)? != 0;
+                self.expect_type(fd, sh, &[510], "a face (510)")?;
+                if let Some(mut f) = self.brep_face(fd)? {
+                    f.reversed = f_of != s_of;
+                    out.push(f);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn brep_face(&mut self, d: &'a DirEntry) -> Result<Option<Face>, IgesError> {
+        let p = self.params(d)?;
+        let sd = self.entry(p.ptr(1)?, d)?;
+        let base = self.surface(sd)?;
+        let native = matches!(base, Base::Native(_));
+        let n = p.count(2, 1)?;
+        let outer_flag = p.int(3)? != 0;
+        let mut loops = Vec::with_capacity(n);
+        for k in 0..n {
+            let ld = self.entry(p.ptr(4 + k)?, d)?;
+            self.expect_type(ld, d, &[508], "a loop (508)")?;
+            let lp = self.params(ld)?;
+            let ne = lp.count(1, 5)?;
+            let (mut uv, mut model) = (Vec::new(), Vec::new());
+            let mut i = 2;
+            for _ in 0..ne {
+                let kind = lp.int(i)?;
+                let edge_list = self.entry(lp.ptr(i + 1)?, ld)?;
+                let ndx = lp.int(i + 2)?;
+                let kk = lp.count(i + 4, 2)?;
+                if kind == 0 {
+                    self.expect_type(edge_list, ld, &[504], "an edge list (504)")?;
+                    let ep = self.params(edge_list)?;
+                    let ned = ep.count(1, 5)? as i64;
+                    if ndx < 1 || ndx > ned {
+                        return Err(lp.err(i + 2, format!("edge index {ndx} outside 1..={ned}")));
+                    }
+                    let cde = ep.ptr(2 + 5 * (ndx as usize - 1))?;
+                    model.extend(self.curve(self.entry(cde, edge_list)?, Space::Model, 0)?);
+                }
+                if native {
+                    for q in 0..kk {
+                        let cde = lp.ptr(i + 6 + 2 * q)?;
+                        uv.extend(self.curve(self.entry(cde, ld)?, Space::Param, 0)?);
+                    }
+                }
+                i += 5 + 2 * kk;
+            }
+            loops.push((uv, model));
+        }
+        let (outer, holes) = if outer_flag && !loops.is_empty() {
+            let mut it = loops.into_iter();
+            (it.next(), it.collect())
+        } else {
+            (None, loops)
+        };
+        self.make_face(d, base, outer, holes, sd)
+    }
+
+    /// Follows pointers from one entity to the faces it defines.
+    fn collect(
+        &mut self,
+        d: &'a DirEntry,
+        depth: usize,
+        seen: &mut HashSet<usize>,
+        out: &mut Vec<Face>,
+        skipped: &mut BTreeMap<u32, usize>,
+    ) -> Result<(), IgesError> {
+        if depth > MAX_POINTER_DEPTH {
+            return Err(self.ctx.err(
+                d.line,
+                Some(d.entity_ref()),
+                "groups or subfigures nested too deeply (cyclic?)",
+            ));
+        }
+        if !seen.insert(d.de) {
+            return Ok(());
+        }
+        match d.entity_type {
+            144 => out.extend(self.trimmed_surface(d)?),
+            143 => out.extend(self.bounded_surface(d)?),
+            186 => self.solid(d, out)?,
+            128 | 118 | 120 | 122 => {
+                let base = self.surface(d)?;
+                out.extend(self.make_face(d, base, None, Vec::new(), d)?);
+            }
+            402 if matches!(d.form, 1 | 7 | 14 | 15) => {
+                let p = self.params(d)?;
+                let n = p.count(1, 1)?;
+                for k in 0..n {
+                    let m = self.entry(p.ptr(2 + k)?, d)?;
+                    self.collect(m, depth + 1, seen, out, skipped)?;
+                }
+            }
+            408 => {
+                let p = self.params(d)?;
+                let def = self.entry(p.ptr(1)?, d)?;
+                self.expect_type(def, d, &[308], "a subfigure definition (308)")?;
+                let shift = p.point(2)? * self.to_mm;
+                let scale = p.real_or(5, 1.0)?;
+                let own = self.transform_chain(d)?;
+                let m = DAffine3::from_scale(DVec3::splat(self.to_mm))
+                    * own
+                    * DAffine3::from_scale(DVec3::splat(1.0 / self.to_mm));
+                let place = m
+                    * DAffine3::from_translation(shift)
+                    * DAffine3::from_scale(DVec3::splat(scale));
+                let dp = self.params(def)?;
+                let n = dp.count(3, 1)?;
+                let mut inner = Vec::new();
+                let mut inner_seen = HashSet::new();
+                for k in 0..n {
+                    let m = self.entry(dp.ptr(4 + k)?, def)?;
+                    self.collect(m, depth + 1, &mut inner_seen, &mut inner, skipped)?;
+                }
+                let tmp = trusurf_geometry::Model {
+                    faces: inner,
+                    info: Default::default(),
+                };
+                out.extend(tmp.transformed(&place).faces);
+            }
+            124 | 314 | 406 => {}
+            t => *skipped.entry(t).or_insert(0) += 1,
+        }
+        Ok(())
+    }
+
+    /// All faces of the part: everything reachable from the independent
+    /// entities (the blank status is not trusted); when the status flags
+    /// make nothing independent, every face-defining entity is used.
+    pub fn faces(&mut self) -> Result<Vec<Face>, IgesError> {
+        let mut out = Vec::new();
+        let mut seen = HashSet::new();
+        let mut skipped = BTreeMap::new();
+        let dir = self.dir;
+        // Surfaces used by faces are not faces of their own.
+        let mut consumed = HashSet::new();
+        for d in dir {
+            if matches!(d.entity_type, 144 | 143 | 510 | 142 | 141) {
+                if let Ok(p) = self.params(d) {
+                    // Position of the surface pointer in each entity.
+                    let idx = match d.entity_type {
+                        143 | 142 => 2,
+                        141 => 3,
+                        _ => 1,
+                    };
+                    if let Ok(s) = p.ptr(idx) {
+                        consumed.insert(s);
+                    }
+                }
+            }
+        }
+        for d in dir.iter().filter(|d| d.subordinate == 0) {
+            if consumed.contains(&d.de) {
+                continue;
+            }
+            self.collect(d, 0, &mut seen, &mut out, &mut skipped)?;
+        }
+        if out.is_empty() {
+            let fallback: Vec<_> = dir
+                .iter()
+                .filter(|d| {
+                    matches!(d.entity_type, 144 | 143 | 186)
+                        || (matches!(d.entity_type, 128) && !consumed.contains(&d.de))
+                })
+                .collect();
+            if !fallback.is_empty() {
+                self.warnings.push("no independent surface entities: status flags ignored, every surface entity used".into());
+                skipped.clear();
+                for d in fallback {
+                    self.collect(d, 0, &mut seen, &mut out, &mut skipped)?;
+                }
+            }
+        }
+        for (t, n) in skipped {
+            self.warnings.push(format!(
+                "skipped {n} independent {} entit{} of type {t}: not part of a surface",
+                type_name(t),
+                if n == 1 { "y" } else { "ies" }
+            ));
+        }
+        Ok(out)
+    }
+}
+
+/// A planar patch covering a boundary, with natural normal `normal`.
+fn plane_patch(origin: DVec3, normal: DVec3, boundary: &[NurbsCurve]) -> NurbsSurface {
+    let e1 = normal.any_orthonormal_vector();
+    let e2 = normal.cross(e1);
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for c in boundary {
+        for (_, q) in c.sample(16) {
+            let r = q - origin;
+            let l = DVec3::new(r.dot(e1), r.dot(e2), 0.0);
+            lo = lo.min(l);
+            hi = hi.max(l);
+        }
+    }
+    let pad = PLANE_PATCH_MARGIN * (hi - lo).max_element().max(1e-9);
+    let (lo, hi) = (lo - DVec3::splat(pad), hi + DVec3::splat(pad));
+    let corner = origin + lo.x * e1 + lo.y * e2;
+    NurbsSurface::planar_patch(corner, (hi.x - lo.x) * e1, (hi.y - lo.y) * e2)
+}
