@@ -1,1 +1,199 @@
-//! IGES writer.
+//! IGES writer: a model's faces as rational B-spline surfaces (128), in
+//! millimetres, with reals printed in the shortest form that reads back to
+//! the same bits.
+
+use trusurf_geometry::{Model, NurbsSurface};
+
+/// Why a model could not be written.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WriteError {
+    /// The writer does not write trimming loops yet.
+    #[error("face {0} is trimmed; the writer only writes untrimmed surfaces")]
+    Trimmed(usize),
+}
+
+/// Columns of free-format data in a G line and in a P line.
+const G_COLUMNS: usize = 72;
+const P_COLUMNS: usize = 64;
+
+/// An IGES real that reads back bit-for-bit.
+fn real(x: f64) -> String {
+    let s = format!("{x:E}");
+    // Rust prints `4E1`; IGES readers expect a decimal point in a real.
+    match s.find('E') {
+        Some(i) if !s[..i].contains('.') => format!("{}.{}", &s[..i], &s[i..]),
+        _ => s,
+    }
+}
+
+fn hollerith(s: &str) -> String {
+    format!("{}H{}", s.len(), s)
+}
+
+/// Lays parameters out in lines of `width` columns, never splitting one
+/// (all parameters here are shorter than a line).
+fn lay_out(params: &[String], width: usize) -> Vec<String> {
+    let mut lines = Vec::new();
+    let mut cur = String::new();
+    let n = params.len();
+    for (i, p) in params.iter().enumerate() {
+        let piece = format!("{}{}", p, if i + 1 == n { ';' } else { ',' });
+        if !cur.is_empty() && cur.len() + piece.len() > width {
+            lines.push(std::mem::take(&mut cur));
+        }
+        cur.push_str(&piece);
+    }
+    if !cur.is_empty() {
+        lines.push(cur);
+    }
+    lines
+}
+
+fn record(data: &str, width: usize, letter: char, seq: usize) -> String {
+    format!("{data:<width$}{letter}{seq:>7}\n")
+}
+
+fn surface_params(s: &NurbsSurface) -> Vec<String> {
+    let (p, q) = s.degree();
+    let (nu, nv) = s.control_count();
+    let (ku, kv) = s.knots();
+    let per = s.periodic();
+    let mut v = vec![
+        "128".to_string(),
+        (nu - 1).to_string(),
+        (nv - 1).to_string(),
+        p.to_string(),
+        q.to_string(),
+        "0".into(),
+        "0".into(),
+        if s.is_rational() { "0" } else { "1" }.into(),
+        (per[0] as u8).to_string(),
+        (per[1] as u8).to_string(),
+    ];
+    v.extend(ku.iter().chain(kv).map(|&k| real(k)));
+    v.extend(s.control().iter().map(|c| real(c.w)));
+    for c in s.control() {
+        let pt = c.truncate() / c.w;
+        v.extend([real(pt.x), real(pt.y), real(pt.z)]);
+    }
+    let [(u0, u1), (v0, v1)] = s.domain();
+    v.extend([real(u0), real(u1), real(v0), real(v1)]);
+    v
+}
+
+/// Writes the model's faces as IGES 5.3 text (untrimmed 128 surfaces).
+pub fn write_model(model: &Model, file_name: &str) -> Result<String, WriteError> {
+    if let Some(i) = model.faces.iter().position(|f| f.is_trimmed()) {
+        return Err(WriteError::Trimmed(i));
+    }
+    let mut out = String::new();
+    let start = format!(
+        "trusurf {} {}",
+        env!("CARGO_PKG_VERSION"),
+        model.info.source
+    );
+    out.push_str(&record(
+        &start[..start.len().min(G_COLUMNS)],
+        G_COLUMNS,
+        'S',
+        1,
+    ));
+    let bbox = model.bbox();
+    let max_coord = bbox.min.abs().max(bbox.max.abs()).max_element();
+    let global: Vec<String> = vec![
+        hollerith(","),
+        hollerith(";"),
+        hollerith("trusurf"),
+        hollerith(file_name),
+        hollerith("trusurf"),
+        hollerith(env!("CARGO_PKG_VERSION")),
+        "32".into(),
+        "308".into(),
+        "15".into(),
+        "308".into(),
+        "15".into(),
+        hollerith("trusurf"),
+        real(1.0),
+        "2".into(),
+        hollerith("MM"),
+        "1".into(),
+        real(1.0),
+        hollerith("20260101.000000"),
+        real(model.info.resolution_mm.max(1e-9)),
+        real(if max_coord.is_finite() {
+            max_coord
+        } else {
+            0.0
+        }),
+        hollerith("trusurf"),
+        hollerith("trusurf"),
+        "11".into(),
+        "0".into(),
+    ];
+    let glines = lay_out(&global, G_COLUMNS);
+    for (i, l) in glines.iter().enumerate() {
+        out.push_str(&record(l, G_COLUMNS, 'G', i + 1));
+    }
+    let mut dir = String::new();
+    let mut par = String::new();
+    let mut pseq = 1;
+    for (k, f) in model.faces.iter().enumerate() {
+        let de = 2 * k + 1;
+        let lines = lay_out(&surface_params(&f.surface), P_COLUMNS);
+        dir.push_str(&format!(
+            "{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}D{:>7}\n",
+            128, pseq, 0, 0, 0, 0, 0, 0, "00000000", de
+        ));
+        dir.push_str(&format!(
+            "{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}D{:>7}\n",
+            128,
+            0,
+            0,
+            lines.len(),
+            0,
+            "",
+            "",
+            "",
+            0,
+            de + 1
+        ));
+        for l in &lines {
+            par.push_str(&format!("{l:<64}{de:>8}P{pseq:>7}\n"));
+            pseq += 1;
+        }
+    }
+    out.push_str(&dir);
+    out.push_str(&par);
+    let t = format!(
+        "S{:>7}G{:>7}D{:>7}P{:>7}",
+        1,
+        glines.len(),
+        2 * model.faces.len(),
+        pseq - 1
+    );
+    out.push_str(&record(&t, G_COLUMNS, 'T', 1));
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reals_read_back_exactly() {
+        for x in [
+            0.0,
+            1.0,
+            -40.0,
+            0.1,
+            1.0 / 3.0,
+            6.283185307179586,
+            1e-300,
+            -2.5e17,
+        ] {
+            let s = real(x);
+            assert!(s.contains('.'), "{s}");
+            assert_eq!(crate::parse_real(&s).unwrap().to_bits(), x.to_bits(), "{s}");
+        }
+    }
+}
