@@ -12,15 +12,22 @@ pub const MAX_DEGREE: usize = 30;
 /// Buffer length for the non-zero basis functions of one span.
 pub const MAX_ORDER: usize = MAX_DEGREE + 1;
 
+/// Buffer length used up to degree 3 (the commonest case).
+pub const CUBIC_ORDER: usize = 4;
+
+/// Buffer length used for degrees below it: most CAD surfaces are of
+/// degree 3 to 7, and small buffers keep evaluation cheap.
+pub const SMALL_ORDER: usize = 8;
+
 /// The `degree + 1` non-zero basis functions on one knot span and their
-/// first and second derivatives.
+/// first and second derivatives, in buffers of length `N > degree`.
 #[derive(Clone, Copy, Debug)]
-pub struct BasisDerivs {
+pub struct BasisDerivs<const N: usize = MAX_ORDER> {
     /// Knot span index `i` with `knots[i] <= u < knots[i+1]`; the non-zero
     /// functions are `N_{i-p} .. N_i`.
     pub span: usize,
     /// `values[k][j]` is the k-th derivative of `N_{span-p+j}`.
-    pub values: [[f64; MAX_ORDER]; 3],
+    pub values: [[f64; N]; 3],
 }
 
 /// Checks a knot vector for `n_ctrl` control points of degree `degree`:
@@ -98,17 +105,12 @@ fn safe_div(a: f64, b: f64) -> f64 {
 /// Basis functions of degrees `p`, `p-1` and `p-2` on `span` (A2.2 run up
 /// to degree `p`, keeping the two lower levels).
 #[inline]
-fn basis_levels(
-    knots: &[f64],
-    span: usize,
-    u: f64,
-    p: usize,
-) -> ([f64; MAX_ORDER], [f64; MAX_ORDER], [f64; MAX_ORDER]) {
-    let mut left = [0.0; MAX_ORDER];
-    let mut right = [0.0; MAX_ORDER];
-    let mut n = [0.0; MAX_ORDER];
-    let mut lvl1 = [0.0; MAX_ORDER];
-    let mut lvl2 = [0.0; MAX_ORDER];
+fn basis_levels<const N: usize>(knots: &[f64], span: usize, u: f64, p: usize) -> ([f64; N], [f64; N], [f64; N]) {
+    let mut left = [0.0; N];
+    let mut right = [0.0; N];
+    let mut n = [0.0; N];
+    let mut lvl1 = [0.0; N];
+    let mut lvl2 = [0.0; N];
     n[0] = 1.0;
     if p == 1 {
         lvl1[0] = 1.0;
@@ -138,12 +140,14 @@ fn basis_levels(
 /// derivatives, from the recurrence
 /// `N'_{r,p} = p (N_{r,p-1}/(u_{r+p}-u_r) - N_{r+1,p-1}/(u_{r+p+1}-u_{r+1}))`
 /// applied once to degree `p-1` and twice to degree `p-2`.
+/// The buffer length `N` must exceed `degree`.
 #[inline]
-pub fn basis_derivs(knots: &[f64], degree: usize, n_ctrl: usize, u: f64) -> BasisDerivs {
+pub fn basis_derivs<const N: usize>(knots: &[f64], degree: usize, n_ctrl: usize, u: f64) -> BasisDerivs<N> {
     let p = degree;
+    debug_assert!(p < N);
     let span = find_span(knots, p, n_ctrl, u);
-    let (n0, n1, n2) = basis_levels(knots, span, u, p);
-    let mut values = [[0.0; MAX_ORDER]; 3];
+    let (n0, n1, n2) = basis_levels::<N>(knots, span, u, p);
+    let mut values = [[0.0; N]; 3];
     values[0] = n0;
     let pf = p as f64;
     // First derivatives of degree-p functions from the degree p-1 level.
@@ -163,7 +167,7 @@ pub fn basis_derivs(knots: &[f64], degree: usize, n_ctrl: usize, u: f64) -> Basi
     }
     if p >= 2 {
         // First derivatives of the degree p-1 functions N_{span-p+1+j}.
-        let mut d1 = [0.0; MAX_ORDER];
+        let mut d1 = [0.0; N];
         let q = p - 1;
         for (j, dj) in d1.iter_mut().enumerate().take(p) {
             let s = span - p + 1 + j;
@@ -221,7 +225,7 @@ mod tests {
         let n = knots.len() - 4;
         for i in 0..=100 {
             let u = i as f64 / 100.0;
-            let b = basis_derivs(&knots, 3, n, u);
+            let b = basis_derivs::<MAX_ORDER>(&knots, 3, n, u);
             let s0: f64 = b.values[0][..4].iter().sum();
             let s1: f64 = b.values[1][..4].iter().sum();
             let s2: f64 = b.values[2][..4].iter().sum();

@@ -4,7 +4,7 @@
 
 use glam::{DAffine3, DVec3, DVec4};
 
-use crate::basis::{basis_derivs, breakpoints, validate_knots};
+use crate::basis::{basis_derivs, breakpoints, validate_knots, MAX_ORDER};
 use crate::GeometryError;
 
 /// A NURBS curve with homogeneous control points `(w x, w y, w z, w)`.
@@ -180,7 +180,7 @@ impl NurbsCurve {
     #[inline]
     pub fn derivs(&self, t: f64) -> CurveDerivs {
         let p = self.degree;
-        let b = basis_derivs(&self.knots, p, self.control.len(), t);
+        let b = basis_derivs::<MAX_ORDER>(&self.knots, p, self.control.len(), t);
         let first = b.span - p;
         let (mut a0, mut a1, mut a2) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
         for j in 0..=p {

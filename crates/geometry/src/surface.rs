@@ -3,7 +3,7 @@
 
 use glam::{DAffine3, DVec3, DVec4};
 
-use crate::basis::{basis_derivs, breakpoints, validate_knots};
+use crate::basis::{basis_derivs, breakpoints, validate_knots, CUBIC_ORDER, MAX_ORDER, SMALL_ORDER};
 use crate::curve::{clamp_domain, homogeneous, NurbsCurve};
 use crate::differential::SurfaceDerivs;
 use crate::GeometryError;
@@ -127,9 +127,21 @@ impl NurbsSurface {
     /// nothing.
     #[inline]
     pub fn derivs(&self, u: f64, v: f64) -> SurfaceDerivs {
+        let order = self.degree_u.max(self.degree_v) + 1;
+        if order <= CUBIC_ORDER {
+            self.derivs_in::<CUBIC_ORDER>(u, v)
+        } else if order <= SMALL_ORDER {
+            self.derivs_in::<SMALL_ORDER>(u, v)
+        } else {
+            self.derivs_in::<MAX_ORDER>(u, v)
+        }
+    }
+
+    #[inline]
+    fn derivs_in<const N: usize>(&self, u: f64, v: f64) -> SurfaceDerivs {
         let (p, q) = (self.degree_u, self.degree_v);
-        let bu = basis_derivs(&self.knots_u, p, self.n_u, u);
-        let bv = basis_derivs(&self.knots_v, q, self.n_v, v);
+        let bu = basis_derivs::<N>(&self.knots_u, p, self.n_u, u);
+        let bv = basis_derivs::<N>(&self.knots_v, q, self.n_v, v);
         let (u0, v0) = (bu.span - p, bv.span - q);
         let mut a = [DVec4::ZERO; 6]; // 00, 10, 01, 20, 11, 02
         for l in 0..=q {
@@ -176,7 +188,7 @@ impl NurbsSurface {
         let bps = self.breakpoints(dir);
         let pieces = bps.len() - 1;
         let per = per_span.max(1);
-        if pieces * per + 1 <= max.max(2) {
+        if pieces * per < max.max(2) {
             let mut out = Vec::with_capacity(pieces * per + 1);
             for w in bps.windows(2) {
                 for k in 0..per {
