@@ -23,8 +23,16 @@ fn bicubic(rational: bool) -> NurbsSurface {
     for j in 0..n {
         for i in 0..n {
             let (x, y) = (i as f64 * 10.0, j as f64 * 10.0);
-            points.push(DVec3::new(x, y, (0.3 * x).sin() * 5.0 + (0.2 * y).cos() * 3.0));
-            weights.push(if rational { 1.0 + 0.5 * ((i * 7 + j * 3) % 5) as f64 / 4.0 - 0.25 } else { 1.0 });
+            points.push(DVec3::new(
+                x,
+                y,
+                (0.3 * x).sin() * 5.0 + (0.2 * y).cos() * 3.0,
+            ));
+            weights.push(if rational {
+                1.0 + 0.5 * ((i * 7 + j * 3) % 5) as f64 / 4.0 - 0.25
+            } else {
+                1.0
+            });
         }
     }
     NurbsSurface::new(SurfaceSpec {

@@ -105,7 +105,12 @@ fn safe_div(a: f64, b: f64) -> f64 {
 /// Basis functions of degrees `p`, `p-1` and `p-2` on `span` (A2.2 run up
 /// to degree `p`, keeping the two lower levels).
 #[inline]
-fn basis_levels<const N: usize>(knots: &[f64], span: usize, u: f64, p: usize) -> ([f64; N], [f64; N], [f64; N]) {
+fn basis_levels<const N: usize>(
+    knots: &[f64],
+    span: usize,
+    u: f64,
+    p: usize,
+) -> ([f64; N], [f64; N], [f64; N]) {
     let mut left = [0.0; N];
     let mut right = [0.0; N];
     let mut n = [0.0; N];
@@ -142,7 +147,12 @@ fn basis_levels<const N: usize>(knots: &[f64], span: usize, u: f64, p: usize) ->
 /// applied once to degree `p-1` and twice to degree `p-2`.
 /// The buffer length `N` must exceed `degree`.
 #[inline]
-pub fn basis_derivs<const N: usize>(knots: &[f64], degree: usize, n_ctrl: usize, u: f64) -> BasisDerivs<N> {
+pub fn basis_derivs<const N: usize>(
+    knots: &[f64],
+    degree: usize,
+    n_ctrl: usize,
+    u: f64,
+) -> BasisDerivs<N> {
     let p = degree;
     debug_assert!(p < N);
     let span = find_span(knots, p, n_ctrl, u);

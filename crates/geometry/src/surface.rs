@@ -3,7 +3,9 @@
 
 use glam::{DAffine3, DVec3, DVec4};
 
-use crate::basis::{basis_derivs, breakpoints, validate_knots, CUBIC_ORDER, MAX_ORDER, SMALL_ORDER};
+use crate::basis::{
+    basis_derivs, breakpoints, validate_knots, CUBIC_ORDER, MAX_ORDER, SMALL_ORDER,
+};
 use crate::curve::{clamp_domain, homogeneous, NurbsCurve};
 use crate::differential::SurfaceDerivs;
 use crate::GeometryError;

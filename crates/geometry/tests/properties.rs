@@ -54,9 +54,15 @@ fn surface_case() -> impl Strategy<Value = Case> {
         .prop_map(|((p, q, nu, nv), gaps, mults, xyz, w, picks)| {
             let ku = knots(p, nu, &gaps, &mults);
             let kv = knots(q, nv, &gaps[1..], &mults[1..]);
-            let points = xyz.chunks_exact(3).map(|c| DVec3::new(c[0], c[1], c[2])).collect();
+            let points = xyz
+                .chunks_exact(3)
+                .map(|c| DVec3::new(c[0], c[1], c[2]))
+                .collect();
             let spans = |k: &[f64]| -> Vec<(f64, f64)> {
-                k.windows(2).filter(|w| w[1] > w[0]).map(|w| (w[0], w[1])).collect()
+                k.windows(2)
+                    .filter(|w| w[1] > w[0])
+                    .map(|w| (w[0], w[1]))
+                    .collect()
             };
             let (su, sv) = (spans(&ku), spans(&kv));
             let uv = picks

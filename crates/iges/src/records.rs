@@ -102,16 +102,26 @@ pub(crate) fn split<'a>(bytes: &'a [u8], ctx: &Ctx<'_>) -> Result<Sections<'a>, 
         if raw.iter().all(|&b| b == b' ' || b == 0x1A) {
             continue;
         }
-        let pos = if raw.len() > DATA_COLUMNS {
+        let trailer_ok = |p: usize| {
+            raw[p + 1..]
+                .iter()
+                .all(|c| c.is_ascii_digit() || *c == b' ')
+        };
+        let pos = if raw.len() > DATA_COLUMNS
+            && b"SGDPT".contains(&raw[DATA_COLUMNS])
+            && trailer_ok(DATA_COLUMNS)
+        {
+            DATA_COLUMNS
+        } else if let Some(p) = short_line_letter(raw) {
+            p
+        } else if raw.len() > DATA_COLUMNS {
             DATA_COLUMNS
         } else {
-            short_line_letter(raw).ok_or_else(|| {
-                ctx.err(
-                    line_no,
-                    None,
-                    "no section letter in column 73 (is this an IGES file?)",
-                )
-            })?
+            return Err(ctx.err(
+                line_no,
+                None,
+                "no section letter in column 73 (is this an IGES file?)",
+            ));
         };
         let letter = raw[pos];
         let Some(rank) = order.iter().position(|&c| c == letter) else {

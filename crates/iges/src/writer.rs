@@ -17,7 +17,7 @@ const G_COLUMNS: usize = 72;
 const P_COLUMNS: usize = 64;
 
 /// An IGES real that reads back bit-for-bit.
-fn real(x: f64) -> String {
+pub fn real(x: f64) -> String {
     let s = format!("{x:E}");
     // Rust prints `4E1`; IGES readers expect a decimal point in a real.
     match s.find('E') {
@@ -81,25 +81,38 @@ fn surface_params(s: &NurbsSurface) -> Vec<String> {
     v
 }
 
-/// Writes the model's faces as IGES 5.3 text (untrimmed 128 surfaces).
-pub fn write_model(model: &Model, file_name: &str) -> Result<String, WriteError> {
-    if let Some(i) = model.faces.iter().position(|f| f.is_trimmed()) {
-        return Err(WriteError::Trimmed(i));
-    }
+/// One entity for [`write_raw`]: its type, form, transformation pointer,
+/// subordinate switch and parameters (the entity type first is added).
+#[derive(Clone, Debug)]
+pub struct RawEntity {
+    /// Entity type number.
+    pub entity_type: u32,
+    /// Form number.
+    pub form: i64,
+    /// DE of a 124 transformation (0 = none).
+    pub transform: usize,
+    /// Subordinate switch: 0 independent, 1 physically dependent, ...
+    pub subordinate: u8,
+    /// Parameters after the entity type, already formatted.
+    pub params: Vec<String>,
+}
+
+/// Writes entities as an IGES file in millimetres; entity `k` gets DE
+/// `2k + 1`.
+pub fn write_raw(
+    entities: &[RawEntity],
+    file_name: &str,
+    start: &str,
+    resolution_mm: f64,
+    max_coord: f64,
+) -> String {
     let mut out = String::new();
-    let start = format!(
-        "trusurf {} {}",
-        env!("CARGO_PKG_VERSION"),
-        model.info.source
-    );
     out.push_str(&record(
         &start[..start.len().min(G_COLUMNS)],
         G_COLUMNS,
         'S',
         1,
     ));
-    let bbox = model.bbox();
-    let max_coord = bbox.min.abs().max(bbox.max.abs()).max_element();
     let global: Vec<String> = vec![
         hollerith(","),
         hollerith(";"),
@@ -119,12 +132,8 @@ pub fn write_model(model: &Model, file_name: &str) -> Result<String, WriteError>
         "1".into(),
         real(1.0),
         hollerith("20260101.000000"),
-        real(model.info.resolution_mm.max(1e-9)),
-        real(if max_coord.is_finite() {
-            max_coord
-        } else {
-            0.0
-        }),
+        real(resolution_mm),
+        real(max_coord),
         hollerith("trusurf"),
         hollerith("trusurf"),
         "11".into(),
@@ -137,20 +146,23 @@ pub fn write_model(model: &Model, file_name: &str) -> Result<String, WriteError>
     let mut dir = String::new();
     let mut par = String::new();
     let mut pseq = 1;
-    for (k, f) in model.faces.iter().enumerate() {
+    for (k, e) in entities.iter().enumerate() {
         let de = 2 * k + 1;
-        let lines = lay_out(&surface_params(&f.surface), P_COLUMNS);
+        let mut params = vec![e.entity_type.to_string()];
+        params.extend(e.params.iter().cloned());
+        let lines = lay_out(&params, P_COLUMNS);
+        let status = format!("00{:02}0000", e.subordinate);
         dir.push_str(&format!(
             "{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}D{:>7}\n",
-            128, pseq, 0, 0, 0, 0, 0, 0, "00000000", de
+            e.entity_type, pseq, 0, 0, 0, 0, e.transform, 0, status, de
         ));
         dir.push_str(&format!(
             "{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}{:>8}D{:>7}\n",
-            128,
+            e.entity_type,
             0,
             0,
             lines.len(),
-            0,
+            e.form,
             "",
             "",
             "",
@@ -168,11 +180,52 @@ pub fn write_model(model: &Model, file_name: &str) -> Result<String, WriteError>
         "S{:>7}G{:>7}D{:>7}P{:>7}",
         1,
         glines.len(),
-        2 * model.faces.len(),
+        2 * entities.len(),
         pseq - 1
     );
     out.push_str(&record(&t, G_COLUMNS, 'T', 1));
-    Ok(out)
+    out
+}
+
+/// The parameters of a 128 entity for a surface.
+pub fn surface_entity(s: &NurbsSurface) -> RawEntity {
+    RawEntity {
+        entity_type: 128,
+        form: 0,
+        transform: 0,
+        subordinate: 0,
+        params: surface_params(s)[1..].to_vec(),
+    }
+}
+
+/// Writes the model's faces as IGES 5.3 text (untrimmed 128 surfaces).
+pub fn write_model(model: &Model, file_name: &str) -> Result<String, WriteError> {
+    if let Some(i) = model.faces.iter().position(|f| f.is_trimmed()) {
+        return Err(WriteError::Trimmed(i));
+    }
+    let start = format!(
+        "trusurf {} {}",
+        env!("CARGO_PKG_VERSION"),
+        model.info.source
+    );
+    let bbox = model.bbox();
+    let max_coord = bbox.min.abs().max(bbox.max.abs()).max_element();
+    let entities: Vec<RawEntity> = model
+        .faces
+        .iter()
+        .map(|f| surface_entity(&f.surface))
+        .collect();
+    Ok(write_raw(
+        &entities,
+        file_name,
+        &start,
+        model.info.resolution_mm.max(1e-9),
+        if max_coord.is_finite() {
+            max_coord
+        } else {
+            0.0
+        },
+    ))
 }
 
 #[cfg(test)]

@@ -55,6 +55,79 @@ fn nearest_face<'m>(m: &'m Model, p: DVec3) -> (&'m Face, f64, f64, f64) {
     best.expect("some face")
 }
 
+/// Every reference sample lies on the model with the same outward normal
+/// and curvature along the cutting vector.
+fn check_samples(m: &Model, r: &serde_json::Value, fname: &str, natural_outward: bool) {
+    for s in r["samples"].as_array().unwrap() {
+        let id = &s["id"];
+        let p = DVec3::from(vec3(&s["xyz"]));
+        let n_ref = DVec3::from(vec3(&s["normal"]));
+        let (face, u, v, dist) = nearest_face(m, p);
+        assert!(
+            dist < SAMPLE_TOL,
+            "{fname} sample {id}: {dist} mm off the model"
+        );
+        let d = face.surface.derivs(u, v);
+        let mut n = d
+            .natural_normal()
+            .unwrap_or_else(|| panic!("{fname} sample {id}: degenerate normal"));
+        if face.reversed {
+            n = -n;
+        }
+        if !natural_outward && n.dot(n_ref) < 0.0 {
+            // Trimmed files: the outward side is decided from the contours
+            // (issue 3), not from the parameterisation.
+            n = -n;
+        }
+        assert!(
+            (n - n_ref).length() < SAMPLE_TOL,
+            "{fname} sample {id}: normal {n} vs {n_ref}"
+        );
+        if let Some(k_ref) = s["kappa_c"].as_f64() {
+            let c = steepest_ascent(n).unwrap();
+            let c_ref = DVec3::from(vec3(&s["c"]));
+            assert!(
+                (c - c_ref).length() < SAMPLE_TOL,
+                "{fname} sample {id}: c {c} vs {c_ref}"
+            );
+            let k = d.normal_curvature(n, c);
+            let tol = KAPPA_REL_TOL * k_ref.abs().max(1e-3);
+            assert!(
+                (k - k_ref).abs() < tol,
+                "{fname} sample {id}: kappa_c {k} vs {k_ref}"
+            );
+        }
+    }
+}
+
+#[test]
+fn built_in_sample_is_the_reference_case_study_part() {
+    let Some(dir) = fixtures_or_skip("built_in_sample_is_the_reference_case_study_part") else {
+        return;
+    };
+    let r = references(&dir)
+        .into_iter()
+        .find(|(s, _)| s == "revolved_3surf")
+        .unwrap()
+        .1;
+    let m = trusurf_geometry::sample::case_study().unwrap();
+    assert_eq!(
+        m.faces.len() as u64,
+        r["topology"]["n_faces"].as_u64().unwrap()
+    );
+    let bb = m.bbox();
+    let want = r["bbox"].as_array().unwrap();
+    assert!(
+        (bb.min - DVec3::from(vec3(&want[0]))).length() < 1e-9,
+        "{bb:?}"
+    );
+    assert!(
+        (bb.max - DVec3::from(vec3(&want[1]))).length() < 1e-9,
+        "{bb:?}"
+    );
+    check_samples(&m, &r, "sample:case-study", true);
+}
+
 #[test]
 fn counts_bboxes_and_samples_match_the_reference() {
     let Some(dir) = fixtures_or_skip("counts_bboxes_and_samples_match_the_reference") else {
@@ -110,50 +183,10 @@ fn counts_bboxes_and_samples_match_the_reference() {
                     hi[k]
                 );
             }
-            // Samples: position, outward normal, curvature along c.
             let natural_outward = meta["variant"]
                 .as_str()
                 .is_some_and(|v| v.starts_with("b128"));
-            for s in r["samples"].as_array().unwrap() {
-                let id = &s["id"];
-                let p = DVec3::from(vec3(&s["xyz"]));
-                let n_ref = DVec3::from(vec3(&s["normal"]));
-                let (face, u, v, dist) = nearest_face(&m, p);
-                assert!(
-                    dist < SAMPLE_TOL,
-                    "{fname} sample {id}: {dist} mm off the model"
-                );
-                let d = face.surface.derivs(u, v);
-                let mut n = d
-                    .natural_normal()
-                    .unwrap_or_else(|| panic!("{fname} sample {id}: degenerate normal"));
-                if face.reversed {
-                    n = -n;
-                }
-                if !natural_outward && n.dot(n_ref) < 0.0 {
-                    // Trimmed files: the outward side is decided from the
-                    // contours (issue 3), not from the parameterisation.
-                    n = -n;
-                }
-                assert!(
-                    (n - n_ref).length() < SAMPLE_TOL,
-                    "{fname} sample {id}: normal {n} vs {n_ref}"
-                );
-                if let Some(k_ref) = s["kappa_c"].as_f64() {
-                    let c = steepest_ascent(n).unwrap();
-                    let c_ref = DVec3::from(vec3(&s["c"]));
-                    assert!(
-                        (c - c_ref).length() < SAMPLE_TOL,
-                        "{fname} sample {id}: c {c} vs {c_ref}"
-                    );
-                    let k = d.normal_curvature(n, c);
-                    let tol = KAPPA_REL_TOL * k_ref.abs().max(1e-3);
-                    assert!(
-                        (k - k_ref).abs() < tol,
-                        "{fname} sample {id}: kappa_c {k} vs {k_ref}"
-                    );
-                }
-            }
+            check_samples(&m, r, fname, natural_outward);
         }
         let _ = stem;
     }

@@ -1,0 +1,147 @@
+//! Mutation fuzzing of the reader: bytes flipped, lines cut or repeated,
+//! numbers changed, files truncated. The reader must return `Ok` or `Err`
+//! and never panic. `TRUSURF_FUZZ_CASES` sets the number of cases (CI runs
+//! the default, a short run).
+
+use proptest::prelude::*;
+use trusurf_geometry::sample;
+
+/// Seed files: the written sample always, and some fixtures when present.
+fn seeds() -> Vec<(String, Vec<u8>)> {
+    let m = sample::case_study().unwrap();
+    let mut out = vec![(
+        "sample".to_string(),
+        trusurf_iges::writer::write_model(&m, "s.igs")
+            .unwrap()
+            .into_bytes(),
+    )];
+    if let Some(dir) = trusurf_testkit::fixtures_dir() {
+        for name in [
+            "sphere_r50_trimmed.igs",
+            "revolved_3surf_trimmed_stock.igs",
+            "cone_frustum_b128.igs",
+            "torus_R60_r20_trimmed.igs",
+            "filleted_box_trimmed.igs",
+            "real/igesio_single_rounded_cube.igs",
+            "real/igesio_sample_curves.igs",
+        ] {
+            if let Ok(b) = std::fs::read(dir.join(name)) {
+                out.push((name.to_string(), b));
+            }
+        }
+    } else {
+        eprintln!("fuzz: fixtures not found, fuzzing the built-in sample only");
+    }
+    out
+}
+
+#[derive(Clone, Debug)]
+enum Mutation {
+    Flip { at: f64, byte: u8 },
+    CutLine { at: f64 },
+    RepeatLine { at: f64 },
+    Truncate { at: f64 },
+    Number { at: f64, with: usize },
+}
+
+const NUMBERS: &[&str] = &[
+    "0",
+    "-1",
+    "1",
+    "2",
+    "31",
+    "-7",
+    "1000000000000",
+    "99999999",
+    "1.0E308",
+    "-1.0E308",
+    "NaN",
+    "1.0D",
+    ".",
+    "3H",
+    "999H",
+    "0.0",
+    "-0.0",
+    "1E-320",
+];
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        (0.0f64..1.0, any::<u8>()).prop_map(|(at, byte)| Mutation::Flip { at, byte }),
+        (0.0f64..1.0).prop_map(|at| Mutation::CutLine { at }),
+        (0.0f64..1.0).prop_map(|at| Mutation::RepeatLine { at }),
+        (0.0f64..1.0).prop_map(|at| Mutation::Truncate { at }),
+        (0.0f64..1.0, 0..NUMBERS.len()).prop_map(|(at, with)| Mutation::Number { at, with }),
+    ]
+}
+
+fn apply(data: &mut Vec<u8>, m: &Mutation) {
+    let n = data.len();
+    if n == 0 {
+        return;
+    }
+    let pos = |at: f64| ((at * n as f64) as usize).min(n - 1);
+    let line_bounds = |p: usize, d: &[u8]| {
+        let s = d[..p]
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |i| i + 1);
+        let e = d[p..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(d.len(), |i| p + i + 1);
+        (s, e)
+    };
+    match *m {
+        Mutation::Flip { at, byte } => data[pos(at)] = byte,
+        Mutation::CutLine { at } => {
+            let (s, e) = line_bounds(pos(at), data);
+            data.drain(s..e);
+        }
+        Mutation::RepeatLine { at } => {
+            let (s, e) = line_bounds(pos(at), data);
+            let line = data[s..e].to_vec();
+            data.splice(e..e, line);
+        }
+        Mutation::Truncate { at } => data.truncate(pos(at)),
+        Mutation::Number { at, with } => {
+            let p = pos(at);
+            if let Some(off) = data[p..].iter().position(|b| b.is_ascii_digit()) {
+                let s = p + off;
+                let e = data[s..]
+                    .iter()
+                    .position(|b| !(b.is_ascii_digit() || *b == b'.' || *b == b'E'))
+                    .map_or(data.len(), |i| s + i);
+                data.splice(s..e, NUMBERS[with].bytes());
+            }
+        }
+    }
+}
+
+fn cases() -> u32 {
+    std::env::var("TRUSURF_FUZZ_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(300)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn mutated_files_never_panic(which in 0usize..64, muts in prop::collection::vec(mutation(), 1..6)) {
+        thread_local!(static SEEDS: Vec<(String, Vec<u8>)> = seeds());
+        SEEDS.with(|seeds| {
+            let (name, bytes) = &seeds[which % seeds.len()];
+            let mut data = bytes.clone();
+            for m in &muts {
+                apply(&mut data, m);
+            }
+            // Ok or Err are both fine; a panic fails the test.
+            let r = trusurf_iges::read_bytes(&data, name);
+            if std::env::var_os("TRUSURF_FUZZ_VERBOSE").is_some() {
+                eprintln!("{name}: {}", r.as_ref().map(|m| format!("ok {} faces", m.faces.len())).unwrap_or_else(|e| e.to_string()));
+            }
+        });
+    }
+}
