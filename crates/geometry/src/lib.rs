@@ -2,6 +2,19 @@
 //! (rational, degrees 1 to [`basis::MAX_DEGREE`]), differential geometry in
 //! the conventions of `DESIGN.md`, closest-point projection, tight bounding
 //! boxes, trimmed faces and the model they make up. No IO happens here.
+//!
+//! ```
+//! use trusurf_geometry::glam::DVec3;
+//! use trusurf_geometry::{steepest_ascent, NurbsCurve, NurbsSurface};
+//!
+//! // A sphere of radius 50 as an exact rational surface of revolution.
+//! let arc = NurbsCurve::arc(DVec3::ZERO, DVec3::X, DVec3::Z, 50.0, -1.5, 1.5).unwrap();
+//! let sphere = NurbsSurface::revolve(&arc, DVec3::ZERO, DVec3::Z, 0.0, 6.0).unwrap();
+//! let d = sphere.derivs(1.0, 0.3);
+//! let n = d.natural_normal().unwrap(); // outward for this parameterisation
+//! let c = steepest_ascent(n).unwrap(); // the cutting vector
+//! assert!((d.normal_curvature(n, c) - 1.0 / 50.0).abs() < 1e-12); // convex: +1/R
+//! ```
 
 pub mod basis;
 pub mod bbox;

@@ -40,7 +40,7 @@ fn every_fixture_file_reads() {
 }
 
 /// The face nearest to `p` with the projection onto it.
-fn nearest_face<'m>(m: &'m Model, p: DVec3) -> (&'m Face, f64, f64, f64) {
+fn nearest_face(m: &Model, p: DVec3) -> (&Face, f64, f64, f64) {
     let opts = ProjectOptions::default();
     let mut best: Option<(&Face, f64, f64, f64)> = None;
     for f in &m.faces {

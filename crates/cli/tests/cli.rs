@@ -1,0 +1,144 @@
+//! The `trusurf` binary end to end, in a temporary folder.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn trusurf(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_trusurf"))
+        .args(args)
+        .output()
+        .expect("run trusurf")
+}
+
+fn ok_json(args: &[&str]) -> Value {
+    let out = trusurf(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
+/// A fresh temporary folder for one test.
+fn temp_dir(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("trusurf-{test}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn bbox(j: &Value) -> ([f64; 3], [f64; 3]) {
+    let f = |k: &str| {
+        let a = j["bbox"][k].as_array().unwrap();
+        [
+            a[0].as_f64().unwrap(),
+            a[1].as_f64().unwrap(),
+            a[2].as_f64().unwrap(),
+        ]
+    };
+    (f("min"), f("max"))
+}
+
+#[test]
+fn info_on_the_built_in_sample() {
+    let j = ok_json(&["info", "--sample", "case-study", "--json"]);
+    assert_eq!(j["surfaces"], 4);
+    assert_eq!(j["units"], "MM");
+    assert_eq!(j["entity_counts"]["128"], 4);
+    let (lo, hi) = bbox(&j);
+    assert!((hi[2] - 200.0).abs() < 1e-9 && lo[2].abs() < 1e-9);
+    assert!((hi[0] - 70.0).abs() < 1e-9 && (lo[0] + 70.0).abs() < 1e-9);
+    assert!(j["warnings"].as_array().unwrap().is_empty());
+    let out = trusurf(&["info", "--sample", "case-study"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("surfaces    4") && text.contains("bbox z"),
+        "{text}"
+    );
+}
+
+#[test]
+fn sample_writes_an_iges_file_that_reads_back() {
+    let d = temp_dir("sample");
+    let f = d.join("case.igs");
+    let out = trusurf(&["sample", "case-study", "-o", f.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let a = ok_json(&["info", "--sample", "case-study", "--json"]);
+    let b = ok_json(&["info", f.to_str().unwrap(), "--json"]);
+    assert_eq!(a["bbox"], b["bbox"]);
+    assert_eq!(b["surfaces"], 4);
+    // No temporary file is left behind.
+    let left: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(left.len(), 1, "{left:?}");
+}
+
+#[test]
+fn orientation_turns_the_chosen_axis_to_z() {
+    let j = ok_json(&["info", "--sample", "case-study", "--json", "--axis", "x"]);
+    let (lo, hi) = bbox(&j);
+    // Model +x becomes +z: the 200 mm height now lies along a horizontal axis.
+    assert!(
+        (hi[2] - 70.0).abs() < 1e-9 && (lo[2] + 70.0).abs() < 1e-9,
+        "{lo:?} {hi:?}"
+    );
+    let height = (0..2).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+    assert!((height - 200.0).abs() < 1e-9);
+    let j = ok_json(&["info", "--sample", "case-study", "--json", "--axis", "-z"]);
+    let (lo, hi) = bbox(&j);
+    assert!(
+        (lo[2] + 200.0).abs() < 1e-9 && hi[2].abs() < 1e-9,
+        "{lo:?} {hi:?}"
+    );
+    let j = ok_json(&["info", "--sample", "case-study", "--json", "--up", "0,0,2"]);
+    assert!((bbox(&j).1[2] - 200.0).abs() < 1e-9);
+}
+
+#[test]
+fn bad_input_is_a_clear_error_not_a_panic() {
+    let d = temp_dir("bad");
+    let f = d.join("broken.igs");
+    std::fs::write(&f, "this is not an IGES file\n").unwrap();
+    for args in [
+        vec!["info", f.to_str().unwrap()],
+        vec!["info", "missing-file.igs"],
+        vec!["info", "part.step"],
+        vec!["info", "--sample", "nope"],
+        vec!["info", "--sample", "case-study", "--up", "0,0,0"],
+    ] {
+        let out = trusurf(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?}");
+        assert!(err.starts_with("trusurf: error:"), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    let out = trusurf(&["info", f.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("broken.igs:1"));
+}
+
+#[test]
+fn info_on_fixtures() {
+    let Some(dir) = trusurf_testkit::fixtures_or_skip("info_on_fixtures") else {
+        return;
+    };
+    let f = dir.join("sphere_r50_inch.igs");
+    let j = ok_json(&["info", f.to_str().unwrap(), "--json"]);
+    assert_eq!(j["units"], "INCH");
+    assert_eq!(j["scale_to_mm"], 25.4);
+    let (lo, hi) = bbox(&j);
+    assert!((hi[2] - 100.0).abs() < 1e-9 && (lo[0] + 50.0).abs() < 1e-9);
+    let f = dir.join("real/igesio_sample_curves.igs");
+    let out = trusurf(&["info", f.to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no surfaces"));
+}
