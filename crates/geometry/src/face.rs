@@ -93,6 +93,9 @@ impl TrimLoop {
                 }
             }
         }
+        // Parameter-space curves from the file are continuous already;
+        // projected points may land on either side of a seam.
+        unwrap_periodic(surface, &mut polygon, uv.is_empty());
         Self { uv, model, polygon }
     }
 
@@ -126,6 +129,46 @@ impl TrimLoop {
             }
         }
         count
+    }
+}
+
+/// Makes a parameter-space polygon continuous across the seams of a closed
+/// surface (a jump of more than half the period is a crossing of the seam,
+/// not a step), then shifts it by whole periods so that it sits over the
+/// parameter domain.
+fn unwrap_periodic(surface: &NurbsSurface, polygon: &mut [DVec2], unwrap: bool) {
+    let closed = surface.closed_directions();
+    let dom = surface.domain();
+    for axis in 0..2 {
+        if !closed[axis] || polygon.is_empty() {
+            continue;
+        }
+        let (a, b) = dom[axis];
+        let period = b - a;
+        let mut shift = 0.0;
+        let mut prev = polygon[0][axis];
+        for q in polygon.iter_mut().skip(1).filter(|_| unwrap) {
+            let raw = q[axis];
+            let step = raw + shift - prev;
+            if step > 0.5 * period {
+                shift -= period;
+            } else if step < -0.5 * period {
+                shift += period;
+            }
+            q[axis] = raw + shift;
+            prev = q[axis];
+        }
+        let (lo, hi) = polygon
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| {
+                (l.min(q[axis]), h.max(q[axis]))
+            });
+        let k = ((0.5 * (lo + hi) - 0.5 * (a + b)) / period).round();
+        if k != 0.0 {
+            for q in polygon.iter_mut() {
+                q[axis] -= k * period;
+            }
+        }
     }
 }
 

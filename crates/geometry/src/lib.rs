@@ -16,6 +16,7 @@
 //! assert!((d.normal_curvature(n, c) - 1.0 / 50.0).abs() < 1e-12); // convex: +1/R
 //! ```
 
+pub mod analytic;
 pub mod basis;
 pub mod bbox;
 mod compat;
@@ -27,6 +28,7 @@ pub mod project;
 pub mod sample;
 pub mod surface;
 
+pub use analytic::{AnalyticSurface, Frame};
 pub use bbox::{face_bbox, Aabb, BboxOptions};
 pub use curve::{CurveDerivs, NurbsCurve};
 pub use differential::{

@@ -10,6 +10,10 @@ use crate::curve::{clamp_domain, homogeneous, NurbsCurve};
 use crate::differential::SurfaceDerivs;
 use crate::GeometryError;
 
+/// Largest gap, relative to the surface's size, between two boundary
+/// iso-curves that still counts as a seam.
+pub const SEAM_TOLERANCE: f64 = 1e-9;
+
 /// A tensor-product NURBS surface. Control points are homogeneous
 /// `(w x, w y, w z, w)`, stored with `u` running fastest (IGES order):
 /// `control[j * n_u + i]` is `P_{i,j}`.
@@ -106,6 +110,30 @@ impl NurbsSurface {
     /// The periodic flags as read.
     pub fn periodic(&self) -> [bool; 2] {
         self.periodic
+    }
+
+    /// Whether the surface closes on itself across `u` and across `v`
+    /// (a seam: the two boundary iso-curves coincide), checked at a few
+    /// points to [`SEAM_TOLERANCE`] relative to the surface's size.
+    pub fn closed_directions(&self) -> [bool; 2] {
+        let [(u0, u1), (v0, v1)] = self.domain;
+        let size = self
+            .control
+            .iter()
+            .map(|c| (c.truncate() / c.w).length())
+            .fold(0.0, f64::max)
+            .max(1e-9);
+        let tol = SEAM_TOLERANCE * size;
+        let probes = [0.0, 0.23, 0.5, 0.77, 1.0];
+        let along_u = probes.iter().all(|&t| {
+            let v = v0 + t * (v1 - v0);
+            self.point(u0, v).distance(self.point(u1, v)) <= tol
+        });
+        let along_v = probes.iter().all(|&t| {
+            let u = u0 + t * (u1 - u0);
+            self.point(u, v0).distance(self.point(u, v1)) <= tol
+        });
+        [along_u, along_v]
     }
 
     /// Clamps `(u, v)` into the domain.

@@ -3,7 +3,9 @@
 use std::collections::{BTreeMap, HashSet};
 
 use trusurf_geometry::glam::{DAffine3, DMat3, DVec3};
-use trusurf_geometry::{Face, FaceOrigin, NurbsCurve, NurbsSurface, SurfaceSpec, TrimLoop};
+use trusurf_geometry::{
+    AnalyticSurface, Face, FaceOrigin, Frame, NurbsCurve, NurbsSurface, SurfaceSpec, TrimLoop,
+};
 
 use crate::directory::DirEntry;
 use crate::error::{Ctx, EntityRef, IgesError};
@@ -15,9 +17,9 @@ use crate::records::{field, Record, PARAM_COLUMNS};
 /// groups, subfigures) before the file is taken as cyclic.
 pub const MAX_POINTER_DEPTH: usize = 64;
 
-/// Relative margin added around the boundary of a trimmed plane when its
-/// bounding NURBS patch is made.
-pub const PLANE_PATCH_MARGIN: f64 = 1e-3;
+/// Samples per polynomial piece of a boundary curve when an unbounded
+/// analytic surface is sized to cover it.
+pub const BOUNDARY_SAMPLES_PER_SPAN: usize = 16;
 
 /// The parameters of one entity, with typed access that reports the
 /// entity and line on failure.
@@ -131,8 +133,9 @@ enum Base {
     /// An exact NURBS conversion whose parameterisation differs from the
     /// entity's (revolved, ruled, tabulated): trim in model space.
     Converted(NurbsSurface),
-    /// An unbounded plane: its patch is sized from the face's boundary.
-    Plane { origin: DVec3, normal: DVec3 },
+    /// An unbounded analytic surface: its patch is sized from the face's
+    /// boundary.
+    Unbounded(AnalyticSurface),
 }
 
 pub(crate) struct Reader<'a> {
@@ -343,6 +346,14 @@ impl<'a> Reader<'a> {
         Ok(DAffine3::from_scale(DVec3::splat(self.to_mm)) * self.transform_chain(d)?)
     }
 
+    /// An entity's own transformation chain acting on millimetre
+    /// coordinates (for parents whose members are already in mm).
+    fn chain_in_mm(&self, d: &'a DirEntry) -> Result<DAffine3, IgesError> {
+        let s = DAffine3::from_scale(DVec3::splat(self.to_mm));
+        let inv = DAffine3::from_scale(DVec3::splat(1.0 / self.to_mm));
+        Ok(s * self.transform_chain(d)? * inv)
+    }
+
     fn space_map(&self, d: &'a DirEntry, space: Space) -> Result<DAffine3, IgesError> {
         match space {
             Space::Model => self.model_map(d),
@@ -397,7 +408,10 @@ impl<'a> Reader<'a> {
                     out.extend(self.curve(sub, space, depth + 1)?);
                 }
                 // Members carry their own transforms; this one's applies on top.
-                let own = self.transform_chain(d)?;
+                let own = match space {
+                    Space::Model => self.chain_in_mm(d)?,
+                    Space::Param => self.transform_chain(d)?,
+                };
                 return Ok(out.iter().map(|c| c.transformed(&own)).collect());
             }
             106 => {
@@ -537,6 +551,8 @@ impl<'a> Reader<'a> {
     fn surface(&self, d: &'a DirEntry) -> Result<Base, IgesError> {
         let p = self.params(d)?;
         let m = self.model_map(d)?;
+        // For surfaces built from member entities already in mm.
+        let own = self.chain_in_mm(d)?;
         let geo = |r: Result<NurbsSurface, trusurf_geometry::GeometryError>| {
             r.map_err(|e| p.err(1, e.to_string()))
         };
@@ -551,7 +567,7 @@ impl<'a> Reader<'a> {
                 }
                 let origin = m.transform_point3(n * (dd / len2));
                 let normal = (m.matrix3 * n).normalize();
-                Ok(Base::Plane { origin, normal })
+                Ok(Base::Unbounded(AnalyticSurface::Plane { origin, normal }))
             }
             120 => {
                 let axis = self.entry(p.ptr(1)?, d)?;
@@ -568,7 +584,7 @@ impl<'a> Reader<'a> {
                 let s = geo(NurbsSurface::revolve(&profile, a0, a1 - a0, sa, ta))?;
                 // IGES parameterises (t along the generatrix, theta): keep
                 // its natural normal s_t x s_theta.
-                Ok(Base::Converted(s.swapped_uv().transformed(&m)))
+                Ok(Base::Converted(s.swapped_uv().transformed(&own)))
             }
             118 => {
                 let c0 = self.one_curve(self.entry(p.ptr(1)?, d)?, Space::Model)?;
@@ -577,7 +593,7 @@ impl<'a> Reader<'a> {
                     c1 = c1.reversed();
                 }
                 Ok(Base::Converted(
-                    geo(NurbsSurface::ruled(&c0, &c1))?.transformed(&m),
+                    geo(NurbsSurface::ruled(&c0, &c1))?.transformed(&own),
                 ))
             }
             122 => {
@@ -586,9 +602,10 @@ impl<'a> Reader<'a> {
                 let start = c0.point(c0.domain().0);
                 let c1 = c0.transformed(&DAffine3::from_translation(end - start));
                 Ok(Base::Converted(
-                    geo(NurbsSurface::ruled(&c0, &c1))?.transformed(&m),
+                    geo(NurbsSurface::ruled(&c0, &c1))?.transformed(&own),
                 ))
             }
+            190..=198 => Ok(Base::Unbounded(self.analytic(d, &p)?.transformed(&own))),
             t => Err(p.err(
                 0,
                 format!(
@@ -597,6 +614,84 @@ impl<'a> Reader<'a> {
                 ),
             )),
         }
+    }
+
+    /// A point entity (116), in model mm.
+    fn point_entity(&self, de: usize, from: &'a DirEntry) -> Result<DVec3, IgesError> {
+        let d = self.entry(de, from)?;
+        self.expect_type(d, from, &[116], "a point (116)")?;
+        Ok(self
+            .model_map(d)?
+            .transform_point3(self.params(d)?.point(1)?))
+    }
+
+    /// A direction entity (123), unit, in model space.
+    fn direction_entity(&self, de: usize, from: &'a DirEntry) -> Result<DVec3, IgesError> {
+        let d = self.entry(de, from)?;
+        self.expect_type(d, from, &[123], "a direction (123)")?;
+        let v = self.transform_chain(d)?.matrix3 * self.params(d)?.point(1)?;
+        v.try_normalize().ok_or_else(|| {
+            self.ctx
+                .err(d.line, Some(d.entity_ref()), "zero direction vector")
+        })
+    }
+
+    /// IGES 190-198: plane, cylinder, cone, sphere and torus surfaces.
+    fn analytic(&self, d: &'a DirEntry, p: &Params<'_>) -> Result<AnalyticSurface, IgesError> {
+        let pt = |i: usize| -> Result<DVec3, IgesError> { self.point_entity(p.ptr(i)?, d) };
+        let dir = |i: usize| -> Result<DVec3, IgesError> { self.direction_entity(p.ptr(i)?, d) };
+        let opt_dir = |i: usize| -> Result<Option<DVec3>, IgesError> {
+            if i < p.toks.len() && p.ptr(i)? != 0 {
+                dir(i).map(Some)
+            } else {
+                Ok(None)
+            }
+        };
+        let len = |i: usize| -> Result<f64, IgesError> {
+            let r = p.real(i)? * self.to_mm;
+            if r > 0.0 {
+                Ok(r)
+            } else {
+                Err(p.err(i, format!("parameter {i}: radius {r} must be positive")))
+            }
+        };
+        let frame = |o: DVec3, axis: DVec3, xref: Option<DVec3>| {
+            Frame::new(o, axis, xref).map_err(|e| p.err(1, e.to_string()))
+        };
+        Ok(match d.entity_type {
+            190 => AnalyticSurface::Plane {
+                origin: pt(1)?,
+                normal: dir(2)?,
+            },
+            192 => AnalyticSurface::Cylinder {
+                frame: frame(pt(1)?, dir(2)?, opt_dir(4)?)?,
+                radius: len(3)?,
+            },
+            194 => {
+                let half = p.real(4)?.to_radians();
+                if !(half > 0.0 && half < std::f64::consts::FRAC_PI_2) {
+                    return Err(p.err(4, "cone semi-angle must be between 0 and 90 degrees"));
+                }
+                AnalyticSurface::Cone {
+                    frame: frame(pt(1)?, dir(2)?, opt_dir(5)?)?,
+                    radius: len(3)?,
+                    half_angle: half,
+                }
+            }
+            196 => {
+                let axis = opt_dir(3)?.unwrap_or(DVec3::Z);
+                AnalyticSurface::Sphere {
+                    frame: frame(pt(1)?, axis, opt_dir(4)?)?,
+                    radius: len(2)?,
+                }
+            }
+            198 => AnalyticSurface::Torus {
+                frame: frame(pt(1)?, dir(2)?, opt_dir(5)?)?,
+                major: len(3)?,
+                minor: len(4)?,
+            },
+            t => return Err(p.err(0, format!("entity type {t} is not an analytic surface"))),
+        })
     }
 
     fn bspline_surface(&self, p: &Params<'_>) -> Result<NurbsSurface, IgesError> {
@@ -696,16 +791,23 @@ impl<'a> Reader<'a> {
         };
         let surface = match base {
             Base::Native(s) | Base::Converted(s) => s,
-            Base::Plane { origin: o, normal } => {
+            Base::Unbounded(a) => {
                 let Some((_, model)) = outer.as_ref().filter(|(_, m)| !m.is_empty()) else {
                     self.warnings.push(format!(
-                        "DE {} ({}): an unbounded plane with no model-space boundary: skipped",
+                        "DE {} ({}): an unbounded {} with no model-space boundary: skipped",
                         d.de,
-                        type_name(d.entity_type)
+                        type_name(d.entity_type),
+                        type_name(surface_de.entity_type)
                     ));
                     return Ok(None);
                 };
-                plane_patch(o, normal, model)
+                let pts: Vec<DVec3> = model
+                    .iter()
+                    .chain(holes.iter().flat_map(|h| &h.1))
+                    .flat_map(|c| c.sample(BOUNDARY_SAMPLES_PER_SPAN).into_iter().map(|x| x.1))
+                    .collect();
+                a.patch_covering(&pts)
+                    .map_err(|e| self.ctx.err(d.line, Some(d.entity_ref()), e.to_string()))?
             }
         };
         let mk =
@@ -922,10 +1024,7 @@ impl<'a> Reader<'a> {
                 self.expect_type(def, d, &[308], "a subfigure definition (308)")?;
                 let shift = p.point(2)? * self.to_mm;
                 let scale = p.real_or(5, 1.0)?;
-                let own = self.transform_chain(d)?;
-                let m = DAffine3::from_scale(DVec3::splat(self.to_mm))
-                    * own
-                    * DAffine3::from_scale(DVec3::splat(1.0 / self.to_mm));
+                let m = self.chain_in_mm(d)?;
                 let place = m
                     * DAffine3::from_translation(shift)
                     * DAffine3::from_scale(DVec3::splat(scale));
@@ -1005,23 +1104,4 @@ impl<'a> Reader<'a> {
         }
         Ok(out)
     }
-}
-
-/// A planar patch covering a boundary, with natural normal `normal`.
-fn plane_patch(origin: DVec3, normal: DVec3, boundary: &[NurbsCurve]) -> NurbsSurface {
-    let e1 = normal.any_orthonormal_vector();
-    let e2 = normal.cross(e1);
-    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-    for c in boundary {
-        for (_, q) in c.sample(16) {
-            let r = q - origin;
-            let l = DVec3::new(r.dot(e1), r.dot(e2), 0.0);
-            lo = lo.min(l);
-            hi = hi.max(l);
-        }
-    }
-    let pad = PLANE_PATCH_MARGIN * (hi - lo).max_element().max(1e-9);
-    let (lo, hi) = (lo - DVec3::splat(pad), hi + DVec3::splat(pad));
-    let corner = origin + lo.x * e1 + lo.y * e2;
-    NurbsSurface::planar_patch(corner, (hi.x - lo.x) * e1, (hi.y - lo.y) * e2)
 }

@@ -97,15 +97,26 @@ pub struct RawEntity {
     pub params: Vec<String>,
 }
 
-/// Writes entities as an IGES file in millimetres; entity `k` gets DE
-/// `2k + 1`.
-pub fn write_raw(
-    entities: &[RawEntity],
-    file_name: &str,
-    start: &str,
-    resolution_mm: f64,
-    max_coord: f64,
-) -> String {
+/// The Global-section facts [`write_raw`] takes.
+#[derive(Clone, Debug)]
+pub struct RawGlobal<'a> {
+    /// File name written in the Global section.
+    pub file_name: &'a str,
+    /// Start-section text.
+    pub start: &'a str,
+    /// IGES units flag (2 = mm, 1 = inch, ...).
+    pub units_flag: i64,
+    /// Units name (`MM`, `INCH`, ...).
+    pub units_name: &'a str,
+    /// Minimum resolution, in file units.
+    pub resolution: f64,
+    /// Largest coordinate value, in file units.
+    pub max_coord: f64,
+}
+
+/// Writes entities as an IGES file; entity `k` gets DE `2k + 1`.
+pub fn write_raw(entities: &[RawEntity], g: &RawGlobal<'_>) -> String {
+    let (file_name, start) = (g.file_name, g.start);
     let mut out = String::new();
     out.push_str(&record(
         &start[..start.len().min(G_COLUMNS)],
@@ -127,13 +138,13 @@ pub fn write_raw(
         "15".into(),
         hollerith("trusurf"),
         real(1.0),
-        "2".into(),
-        hollerith("MM"),
+        g.units_flag.to_string(),
+        hollerith(g.units_name),
         "1".into(),
         real(1.0),
         hollerith("20260101.000000"),
-        real(resolution_mm),
-        real(max_coord),
+        real(g.resolution),
+        real(g.max_coord),
         hollerith("trusurf"),
         hollerith("trusurf"),
         "11".into(),
@@ -217,13 +228,17 @@ pub fn write_model(model: &Model, file_name: &str) -> Result<String, WriteError>
         .collect();
     Ok(write_raw(
         &entities,
-        file_name,
-        &start,
-        model.info.resolution_mm.max(1e-9),
-        if max_coord.is_finite() {
-            max_coord
-        } else {
-            0.0
+        &RawGlobal {
+            file_name,
+            start: &start,
+            units_flag: 2,
+            units_name: "MM",
+            resolution: model.info.resolution_mm.max(1e-9),
+            max_coord: if max_coord.is_finite() {
+                max_coord
+            } else {
+                0.0
+            },
         },
     ))
 }

@@ -2,7 +2,7 @@
 //! never a panic, never unbounded memory.
 
 use trusurf_geometry::sample;
-use trusurf_iges::writer::{real, surface_entity, write_raw, RawEntity};
+use trusurf_iges::writer::{real, surface_entity, write_raw, RawEntity, RawGlobal};
 use trusurf_iges::{read_bytes, IgesError};
 
 fn sample_text() -> String {
@@ -10,7 +10,17 @@ fn sample_text() -> String {
 }
 
 fn raw(entities: &[RawEntity]) -> String {
-    write_raw(entities, "bad.igs", "bad input test", 1e-7, 100.0)
+    write_raw(
+        entities,
+        &RawGlobal {
+            file_name: "bad.igs",
+            start: "bad input test",
+            units_flag: 2,
+            units_name: "MM",
+            resolution: 1e-7,
+            max_coord: 100.0,
+        },
+    )
 }
 
 fn err(text: &str) -> IgesError {
