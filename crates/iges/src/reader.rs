@@ -888,7 +888,9 @@ impl<'a> Reader<'a> {
             for _ in 0..nc {
                 let c = bp.ptr(i)?;
                 let kk = bp.count(i + 2, 1)?;
-                model.extend(self.curve(self.entry(c, bd)?, Space::Model, 0)?);
+                let curves = self.curve(self.entry(c, bd)?, Space::Model, 0)?;
+                // SENSE 2: the boundary runs the curve backwards.
+                model.extend(oriented(curves, bp.int(i + 1)? != 2));
                 if native {
                     for q in 0..kk {
                         uv.extend(self.curve(
@@ -962,7 +964,9 @@ impl<'a> Reader<'a> {
                         return Err(lp.err(i + 2, format!("edge index {ndx} outside 1..={ned}")));
                     }
                     let cde = ep.ptr(2 + 5 * (ndx as usize - 1))?;
-                    model.extend(self.curve(self.entry(cde, edge_list)?, Space::Model, 0)?);
+                    let c = self.curve(self.entry(cde, edge_list)?, Space::Model, 0)?;
+                    // The loop runs the edge backwards when its flag is 0.
+                    model.extend(oriented(c, lp.int(i + 3)? != 0));
                 }
                 if native {
                     for q in 0..kk {
@@ -1042,7 +1046,8 @@ impl<'a> Reader<'a> {
                 };
                 out.extend(tmp.transformed(&place).faces);
             }
-            124 | 314 | 406 => {}
+            // Attributes, and subfigure definitions (placed only by 408s).
+            124 | 308 | 314 | 406 => {}
             t => *skipped.entry(t).or_insert(0) += 1,
         }
         Ok(())
@@ -1104,4 +1109,15 @@ impl<'a> Reader<'a> {
         }
         Ok(out)
     }
+}
+
+/// A chain of curves in its own direction, or run backwards.
+fn oriented(mut chain: Vec<NurbsCurve>, forward: bool) -> Vec<NurbsCurve> {
+    if !forward {
+        chain.reverse();
+        for c in &mut chain {
+            *c = c.reversed();
+        }
+    }
+    chain
 }
