@@ -1,0 +1,1146 @@
+//! Exact plane sections `z = h` of a model.
+//!
+//! Every face is sampled once on a parameter grid through its knots and
+//! the critical points of its height (so a local top is a grid vertex). A
+//! section marches that grid: a crossing on a grid edge is found exactly on
+//! the iso-parameter line (safeguarded Newton), crossings are linked cell by
+//! cell into chains, chains are clipped to the real (trimmed) part of the
+//! face at the exact boundary crossings, chained across faces and seams
+//! into closed loops, and refined by Newton's method until every chord is
+//! within the chord tolerance of the true curve.
+//!
+//! A point exactly at height `h` counts as above the plane, so a section
+//! at a height where the part has a horizontal edge or face is the limit
+//! from below, taken once (the lowest height of the part is the limit from
+//! above).
+
+use glam::{DVec2, DVec3};
+use trusurf_geometry::{BoundaryCurve, Face, Model, NurbsSurface};
+
+/// Settings of the section tracer.
+#[derive(Clone, Copy, Debug)]
+pub struct SectionOptions {
+    /// Largest distance (mm) between a chord of the traced polyline and
+    /// the true section curve.
+    pub chord_tolerance: f64,
+    /// Grid cells per polynomial piece in each direction.
+    pub grid_per_span: usize,
+    /// Minimum grid cells in each direction of a face.
+    pub grid_min: usize,
+    /// Maximum grid cells in each direction of a face.
+    pub grid_max: usize,
+    /// Largest gap (mm) closed when chaining pieces into loops; larger gaps
+    /// are reported.
+    pub join_tolerance: f64,
+}
+
+impl Default for SectionOptions {
+    fn default() -> Self {
+        Self {
+            chord_tolerance: 1e-3,
+            grid_per_span: 6,
+            grid_min: 24,
+            grid_max: 256,
+            join_tolerance: 1e-3,
+        }
+    }
+}
+
+/// Newton iterations at most when refining a point onto the section.
+pub const NEWTON_ITERATIONS: usize = 50;
+/// Height residual (relative to the part size) at which a point counts as
+/// on the plane.
+pub const HEIGHT_RESIDUAL: f64 = 1e-13;
+/// Deepest recursive halving of one chord.
+pub const MAX_CHORD_DEPTH: usize = 24;
+
+/// A point of a section, exactly on the surface at the section height.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SectionPoint {
+    /// Position (z = the section height).
+    pub xyz: DVec3,
+    /// Index of the face it lies on.
+    pub face: usize,
+    /// Parameters on that face's surface.
+    pub uv: DVec2,
+    /// True where the loop passes from one face to another.
+    pub junction: bool,
+    /// At a junction or a seam: the same point on the next face (or on
+    /// the other side of the seam), as (face, parameters).
+    pub alt: Option<(usize, DVec2)>,
+}
+
+impl SectionPoint {
+    /// Parameters of this point on face `f` nearest to `near`, if known.
+    pub fn uv_on(&self, f: usize, near: DVec2) -> Option<DVec2> {
+        let own = (self.face == f).then_some(self.uv);
+        let alt = self.alt.filter(|a| a.0 == f).map(|a| a.1);
+        match (own, alt) {
+            (Some(a), Some(b)) => Some(if (a - near).length() <= (b - near).length() {
+                a
+            } else {
+                b
+            }),
+            (a, b) => a.or(b),
+        }
+    }
+}
+
+/// One closed loop of a section.
+#[derive(Clone, Debug)]
+pub struct SectionLoop {
+    /// The points in order (the first is not repeated at the end); outer
+    /// loops run counter-clockwise seen from +z, holes clockwise.
+    pub points: Vec<SectionPoint>,
+    /// True for an outer boundary (nesting depth 0, 2, ...).
+    pub outer: bool,
+    /// Curve length (arc-corrected polyline: each chord replaced by the
+    /// circular arc that meets the exact tangents at its ends).
+    pub length: f64,
+    /// Enclosed area, positive for outer loops and negative for holes
+    /// (arc-corrected like the length).
+    pub area: f64,
+}
+
+/// A place where the tracer could not close a loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OpenEnd {
+    /// Where the open piece ends.
+    pub at: DVec3,
+    /// Distance to the nearest other free end (infinite when none).
+    pub gap: f64,
+}
+
+/// A plane section.
+#[derive(Clone, Debug)]
+pub struct Section {
+    /// Height of the plane.
+    pub z: f64,
+    /// Closed loops.
+    pub loops: Vec<SectionLoop>,
+    /// Ends of pieces that could not be closed into a loop.
+    pub open_ends: Vec<OpenEnd>,
+}
+
+impl Section {
+    /// Sum of the loop lengths.
+    pub fn total_length(&self) -> f64 {
+        self.loops.iter().map(|l| l.length).sum()
+    }
+    /// Outer areas minus hole areas.
+    pub fn net_area(&self) -> f64 {
+        self.loops.iter().map(|l| l.area).sum()
+    }
+}
+
+/// One face prepared for sectioning.
+#[derive(Clone, Debug)]
+struct FaceGrid<'m> {
+    /// Boundary curves of a trimmed face with samples `(t, point)`.
+    boundary: Vec<(BoundaryCurve<'m>, Vec<(f64, DVec3)>)>,
+    us: Vec<f64>,
+    vs: Vec<f64>,
+    /// Height at each grid vertex, `u` fastest.
+    z: Vec<f64>,
+    /// Whether each grid vertex lies on the real part of the face.
+    inside: Vec<bool>,
+    /// Lowest and highest vertex height of each row of cells.
+    row_range: Vec<(f64, f64)>,
+    /// Height range of the whole face grid.
+    range: (f64, f64),
+    trimmed: bool,
+}
+
+/// A model prepared for repeated sections.
+#[derive(Clone, Debug)]
+pub struct Sectioner<'m> {
+    model: &'m Model,
+    grids: Vec<FaceGrid<'m>>,
+    options: SectionOptions,
+    /// Height tolerance for "on the plane".
+    z_eps: f64,
+    /// Lowest and highest z of the model.
+    z_range: (f64, f64),
+}
+
+fn merge_sorted(mut v: Vec<f64>, extra: &[f64], min_gap: f64) -> Vec<f64> {
+    v.extend_from_slice(extra);
+    v.sort_by(f64::total_cmp);
+    v.dedup_by(|a, b| (*a - *b).abs() <= min_gap);
+    v
+}
+
+/// Parameters of interior critical points of the height on a surface
+/// (Newton from the grid's local extremes), so they can be grid lines.
+fn height_critical_points(s: &NurbsSurface, us: &[f64], vs: &[f64], z: &[f64]) -> Vec<(f64, f64)> {
+    let nu = us.len();
+    let mut out = Vec::new();
+    let [(u0, u1), (v0, v1)] = s.domain();
+    for j in 1..vs.len().saturating_sub(1) {
+        for i in 1..nu.saturating_sub(1) {
+            let here = z[j * nu + i];
+            let mut is_max = true;
+            let mut is_min = true;
+            for dj in [-1i64, 0, 1] {
+                for di in [-1i64, 0, 1] {
+                    if di == 0 && dj == 0 {
+                        continue;
+                    }
+                    let k = ((j as i64 + dj) as usize) * nu + (i as i64 + di) as usize;
+                    is_max &= z[k] <= here;
+                    is_min &= z[k] >= here;
+                }
+            }
+            if !(is_max || is_min) {
+                continue;
+            }
+            let (mut u, mut v) = (us[i], vs[j]);
+            let mut ok = false;
+            for _ in 0..NEWTON_ITERATIONS {
+                let d = s.derivs(u, v);
+                let (gu, gv) = (d.su.z, d.sv.z);
+                let (a, b, c) = (d.suu.z, d.suv.z, d.svv.z);
+                let det = a * c - b * b;
+                if det.abs() < 1e-300 {
+                    break;
+                }
+                let du = (-gu * c + gv * b) / det;
+                let dv = (-gv * a + gu * b) / det;
+                u += du;
+                v += dv;
+                if !(u0..=u1).contains(&u) || !(v0..=v1).contains(&v) {
+                    break;
+                }
+                if (d.su * du + d.sv * dv).length() < 1e-13 * (1.0 + d.point.length()) {
+                    ok = true;
+                    break;
+                }
+            }
+            if ok {
+                out.push((u, v));
+            }
+        }
+    }
+    out
+}
+
+impl<'m> Sectioner<'m> {
+    /// Prepares every face of `model`.
+    pub fn new(model: &'m Model, options: SectionOptions) -> Self {
+        let mut grids = Vec::with_capacity(model.faces.len());
+        let mut zr = (f64::INFINITY, f64::NEG_INFINITY);
+        for f in &model.faces {
+            let g = Self::grid(f, &options);
+            zr = (zr.0.min(g.range.0), zr.1.max(g.range.1));
+            grids.push(g);
+        }
+        let size = (zr.1 - zr.0).abs().max(1.0);
+        let bb = model.bbox();
+        let z_range = if bb.is_empty() {
+            zr
+        } else {
+            (bb.min.z, bb.max.z)
+        };
+        Self {
+            model,
+            grids,
+            options,
+            z_eps: HEIGHT_RESIDUAL * size * 1e3,
+            z_range,
+        }
+    }
+
+    /// The model being sectioned.
+    pub fn model(&self) -> &'m Model {
+        self.model
+    }
+
+    /// Lowest and highest z of the model.
+    pub fn z_range(&self) -> (f64, f64) {
+        self.z_range
+    }
+
+    /// The settings in use.
+    pub fn options(&self) -> &SectionOptions {
+        &self.options
+    }
+
+    fn grid(f: &'m Face, o: &SectionOptions) -> FaceGrid<'m> {
+        let s = &f.surface;
+        let params = |dir: usize| {
+            let bps = s.breakpoints(dir);
+            let pieces = bps.len() - 1;
+            let per = o.grid_per_span.max(1).max(o.grid_min.div_ceil(pieces));
+            s.sample_params(dir, per, o.grid_max + 1)
+        };
+        let (mut us, mut vs) = (params(0), params(1));
+        let eval = |us: &[f64], vs: &[f64]| {
+            let mut z = Vec::with_capacity(us.len() * vs.len());
+            for &v in vs {
+                for &u in us {
+                    z.push(s.point(u, v).z);
+                }
+            }
+            z
+        };
+        let z0 = eval(&us, &vs);
+        let crit = height_critical_points(s, &us, &vs, &z0);
+        let z = if crit.is_empty() {
+            z0
+        } else {
+            let cu: Vec<f64> = crit.iter().map(|c| c.0).collect();
+            let cv: Vec<f64> = crit.iter().map(|c| c.1).collect();
+            let du = 1e-9 * (s.domain()[0].1 - s.domain()[0].0);
+            let dv = 1e-9 * (s.domain()[1].1 - s.domain()[1].0);
+            us = merge_sorted(us, &cu, du);
+            vs = merge_sorted(vs, &cv, dv);
+            eval(&us, &vs)
+        };
+        let nu = us.len();
+        let trimmed = f.is_trimmed();
+        let mut inside = Vec::with_capacity(z.len());
+        for &v in &vs {
+            for &u in &us {
+                inside.push(!trimmed || f.contains_uv(u, v));
+            }
+        }
+        let mut row_range = Vec::with_capacity(vs.len() - 1);
+        let mut range = (f64::INFINITY, f64::NEG_INFINITY);
+        for j in 0..vs.len() - 1 {
+            let r = z[j * nu..(j + 2) * nu]
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            range = (range.0.min(r.0), range.1.max(r.1));
+            row_range.push(r);
+        }
+        let boundary = if trimmed {
+            f.boundary()
+                .into_iter()
+                .map(|c| {
+                    let pts = sample_curve(&c, BOUNDARY_SAMPLES_PER_SPAN);
+                    (c, pts)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        FaceGrid {
+            boundary,
+            us,
+            vs,
+            z,
+            inside,
+            row_range,
+            range,
+            trimmed,
+        }
+    }
+
+    /// Crossings of `z = h` on the grid lines of face `fi`, linked into
+    /// chains within the face (before trimming).
+    fn face_chains(&self, fi: usize, h: f64, out: &mut Vec<Vec<SectionPoint>>) {
+        let g = &self.grids[fi];
+        let s = &self.model.faces[fi].surface;
+        let (nu, nv) = (g.us.len(), g.vs.len());
+        let above = |z: f64| z >= h - self.z_eps;
+        // Edge crossings, indexed: u-edges (i, j): (i,j)-(i+1,j) at j*nu+i,
+        // v-edges (i, j): (i,j)-(i,j+1) at nu*nv + j*nu + i.
+        let mut cross: std::collections::HashMap<usize, SectionPoint> =
+            std::collections::HashMap::new();
+        let mut links: Vec<(usize, usize)> = Vec::new();
+        let crossing = |e: usize, cross: &mut std::collections::HashMap<usize, SectionPoint>| {
+            if cross.contains_key(&e) {
+                return;
+            }
+            let (is_v, k) = if e >= nu * nv {
+                (true, e - nu * nv)
+            } else {
+                (false, e)
+            };
+            let (i, j) = (k % nu, k / nu);
+            let (a, b, za, zb) = if is_v {
+                (g.vs[j], g.vs[j + 1], g.z[j * nu + i], g.z[(j + 1) * nu + i])
+            } else {
+                (g.us[i], g.us[i + 1], g.z[j * nu + i], g.z[j * nu + i + 1])
+            };
+            let at = |t: f64| if is_v { (g.us[i], t) } else { (t, g.vs[j]) };
+            let t = root_on_iso(s, h, a, b, za, zb, is_v, at, self.z_eps);
+            let (u, v) = at(t);
+            let p = s.point(u, v);
+            cross.insert(
+                e,
+                SectionPoint {
+                    xyz: DVec3::new(p.x, p.y, h),
+                    face: fi,
+                    uv: DVec2::new(u, v),
+                    junction: false,
+                    alt: None,
+                },
+            );
+        };
+        for j in 0..nv - 1 {
+            let (lo, hi) = g.row_range[j];
+            if hi < h - self.z_eps || lo >= h - self.z_eps {
+                continue;
+            }
+            for i in 0..nu - 1 {
+                let c00 = above(g.z[j * nu + i]);
+                let c10 = above(g.z[j * nu + i + 1]);
+                let c01 = above(g.z[(j + 1) * nu + i]);
+                let c11 = above(g.z[(j + 1) * nu + i + 1]);
+                let case = (c00 as u8) | (c10 as u8) << 1 | (c11 as u8) << 2 | (c01 as u8) << 3;
+                if case == 0 || case == 15 {
+                    continue;
+                }
+                let bottom = j * nu + i; // u-edge at j
+                let top = (j + 1) * nu + i; // u-edge at j+1
+                let left = nu * nv + j * nu + i; // v-edge at i
+                let right = nu * nv + j * nu + i + 1; // v-edge at i+1
+                let mut pair = |a: usize, b: usize, cross: &mut std::collections::HashMap<usize, SectionPoint>| {
+                    crossing(a, cross);
+                    crossing(b, cross);
+                    links.push((a, b));
+                };
+                match case {
+                    1 | 14 => pair(left, bottom, &mut cross),
+                    2 | 13 => pair(bottom, right, &mut cross),
+                    3 | 12 => pair(left, right, &mut cross),
+                    4 | 11 => pair(right, top, &mut cross),
+                    6 | 9 => pair(bottom, top, &mut cross),
+                    7 | 8 => pair(left, top, &mut cross),
+                    5 | 10 => {
+                        // Saddle: the cell centre decides.
+                        let pc =
+                            s.point(0.5 * (g.us[i] + g.us[i + 1]), 0.5 * (g.vs[j] + g.vs[j + 1]));
+                        let centre_above = above(pc.z);
+                        if (case == 5) == centre_above {
+                            pair(left, top, &mut cross);
+                            pair(bottom, right, &mut cross);
+                        } else {
+                            pair(left, bottom, &mut cross);
+                            pair(right, top, &mut cross);
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+        // Link crossings into chains: each edge has at most two links.
+        let mut adj: std::collections::HashMap<usize, Vec<usize>> =
+            std::collections::HashMap::new();
+        for &(a, b) in &links {
+            adj.entry(a).or_default().push(b);
+            adj.entry(b).or_default().push(a);
+        }
+        let mut used: std::collections::HashSet<usize> = std::collections::HashSet::new();
+        let mut starts: Vec<usize> = adj
+            .iter()
+            .filter(|(_, n)| n.len() == 1)
+            .map(|(k, _)| *k)
+            .collect();
+        starts.sort_unstable();
+        let mut rest: Vec<usize> = adj.keys().copied().collect();
+        rest.sort_unstable();
+        starts.extend(rest);
+        for start in starts {
+            if used.contains(&start) {
+                continue;
+            }
+            let mut chain = vec![start];
+            used.insert(start);
+            let mut cur = start;
+            loop {
+                let next = adj[&cur].iter().copied().find(|n| !used.contains(n));
+                match next {
+                    Some(n) => {
+                        used.insert(n);
+                        chain.push(n);
+                        cur = n;
+                    }
+                    None => break,
+                }
+            }
+            let closed = chain.len() > 2 && adj[&cur].contains(&start);
+            let mut pts: Vec<SectionPoint> = chain.iter().map(|e| cross[e]).collect();
+            if closed {
+                pts.push(pts[0]);
+            }
+            if g.trimmed {
+                self.clip_to_face(fi, h, pts, out);
+            } else {
+                out.push(pts);
+            }
+        }
+    }
+
+    /// Keeps the parts of a chain on the real part of a trimmed face, with
+    /// the ends moved onto the exact boundary crossings.
+    fn clip_to_face(
+        &self,
+        fi: usize,
+        h: f64,
+        pts: Vec<SectionPoint>,
+        out: &mut Vec<Vec<SectionPoint>>,
+    ) {
+        let face = &self.model.faces[fi];
+        // A point on the boundary itself (a chain running along a trimming
+        // edge) counts as inside.
+        let tol = self.options.join_tolerance;
+        let inside: Vec<bool> = pts
+            .iter()
+            .map(|p| {
+                face.contains_uv(p.uv.x, p.uv.y) || self.boundary_distance(fi, p.xyz, tol) <= tol
+            })
+            .collect();
+        if inside.iter().all(|&b| b) {
+            out.push(pts);
+            return;
+        }
+        let ends = boundary_crossings(face, h, self.z_eps);
+        let snap = |a: &SectionPoint, b: &SectionPoint| -> Option<SectionPoint> {
+            // The exact boundary crossing nearest to the segment a-b.
+            let mut best: Option<(f64, DVec3)> = None;
+            for &e in &ends {
+                let d = dist_point_segment(e, a.xyz, b.xyz);
+                if best.is_none_or(|x| d < x.0) {
+                    best = Some((d, e));
+                }
+            }
+            let (d, e) = best?;
+            let seg = (b.xyz - a.xyz).length();
+            if d > seg.max(self.options.join_tolerance) {
+                return None;
+            }
+            // Its parameters: project from the inside point.
+            let pr = trusurf_geometry::project::refine(
+                &face.surface,
+                e,
+                a.uv.x,
+                a.uv.y,
+                &Default::default(),
+            );
+            Some(SectionPoint {
+                xyz: DVec3::new(e.x, e.y, h),
+                face: fi,
+                uv: DVec2::new(pr.u, pr.v),
+                junction: true,
+                alt: None,
+            })
+        };
+        let mut cur: Vec<SectionPoint> = Vec::new();
+        for k in 0..pts.len() {
+            if inside[k] {
+                if cur.is_empty() && k > 0 && !inside[k - 1] {
+                    if let Some(p) = snap(&pts[k], &pts[k - 1]) {
+                        cur.push(p);
+                    }
+                }
+                cur.push(pts[k]);
+            } else if !cur.is_empty() {
+                if let Some(p) = snap(&pts[k - 1], &pts[k]) {
+                    cur.push(p);
+                }
+                out.push(std::mem::take(&mut cur));
+            }
+        }
+        if !cur.is_empty() {
+            out.push(cur);
+        }
+    }
+
+    /// Distance from `p` to the boundary curves of trimmed face `fi`
+    /// (exact where below `limit`: refined on the nearest curve piece).
+    fn boundary_distance(&self, fi: usize, p: DVec3, limit: f64) -> f64 {
+        let mut best = f64::INFINITY;
+        for (c, pts) in &self.grids[fi].boundary {
+            for w in pts.windows(2) {
+                let d = dist_point_segment(p, w[0].1, w[1].1);
+                // The chord may be off the curve by its sagitta: refine only
+                // the candidates that can be near enough.
+                let sag = (w[1].1 - w[0].1).length();
+                if d - sag > limit.min(best) {
+                    continue;
+                }
+                let (t, _) = golden_min(|t| (c.point(t) - p).length(), w[0].0, w[1].0, 60);
+                best = best.min((c.point(t) - p).length());
+            }
+        }
+        best
+    }
+
+    /// The point of the exact section curve through `from` (on its face)
+    /// nearest to the horizontal position `q`: steps along the contour
+    /// tangent, each followed by Newton's method back onto the plane.
+    pub fn nearest_on_section(&self, from: &SectionPoint, q: DVec2) -> SectionPoint {
+        let s = &self.model.faces[from.face].surface;
+        let h = from.xyz.z;
+        let (mut u, mut v) = (from.uv.x, from.uv.y);
+        let mut p = from.xyz;
+        for _ in 0..NEWTON_ITERATIONS {
+            let d = s.derivs(u, v);
+            let n = d.su.cross(d.sv);
+            let Some(t) = DVec2::new(-n.y, n.x).try_normalize() else {
+                break;
+            };
+            let step = (q - p.truncate()).dot(t);
+            let (du, dv) = d.tangent_to_param(t.extend(0.0));
+            let Some((nu, nv, np)) = self.onto_plane(s, h, u + step * du, v + step * dv) else {
+                break;
+            };
+            let moved = (np - p).length();
+            (u, v, p) = (nu, nv, np);
+            if moved <= 1e-13 * (1.0 + p.length()) {
+                break;
+            }
+        }
+        SectionPoint {
+            xyz: DVec3::new(p.x, p.y, h),
+            face: from.face,
+            uv: DVec2::new(u, v),
+            junction: false,
+            alt: None,
+        }
+    }
+
+    /// The exact section at height `h`.
+    pub fn section(&self, h: f64) -> Section {
+        // The lowest height of the part is taken from above.
+        let h_eff = if (h - self.z_range.0).abs() <= self.z_eps {
+            h + 2.0 * self.z_eps
+        } else {
+            h
+        };
+        let mut pieces = Vec::new();
+        for fi in 0..self.grids.len() {
+            let g = &self.grids[fi];
+            if g.range.1 < h_eff - self.z_eps || g.range.0 > h_eff + self.z_eps {
+                continue;
+            }
+            self.face_chains(fi, h_eff, &mut pieces);
+        }
+        for piece in &mut pieces {
+            for p in piece.iter_mut() {
+                p.xyz.z = h;
+            }
+        }
+        let (closed, open_ends) = chain_pieces(pieces, self.options.join_tolerance);
+        let mut loops: Vec<SectionLoop> = closed
+            .into_iter()
+            .filter_map(|pts| self.finish_loop(pts, h_eff))
+            .collect();
+        for l in &mut loops {
+            for p in &mut l.points {
+                p.xyz.z = h;
+            }
+        }
+        dedupe_loops(&mut loops, self.options.join_tolerance);
+        classify(&mut loops);
+        Section {
+            z: h,
+            loops,
+            open_ends,
+        }
+    }
+
+    /// Refines a closed point list by chord tolerance and measures it.
+    fn finish_loop(&self, pts: Vec<SectionPoint>, h: f64) -> Option<SectionLoop> {
+        // Merge coincident neighbours (junctions of two faces, seams),
+        // keeping the other side's parameters.
+        let same = |a: &SectionPoint, b: &SectionPoint| {
+            (a.xyz - b.xyz).length() <= self.options.join_tolerance
+        };
+        let mut merged: Vec<SectionPoint> = Vec::with_capacity(pts.len());
+        for p in pts {
+            if let Some(last) = merged.last_mut() {
+                if same(last, &p) {
+                    if last.face != p.face || (last.uv - p.uv).length() > 0.0 {
+                        last.alt = Some((p.face, p.uv));
+                        last.junction |= last.face != p.face;
+                    }
+                    continue;
+                }
+            }
+            merged.push(p);
+        }
+        if merged.len() > 1 && same(&merged[0], &merged[merged.len() - 1]) {
+            let last = merged.pop().unwrap_or(merged[0]);
+            if last.face != merged[0].face || (last.uv - merged[0].uv).length() > 0.0 {
+                merged[0].alt = Some((last.face, last.uv));
+                merged[0].junction |= last.face != merged[0].face;
+            }
+        }
+        let n = merged.len();
+        let mut refined = Vec::with_capacity(n * 2);
+        for k in 0..n {
+            let (a, b) = (merged[k], merged[(k + 1) % n]);
+            refined.push(a);
+            if let Some(f) = segment_face(&a, &b) {
+                let ua = a.uv_on(f, b.uv_on(f, a.uv).unwrap_or(a.uv)).unwrap_or(a.uv);
+                let ub = b.uv_on(f, ua).unwrap_or(b.uv);
+                let a2 = SectionPoint {
+                    face: f,
+                    uv: ua,
+                    ..a
+                };
+                let b2 = SectionPoint {
+                    face: f,
+                    uv: ub,
+                    ..b
+                };
+                self.refine_chord(&a2, &b2, h, 0, &mut refined);
+            }
+        }
+        let merged = refined;
+        if merged.len() < 3 {
+            return None;
+        }
+        let (length, area) = self.measure(&merged);
+        if !(length > 0.0) {
+            return None;
+        }
+        Some(SectionLoop {
+            points: merged,
+            outer: true,
+            length,
+            area,
+        })
+    }
+
+    /// Newton's method from `(u, v)` onto `z = h` along the height gradient.
+    fn onto_plane(
+        &self,
+        s: &NurbsSurface,
+        h: f64,
+        mut u: f64,
+        mut v: f64,
+    ) -> Option<(f64, f64, DVec3)> {
+        let [(u0, u1), (v0, v1)] = s.domain();
+        for _ in 0..NEWTON_ITERATIONS {
+            let d = s.derivs(u, v);
+            let f = d.point.z - h;
+            if f.abs() <= self.z_eps * 1e-3 {
+                return Some((u, v, d.point));
+            }
+            let (gu, gv) = (d.su.z, d.sv.z);
+            let g2 = gu * gu + gv * gv;
+            if g2 <= 0.0 {
+                return None;
+            }
+            u = (u - f * gu / g2).clamp(u0, u1);
+            v = (v - f * gv / g2).clamp(v0, v1);
+        }
+        let p = s.point(u, v);
+        ((p.z - h).abs() <= self.z_eps).then_some((u, v, p))
+    }
+
+    /// Inserts points between `a` and `b` (same face) until every chord is
+    /// within the chord tolerance of the curve.
+    fn refine_chord(
+        &self,
+        a: &SectionPoint,
+        b: &SectionPoint,
+        h: f64,
+        depth: usize,
+        out: &mut Vec<SectionPoint>,
+    ) {
+        if depth >= MAX_CHORD_DEPTH {
+            return;
+        }
+        let s = &self.model.faces[a.face].surface;
+        let m = 0.5 * (a.uv + b.uv);
+        let Some((u, v, p)) = self.onto_plane(s, h, m.x, m.y) else {
+            return;
+        };
+        let q = DVec3::new(p.x, p.y, a.xyz.z);
+        let dev = dist_point_segment(q, a.xyz, b.xyz);
+        let chord = (b.xyz - a.xyz).length();
+        // A midpoint that slid away along the curve is not used.
+        if dev <= self.options.chord_tolerance || (q - 0.5 * (a.xyz + b.xyz)).length() >= chord {
+            return;
+        }
+        let mid = SectionPoint {
+            xyz: q,
+            face: a.face,
+            uv: DVec2::new(u, v),
+            junction: false,
+            alt: None,
+        };
+        self.refine_chord(a, &mid, h, depth + 1, out);
+        out.push(mid);
+        self.refine_chord(&mid, b, h, depth + 1, out);
+    }
+
+    /// Horizontal unit tangent of the section at a point, along `dir`.
+    fn tangent(&self, p: &SectionPoint, dir: DVec2) -> Option<DVec2> {
+        let d = self.model.faces[p.face].surface.derivs(p.uv.x, p.uv.y);
+        let n = d.su.cross(d.sv);
+        let t = DVec2::new(-n.y, n.x).try_normalize()?;
+        Some(if t.dot(dir) < 0.0 { -t } else { t })
+    }
+
+    /// Arc-corrected length and signed area (positive counter-clockwise).
+    fn measure(&self, pts: &[SectionPoint]) -> (f64, f64) {
+        let n = pts.len();
+        let (mut length, mut area) = (0.0, 0.0);
+        for k in 0..n {
+            let (a, b) = (&pts[k], &pts[(k + 1) % n]);
+            let (pa, pb) = (a.xyz.truncate(), b.xyz.truncate());
+            let c = pb - pa;
+            let chord = c.length();
+            area += 0.5 * pa.perp_dot(pb);
+            if chord == 0.0 {
+                continue;
+            }
+            // The face the segment runs on, and both ends' parameters there.
+            let (ta, tb) = match segment_face(a, b) {
+                Some(f) => {
+                    let ua = a.uv_on(f, b.uv).unwrap_or(a.uv);
+                    let ub = b.uv_on(f, ua).unwrap_or(b.uv);
+                    (
+                        self.tangent(
+                            &SectionPoint {
+                                face: f,
+                                uv: ua,
+                                ..*a
+                            },
+                            c,
+                        ),
+                        self.tangent(
+                            &SectionPoint {
+                                face: f,
+                                uv: ub,
+                                ..*b
+                            },
+                            c,
+                        ),
+                    )
+                }
+                None => (None, None),
+            };
+            let phi = match (ta, tb) {
+                (Some(ta), Some(tb)) => {
+                    let cu = c / chord;
+                    let th0 = cu.perp_dot(ta).atan2(cu.dot(ta));
+                    let th1 = cu.perp_dot(tb).atan2(cu.dot(tb));
+                    // Turning angle, left positive (a circular arc has
+                    // th0 = -th1).
+                    th1 - th0
+                }
+                _ => 0.0,
+            };
+            if phi.abs() < 1e-12 || phi.abs() > std::f64::consts::PI {
+                length += chord;
+                continue;
+            }
+            let half = 0.5 * phi;
+            length += chord * half / half.sin();
+            let r = chord / (2.0 * half.sin());
+            area += 0.5 * r * r * (phi - phi.sin());
+        }
+        (length, area)
+    }
+}
+
+/// The face a segment between two section points runs on, when both ends
+/// are known on one face.
+fn segment_face(a: &SectionPoint, b: &SectionPoint) -> Option<usize> {
+    let faces_a = [Some(a.face), a.alt.map(|x| x.0)];
+    let faces_b = [Some(b.face), b.alt.map(|x| x.0)];
+    // Prefer the face of the non-junction end.
+    let order = if a.junction && !b.junction {
+        [faces_b, faces_a]
+    } else {
+        [faces_a, faces_b]
+    };
+    for f in order[0].iter().flatten() {
+        if order[1].iter().flatten().any(|g| g == f) {
+            return Some(*f);
+        }
+    }
+    None
+}
+
+/// Root of `z(t) - h` on an iso-parameter segment `[a, b]` whose end
+/// heights straddle `h` (regula falsi safeguarded Newton).
+#[allow(clippy::too_many_arguments)]
+fn root_on_iso(
+    s: &NurbsSurface,
+    h: f64,
+    a: f64,
+    b: f64,
+    za: f64,
+    zb: f64,
+    is_v: bool,
+    at: impl Fn(f64) -> (f64, f64),
+    z_eps: f64,
+) -> f64 {
+    let (fa, fb) = (za - h, zb - h);
+    if fa.abs() <= z_eps && (fa >= -z_eps) {
+        return a;
+    }
+    if fb.abs() <= z_eps && (fb >= -z_eps) {
+        return b;
+    }
+    let (mut lo, mut hi, mut flo) = (a, b, fa);
+    let mut t = a + (b - a) * fa / (fa - fb);
+    for _ in 0..NEWTON_ITERATIONS {
+        let (u, v) = at(t);
+        let d = s.derivs(u, v);
+        let f = d.point.z - h;
+        if f.abs() <= z_eps * 1e-3 {
+            return t;
+        }
+        if (f < 0.0) == (flo < 0.0) {
+            lo = t;
+            flo = f;
+        } else {
+            hi = t;
+        }
+        let df = if is_v { d.sv.z } else { d.su.z };
+        let newton = t - f / df;
+        let (l, r) = if lo < hi { (lo, hi) } else { (hi, lo) };
+        t = if df != 0.0 && newton > l && newton < r {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if (hi - lo).abs() <= 1e-15 * (1.0 + a.abs().max(b.abs())) {
+            return t;
+        }
+    }
+    t
+}
+
+/// Exact points where the face's boundary curves cross `z = h`.
+fn boundary_crossings(face: &Face, h: f64, z_eps: f64) -> Vec<DVec3> {
+    let mut out = Vec::new();
+    for c in face.boundary() {
+        let samples = sample_curve(&c, BOUNDARY_SAMPLES_PER_SPAN);
+        for w in samples.windows(2) {
+            let ((ta, pa), (tb, pb)) = (w[0], w[1]);
+            let (fa, fb) = (pa.z - h, pb.z - h);
+            if (fa >= -z_eps) == (fb >= -z_eps) {
+                continue;
+            }
+            // Bisection with secant steps on the boundary curve.
+            let (mut lo, mut hi, mut flo) = (ta, tb, fa);
+            let mut p = pa;
+            for _ in 0..100 {
+                let t = 0.5 * (lo + hi);
+                p = c.point(t);
+                let f = p.z - h;
+                if f.abs() <= z_eps * 1e-3 || (hi - lo).abs() < 1e-15 * (1.0 + ta.abs()) {
+                    break;
+                }
+                if (f < 0.0) == (flo < 0.0) {
+                    lo = t;
+                    flo = f;
+                } else {
+                    hi = t;
+                }
+            }
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Samples per polynomial piece of a boundary curve.
+const BOUNDARY_SAMPLES_PER_SPAN: usize = 16;
+
+/// Golden-section search for the minimum of `f` on `[a, b]`.
+fn golden_min(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, iters: usize) -> (f64, f64) {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..iters {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    let t = 0.5 * (a + b);
+    (t, f(t))
+}
+
+fn sample_curve(c: &BoundaryCurve<'_>, per: usize) -> Vec<(f64, DVec3)> {
+    let bps = c.breakpoints();
+    let mut out = Vec::with_capacity((bps.len() - 1) * per + 1);
+    for w in bps.windows(2) {
+        for k in 0..per {
+            let t = w[0] + (w[1] - w[0]) * k as f64 / per as f64;
+            out.push((t, c.point(t)));
+        }
+    }
+    let t = *bps.last().unwrap_or(&0.0);
+    out.push((t, c.point(t)));
+    out
+}
+
+fn dist_point_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
+    let ab = b - a;
+    let l2 = ab.length_squared();
+    let t = if l2 > 0.0 {
+        ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + t * ab - p).length()
+}
+
+/// Joins open pieces end to end (nearest free ends first) into closed
+/// loops; returns the loops (first point repeated at the end) and the ends
+/// that stayed open.
+fn chain_pieces(
+    pieces: Vec<Vec<SectionPoint>>,
+    tol: f64,
+) -> (Vec<Vec<SectionPoint>>, Vec<OpenEnd>) {
+    let mut closed = Vec::new();
+    let mut open: Vec<Vec<SectionPoint>> = Vec::new();
+    for p in pieces {
+        if p.len() < 2 {
+            continue;
+        }
+        let (a, b) = (p[0].xyz, p[p.len() - 1].xyz);
+        if p.len() > 3 && (a - b).length() <= tol.min(1e-9 * (1.0 + a.length()).max(1e-12)) {
+            closed.push(p);
+        } else {
+            open.push(p);
+        }
+    }
+    // Greedy: repeatedly take a piece and extend it at its end with the
+    // piece whose start or end is nearest, until it closes.
+    let mut open_ends = Vec::new();
+    while let Some(mut cur) = open.pop() {
+        loop {
+            let end = cur[cur.len() - 1].xyz;
+            let start = cur[0].xyz;
+            let close_gap = (end - start).length();
+            let mut best: Option<(f64, usize, bool)> = None;
+            for (k, q) in open.iter().enumerate() {
+                let d0 = (q[0].xyz - end).length();
+                let d1 = (q[q.len() - 1].xyz - end).length();
+                if best.is_none_or(|b| d0 < b.0) {
+                    best = Some((d0, k, false));
+                }
+                if best.is_none_or(|b| d1 < b.0) {
+                    best = Some((d1, k, true));
+                }
+            }
+            let next = best.filter(|b| b.0 <= tol && b.0 < close_gap.max(0.0) + tol);
+            if close_gap <= tol && next.is_none_or(|b| close_gap <= b.0) {
+                let first = cur[0];
+                if let Some(last) = cur.last_mut() {
+                    last.junction |= first.face != last.face;
+                }
+                cur.push(first);
+                closed.push(cur);
+                break;
+            }
+            match next {
+                Some((_, k, reversed)) => {
+                    let mut q = open.swap_remove(k);
+                    if reversed {
+                        q.reverse();
+                    }
+                    if let Some(last) = cur.last_mut() {
+                        last.junction = true;
+                    }
+                    q[0].junction = true;
+                    cur.extend(q);
+                }
+                None => {
+                    let gap = best
+                        .map_or(f64::INFINITY, |b| b.0)
+                        .min(close_gap.max(f64::MIN_POSITIVE));
+                    open_ends.push(OpenEnd { at: end, gap });
+                    open_ends.push(OpenEnd { at: start, gap });
+                    break;
+                }
+            }
+        }
+    }
+    (closed, open_ends)
+}
+
+/// Drops loops that repeat another (an unsewn model can give a loop at a
+/// join twice).
+fn dedupe_loops(loops: &mut Vec<SectionLoop>, tol: f64) {
+    let mut keep = vec![true; loops.len()];
+    for i in 0..loops.len() {
+        for j in 0..i {
+            if !keep[j] || !keep[i] {
+                continue;
+            }
+            let (a, b) = (&loops[i], &loops[j]);
+            let rel = (a.length - b.length).abs() / a.length.max(b.length);
+            let ra =
+                (a.area.abs() - b.area.abs()).abs() / a.area.abs().max(b.area.abs()).max(1e-300);
+            if rel < 1e-6 && ra < 1e-6 {
+                let p = a.points[0].xyz;
+                let near = b
+                    .points
+                    .iter()
+                    .zip(b.points.iter().cycle().skip(1))
+                    .any(|(x, y)| dist_point_segment(p, x.xyz, y.xyz) <= tol);
+                if near {
+                    keep[i] = false;
+                }
+            }
+        }
+    }
+    let mut k = 0;
+    loops.retain(|_| {
+        k += 1;
+        keep[k - 1]
+    });
+}
+
+/// Point-in-polygon (even-odd) for a loop's xy polygon.
+pub fn loop_contains(l: &SectionLoop, q: DVec2) -> bool {
+    let n = l.points.len();
+    let mut inside = false;
+    for i in 0..n {
+        let a = l.points[i].xyz.truncate();
+        let b = l.points[(i + 1) % n].xyz.truncate();
+        if (a.y > q.y) != (b.y > q.y) {
+            let x = a.x + (q.y - a.y) * (b.x - a.x) / (b.y - a.y);
+            if x > q.x {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+/// Nesting depth decides outer loops and holes; outer loops are made
+/// counter-clockwise and holes clockwise (area sign follows).
+fn classify(loops: &mut [SectionLoop]) {
+    let depth: Vec<usize> = (0..loops.len())
+        .map(|i| {
+            let q = loops[i].points[0].xyz.truncate();
+            (0..loops.len())
+                .filter(|&j| j != i && loop_contains(&loops[j], q))
+                .count()
+        })
+        .collect();
+    for (l, d) in loops.iter_mut().zip(depth) {
+        l.outer = d % 2 == 0;
+        let ccw = l.area > 0.0;
+        if ccw != l.outer {
+            l.points.reverse();
+            l.area = -l.area;
+        }
+    }
+}

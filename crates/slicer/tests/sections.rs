@@ -1,0 +1,211 @@
+//! Sections against the reference fixtures (OpenCASCADE's
+//! `BRepAlgoAPI_Section`, refined onto the exact surfaces).
+
+use trusurf_geometry::glam::{DVec2, DVec3};
+use trusurf_slicer::section::loop_contains;
+use trusurf_slicer::{Section, SectionOptions, Sectioner};
+use trusurf_testkit::{fixtures_or_skip, references};
+
+/// Loop count must match; total length and net area within this, relative.
+const REL_TOL: f64 = 1e-6;
+/// Every traced point within this (mm) of the reference contour.
+const POINT_TOL: f64 = 1e-6;
+
+/// Distance from `p` to the reference loop: to the circle through the
+/// nearest three consecutive reference points (they lie on the exact
+/// contour about 1 mm apart, so their chords are far off the curve), or
+/// to the chord where three points are collinear.
+fn distance_to_reference(p: DVec2, pts: &[DVec2]) -> f64 {
+    let n = pts.len();
+    let mut best = f64::INFINITY;
+    let mut k_near = 0;
+    for (k, q) in pts.iter().enumerate() {
+        let d = (*q - p).length();
+        if d < best {
+            best = d;
+            k_near = k;
+        }
+    }
+    let mut out = best;
+    for k in [k_near + n - 2, k_near + n - 1, k_near] {
+        let (a, b, c) = (pts[k % n], pts[(k + 1) % n], pts[(k + 2) % n]);
+        // Circumcircle of a, b, c.
+        let (ab, ac) = (b - a, c - a);
+        let d = 2.0 * ab.perp_dot(ac);
+        let seg = |x: DVec2, y: DVec2| {
+            let t = ((p - x).dot(y - x) / (y - x).length_squared()).clamp(0.0, 1.0);
+            (x + t * (y - x) - p).length()
+        };
+        let chord = seg(a, b).min(seg(b, c));
+        if d.abs() < 1e-12 * ab.length() * ac.length() {
+            out = out.min(chord);
+            continue;
+        }
+        let cx = (ac.y * ab.length_squared() - ab.y * ac.length_squared()) / d;
+        let cy = (ab.x * ac.length_squared() - ac.x * ab.length_squared()) / d;
+        let centre = a + DVec2::new(cx, cy);
+        let r = (a - centre).length();
+        // Only near this arc (between a and c).
+        if (p - b).length() <= (c - a).length() {
+            out = out.min(((p - centre).length() - r).abs());
+        }
+    }
+    out
+}
+
+fn check(
+    name: &str,
+    sectioner: &Sectioner<'_>,
+    sec: &Section,
+    want: &serde_json::Value,
+) -> Result<(), String> {
+    let z = want["z"].as_f64().unwrap();
+    let n = want["n_loops"].as_u64().unwrap() as usize;
+    let (len_ref, area_ref) = match want.get("analytic") {
+        Some(a) => (
+            a["total_length"].as_f64().unwrap(),
+            a["net_area"].as_f64().unwrap(),
+        ),
+        None => (
+            want["total_length"].as_f64().unwrap(),
+            want["net_area"].as_f64().unwrap(),
+        ),
+    };
+    if sec.loops.len() != n {
+        return Err(format!(
+            "{name} z={z}: {} loops, want {n} (open ends {:?})",
+            sec.loops.len(),
+            sec.open_ends
+        ));
+    }
+    let (len, area) = (sec.total_length(), sec.net_area());
+    if ((len - len_ref) / len_ref).abs() > REL_TOL {
+        return Err(format!(
+            "{name} z={z}: length {len} vs {len_ref} ({:e})",
+            (len - len_ref) / len_ref
+        ));
+    }
+    if ((area - area_ref) / area_ref).abs() > REL_TOL {
+        return Err(format!(
+            "{name} z={z}: area {area} vs {area_ref} ({:e})",
+            (area - area_ref) / area_ref
+        ));
+    }
+    for rl in want["loops"].as_array().unwrap() {
+        let pts: Vec<DVec2> = rl["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|q| DVec2::new(q[0].as_f64().unwrap(), q[1].as_f64().unwrap()))
+            .collect();
+        // Our loop that contains the reference's first point on its curve.
+        let mine = sec
+            .loops
+            .iter()
+            .min_by(|a, b| {
+                let da = a
+                    .points
+                    .iter()
+                    .map(|p| (p.xyz.truncate() - pts[0]).length())
+                    .fold(f64::INFINITY, f64::min);
+                let db = b
+                    .points
+                    .iter()
+                    .map(|p| (p.xyz.truncate() - pts[0]).length())
+                    .fold(f64::INFINITY, f64::min);
+                da.total_cmp(&db)
+            })
+            .unwrap();
+        let outer = rl["depth"].as_u64().unwrap() % 2 == 0;
+        if mine.outer != outer {
+            return Err(format!(
+                "{name} z={z}: loop outer={} want {outer}",
+                mine.outer
+            ));
+        }
+        // Every reference point (exact on the true contour) lies on our
+        // exact section curve: projected from our nearest traced points.
+        let mut worst: f64 = 0.0;
+        for q in &pts {
+            let mut order: Vec<(f64, usize)> = mine
+                .points
+                .iter()
+                .enumerate()
+                .map(|(k, p)| ((p.xyz.truncate() - *q).length(), k))
+                .collect();
+            order.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let d = order[..order.len().min(4)]
+                .iter()
+                .flat_map(|&(_, k)| {
+                    // A junction is on two faces: try both.
+                    let p = mine.points[k];
+                    let alt =
+                        p.alt
+                            .map(|(face, uv)| trusurf_slicer::SectionPoint { face, uv, ..p });
+                    std::iter::once(p).chain(alt)
+                })
+                .map(|p| (sectioner.nearest_on_section(&p, *q).xyz.truncate() - *q).length())
+                .fold(f64::INFINITY, f64::min);
+            worst = worst.max(d);
+        }
+        if worst > POINT_TOL {
+            return Err(format!(
+                "{name} z={z}: a reference point is {worst:e} mm off our section"
+            ));
+        }
+        // And our traced points lie near the reference contour (its 1 mm
+        // chords, corrected by local circles).
+        let far = mine
+            .points
+            .iter()
+            .map(|p| distance_to_reference(p.xyz.truncate(), &pts))
+            .fold(0.0, f64::max);
+        if far > 1e-3 {
+            return Err(format!(
+                "{name} z={z}: a traced point is {far:e} mm off the reference polyline"
+            ));
+        }
+        let _ = loop_contains;
+    }
+    for l in &sec.loops {
+        for p in &l.points {
+            if (p.xyz.z - z).abs() > 1e-12 {
+                return Err(format!("{name} z={z}: point at z {}", p.xyz.z));
+            }
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn sections_match_the_reference() {
+    let Some(dir) = fixtures_or_skip("sections_match_the_reference") else {
+        return;
+    };
+    let mut failures = Vec::new();
+    let mut checked = 0;
+    for (_, r) in references(&dir) {
+        for (fname, _) in r["files"].as_object().unwrap() {
+            if !fname.ends_with(".igs") {
+                continue;
+            }
+            let m = trusurf_iges::read_file(&dir.join(fname)).unwrap();
+            let s = Sectioner::new(&m, SectionOptions::default());
+            for want in r["sections"].as_array().unwrap() {
+                let sec = s.section(want["z"].as_f64().unwrap());
+                checked += 1;
+                if let Err(e) = check(fname, &s, &sec, want) {
+                    failures.push(e);
+                }
+            }
+        }
+    }
+    assert!(checked > 150, "{checked}");
+    assert!(
+        failures.is_empty(),
+        "{} of {checked} sections differ:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+    let _ = DVec3::ZERO;
+}
