@@ -142,8 +142,6 @@ struct FaceGrid<'m> {
     vs: Vec<f64>,
     /// Height at each grid vertex, `u` fastest.
     z: Vec<f64>,
-    /// Whether each grid vertex lies on the real part of the face.
-    inside: Vec<bool>,
     /// Lowest and highest vertex height of each row of cells.
     row_range: Vec<(f64, f64)>,
     /// Height range of the whole face grid.
@@ -298,12 +296,6 @@ impl<'m> Sectioner<'m> {
         };
         let nu = us.len();
         let trimmed = f.is_trimmed();
-        let mut inside = Vec::with_capacity(z.len());
-        for &v in &vs {
-            for &u in &us {
-                inside.push(!trimmed || f.contains_uv(u, v));
-            }
-        }
         let mut row_range = Vec::with_capacity(vs.len() - 1);
         let mut range = (f64::INFINITY, f64::NEG_INFINITY);
         for j in 0..vs.len() - 1 {
@@ -331,7 +323,6 @@ impl<'m> Sectioner<'m> {
             us,
             vs,
             z,
-            inside,
             row_range,
             range,
             trimmed,
