@@ -25,11 +25,15 @@ enum Command {
     Info(InfoArgs),
     /// Write a built-in sample model as an IGES file.
     Sample(SampleArgs),
+    /// Exact plane section of a model at one height.
+    Section(crate::slicing::SectionArgs),
+    /// Slice a model into adaptive layers with sloped edges.
+    Slice(crate::slicing::SliceArgs),
 }
 
 /// Which model to read.
 #[derive(Debug, Args)]
-struct ModelArgs {
+pub(crate) struct ModelArgs {
     /// The CAD model (IGES .igs/.iges).
     #[arg(required_unless_present = "sample", conflicts_with = "sample")]
     model: Option<PathBuf>,
@@ -39,7 +43,7 @@ struct ModelArgs {
 }
 
 impl ModelArgs {
-    fn source(&self) -> ModelSource {
+    pub(crate) fn source(&self) -> ModelSource {
         match (&self.model, &self.sample) {
             (_, Some(s)) => ModelSource::Sample(s.clone()),
             (Some(p), None) => ModelSource::File(p.clone()),
@@ -64,7 +68,7 @@ enum Axis {
 
 /// The build direction.
 #[derive(Debug, Args)]
-struct OrientArgs {
+pub(crate) struct OrientArgs {
     /// Model axis that becomes the build direction (+z).
     #[arg(long, value_enum, conflicts_with = "up", allow_hyphen_values = true)]
     axis: Option<Axis>,
@@ -74,7 +78,7 @@ struct OrientArgs {
 }
 
 impl OrientArgs {
-    fn orientation(&self) -> Result<BuildOrientation> {
+    pub(crate) fn orientation(&self) -> Result<BuildOrientation> {
         let up = match (self.axis, &self.up) {
             (Some(a), _) => match a {
                 Axis::X => DVec3::X,
@@ -127,11 +131,13 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Info(a) => info(&a),
         Command::Sample(a) => write_sample(&a),
+        Command::Section(a) => crate::slicing::section(&a),
+        Command::Slice(a) => crate::slicing::slice(&a),
     }
 }
 
 #[derive(Serialize)]
-struct BboxJson {
+pub(crate) struct BboxJson {
     min: [f64; 3],
     max: [f64; 3],
 }

@@ -3,6 +3,7 @@
 
 mod commands;
 mod files;
+mod slicing;
 
 use std::process::ExitCode;
 

@@ -94,7 +94,11 @@ impl TrimLoop {
             }
         }
         // Parameter-space curves from the file are continuous already;
-        // projected points may land on either side of a seam.
+        // projected points may land on either side of a seam, and a point
+        // projected onto a pole has an arbitrary parameter along it.
+        if uv.is_empty() {
+            polygon = spread_poles(surface, &polygon);
+        }
         unwrap_periodic(surface, &mut polygon, uv.is_empty());
         Self { uv, model, polygon }
     }
@@ -130,6 +134,35 @@ impl TrimLoop {
         }
         count
     }
+}
+
+/// Relative length of a partial derivative below which its direction is
+/// collapsed (a pole).
+const POLE_DERIVATIVE_RATIO: f64 = 1e-9;
+
+/// A polygon vertex projected onto a pole (where one parameter direction
+/// collapses to a point) takes the collapsed parameter of its neighbours:
+/// it becomes two vertices, one with the previous vertex's value and one
+/// with the next's, so the polygon runs along the pole's iso-line.
+fn spread_poles(surface: &NurbsSurface, polygon: &[DVec2]) -> Vec<DVec2> {
+    let n = polygon.len();
+    let mut out = Vec::with_capacity(n + 4);
+    for k in 0..n {
+        let q = polygon[k];
+        let d = surface.derivs(q.x, q.y);
+        let scale = d.su.length() + d.sv.length();
+        let (prev, next) = (polygon[(k + n - 1) % n], polygon[(k + 1) % n]);
+        if d.su.length() <= POLE_DERIVATIVE_RATIO * scale {
+            out.push(DVec2::new(prev.x, q.y));
+            out.push(DVec2::new(next.x, q.y));
+        } else if d.sv.length() <= POLE_DERIVATIVE_RATIO * scale {
+            out.push(DVec2::new(q.x, prev.y));
+            out.push(DVec2::new(q.x, next.y));
+        } else {
+            out.push(q);
+        }
+    }
+    out
 }
 
 /// Makes a parameter-space polygon continuous across the seams of a closed

@@ -2,6 +2,14 @@
 //! every contour point (outward normal, cutting vector, curvature), the
 //! paper's error predictions (eqs 1-3) and the adaptive layer plan.
 
+pub mod contour;
+pub mod measures;
+pub mod plan;
 pub mod section;
+pub mod stock;
 
+pub use plan::{
+    Edges, Inflection, Layer, LimitedBy, Measure, Plan, PlanError, PlanSettings, Planner,
+};
 pub use section::{Section, SectionLoop, SectionOptions, SectionPoint, Sectioner};
+pub use stock::{Sheet, StockError, ThicknessDb};

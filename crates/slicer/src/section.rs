@@ -51,6 +51,9 @@ pub const NEWTON_ITERATIONS: usize = 50;
 /// Height residual (relative to the part size) at which a point counts as
 /// on the plane.
 pub const HEIGHT_RESIDUAL: f64 = 1e-13;
+/// A point within this many model resolutions (the file's own tolerance)
+/// of a trimming edge is on that edge.
+pub const ON_BOUNDARY_RESOLUTIONS: f64 = 10.0;
 /// Deepest recursive halving of one chord.
 pub const MAX_CHORD_DEPTH: usize = 24;
 
@@ -159,6 +162,8 @@ pub struct Sectioner<'m> {
     z_eps: f64,
     /// Lowest and highest z of the model.
     z_range: (f64, f64),
+    /// Distance (mm) within which a point counts as on a trimming edge.
+    on_boundary: f64,
 }
 
 fn merge_sorted(mut v: Vec<f64>, extra: &[f64], min_gap: f64) -> Vec<f64> {
@@ -245,6 +250,8 @@ impl<'m> Sectioner<'m> {
             options,
             z_eps: HEIGHT_RESIDUAL * size * 1e3,
             z_range,
+            on_boundary: (ON_BOUNDARY_RESOLUTIONS * model.info.resolution_mm)
+                .clamp(1e-9 * size, 1e-4),
         }
     }
 
@@ -256,6 +263,11 @@ impl<'m> Sectioner<'m> {
     /// Lowest and highest z of the model.
     pub fn z_range(&self) -> (f64, f64) {
         self.z_range
+    }
+
+    /// Height range of face `fi` (of its sampling grid).
+    pub fn face_z_range(&self, fi: usize) -> (f64, f64) {
+        self.grids[fi].range
     }
 
     /// The settings in use.
@@ -329,6 +341,84 @@ impl<'m> Sectioner<'m> {
         }
     }
 
+    /// The exact crossing of `z = h` on grid edge `e` of face `fi`: u-edges
+    /// `(i, j)-(i+1, j)` are numbered `j * nu + i`, v-edges
+    /// `(i, j)-(i, j+1)` are numbered `nu * nv + j * nu + i`.
+    fn edge_crossing(&self, fi: usize, h: f64, e: usize) -> SectionPoint {
+        let g = &self.grids[fi];
+        let s = &self.model.faces[fi].surface;
+        let (nu, nv) = (g.us.len(), g.vs.len());
+        let (is_v, k) = if e >= nu * nv {
+            (true, e - nu * nv)
+        } else {
+            (false, e)
+        };
+        let (i, j) = (k % nu, k / nu);
+        let (a, b, za, zb) = if is_v {
+            (g.vs[j], g.vs[j + 1], g.z[j * nu + i], g.z[(j + 1) * nu + i])
+        } else {
+            (g.us[i], g.us[i + 1], g.z[j * nu + i], g.z[j * nu + i + 1])
+        };
+        let at = |t: f64| if is_v { (g.us[i], t) } else { (t, g.vs[j]) };
+        let t = root_on_iso(s, h, a, b, za, zb, is_v, at, self.z_eps);
+        let (u, v) = at(t);
+        let p = s.point(u, v);
+        SectionPoint {
+            xyz: DVec3::new(p.x, p.y, h),
+            face: fi,
+            uv: DVec2::new(u, v),
+            junction: false,
+            alt: None,
+        }
+    }
+
+    /// Visits the exact crossings of `z = h` with every grid edge of every
+    /// face, on the real part of the face, unordered, until `visit`
+    /// returns false (cheap screening: no chaining, no refinement).
+    /// Returns false when stopped early.
+    pub fn for_each_crossing(&self, h: f64, visit: &mut dyn FnMut(&SectionPoint) -> bool) -> bool {
+        let above = |z: f64| z >= h - self.z_eps;
+        for (fi, g) in self.grids.iter().enumerate() {
+            if g.range.1 < h - self.z_eps || g.range.0 > h + self.z_eps {
+                continue;
+            }
+            let (nu, nv) = (g.us.len(), g.vs.len());
+            let straddles = |r: Option<&(f64, f64)>| {
+                r.is_some_and(|&(lo, hi)| hi >= h - self.z_eps && lo < h - self.z_eps)
+            };
+            let face = &self.model.faces[fi];
+            let tol = self.on_boundary;
+            let on_face = |p: &SectionPoint| {
+                !g.trimmed
+                    || face.contains_uv(p.uv.x, p.uv.y)
+                    || self.boundary_distance(fi, p.xyz, tol) <= tol
+            };
+            for j in 0..nv {
+                let below_row = if j > 0 { g.row_range.get(j - 1) } else { None };
+                if !(straddles(below_row) || straddles(g.row_range.get(j))) {
+                    continue;
+                }
+                for i in 0..nu {
+                    let here = above(g.z[j * nu + i]);
+                    let mut edges = [None, None];
+                    if i + 1 < nu && here != above(g.z[j * nu + i + 1]) {
+                        edges[0] = Some(j * nu + i);
+                    }
+                    if j + 1 < nv && here != above(g.z[(j + 1) * nu + i]) {
+                        edges[1] = Some(nu * nv + j * nu + i);
+                    }
+                    for e in edges.into_iter().flatten() {
+                        let p = self.edge_crossing(fi, h, e);
+                        if on_face(&p) && !visit(&p) {
+                            return false;
+                        }
+                    }
+                }
+            }
+        }
+        true
+    }
+
     /// Crossings of `z = h` on the grid lines of face `fi`, linked into
     /// chains within the face (before trimming).
     fn face_chains(&self, fi: usize, h: f64, out: &mut Vec<Vec<SectionPoint>>) {
@@ -342,34 +432,9 @@ impl<'m> Sectioner<'m> {
             std::collections::HashMap::new();
         let mut links: Vec<(usize, usize)> = Vec::new();
         let crossing = |e: usize, cross: &mut std::collections::HashMap<usize, SectionPoint>| {
-            if cross.contains_key(&e) {
-                return;
-            }
-            let (is_v, k) = if e >= nu * nv {
-                (true, e - nu * nv)
-            } else {
-                (false, e)
-            };
-            let (i, j) = (k % nu, k / nu);
-            let (a, b, za, zb) = if is_v {
-                (g.vs[j], g.vs[j + 1], g.z[j * nu + i], g.z[(j + 1) * nu + i])
-            } else {
-                (g.us[i], g.us[i + 1], g.z[j * nu + i], g.z[j * nu + i + 1])
-            };
-            let at = |t: f64| if is_v { (g.us[i], t) } else { (t, g.vs[j]) };
-            let t = root_on_iso(s, h, a, b, za, zb, is_v, at, self.z_eps);
-            let (u, v) = at(t);
-            let p = s.point(u, v);
-            cross.insert(
-                e,
-                SectionPoint {
-                    xyz: DVec3::new(p.x, p.y, h),
-                    face: fi,
-                    uv: DVec2::new(u, v),
-                    junction: false,
-                    alt: None,
-                },
-            );
+            cross
+                .entry(e)
+                .or_insert_with(|| self.edge_crossing(fi, h, e));
         };
         for j in 0..nv - 1 {
             let (lo, hi) = g.row_range[j];
@@ -478,7 +543,7 @@ impl<'m> Sectioner<'m> {
         let face = &self.model.faces[fi];
         // A point on the boundary itself (a chain running along a trimming
         // edge) counts as inside.
-        let tol = self.options.join_tolerance;
+        let tol = self.on_boundary;
         let inside: Vec<bool> = pts
             .iter()
             .map(|p| {
@@ -597,6 +662,13 @@ impl<'m> Sectioner<'m> {
 
     /// The exact section at height `h`.
     pub fn section(&self, h: f64) -> Section {
+        self.section_with(h, true)
+    }
+
+    /// The section at height `h`; with `refine` false, only the exact
+    /// crossings of the sampling grid are kept (no chord refinement): the
+    /// points are exact, the chords are not within the chord tolerance.
+    pub fn section_with(&self, h: f64, refine: bool) -> Section {
         // The lowest height of the part is taken from above.
         let h_eff = if (h - self.z_range.0).abs() <= self.z_eps {
             h + 2.0 * self.z_eps
@@ -616,10 +688,10 @@ impl<'m> Sectioner<'m> {
                 p.xyz.z = h;
             }
         }
-        let (closed, open_ends) = chain_pieces(pieces, self.options.join_tolerance);
+        let (closed, open) = chain_pieces(pieces, self.options.join_tolerance);
         let mut loops: Vec<SectionLoop> = closed
             .into_iter()
-            .filter_map(|pts| self.finish_loop(pts, h_eff))
+            .filter_map(|pts| self.finish_loop(pts, h_eff, refine))
             .collect();
         for l in &mut loops {
             for p in &mut l.points {
@@ -628,6 +700,31 @@ impl<'m> Sectioner<'m> {
         }
         dedupe_loops(&mut loops, self.options.join_tolerance);
         classify(&mut loops);
+        // An open piece lying on a closed loop repeats it (an unsewn model
+        // or a face padded past its edge): not an open end.
+        let tol = self.options.join_tolerance;
+        let on_loops = |p: &SectionPoint| {
+            loops.iter().any(|l| {
+                let n = l.points.len();
+                (0..n).any(|k| {
+                    dist_point_segment(p.xyz, l.points[k].xyz, l.points[(k + 1) % n].xyz) <= tol
+                })
+            })
+        };
+        let mut open_ends = Vec::new();
+        for (piece, gap) in open {
+            if piece.iter().all(on_loops) {
+                continue;
+            }
+            open_ends.push(OpenEnd {
+                at: piece[piece.len() - 1].xyz,
+                gap,
+            });
+            open_ends.push(OpenEnd {
+                at: piece[0].xyz,
+                gap,
+            });
+        }
         Section {
             z: h,
             loops,
@@ -636,7 +733,7 @@ impl<'m> Sectioner<'m> {
     }
 
     /// Refines a closed point list by chord tolerance and measures it.
-    fn finish_loop(&self, pts: Vec<SectionPoint>, h: f64) -> Option<SectionLoop> {
+    fn finish_loop(&self, pts: Vec<SectionPoint>, h: f64, refine: bool) -> Option<SectionLoop> {
         // Merge coincident neighbours (junctions of two faces, seams),
         // keeping the other side's parameters.
         let same = |a: &SectionPoint, b: &SectionPoint| {
@@ -667,7 +764,7 @@ impl<'m> Sectioner<'m> {
         for k in 0..n {
             let (a, b) = (merged[k], merged[(k + 1) % n]);
             refined.push(a);
-            if let Some(f) = segment_face(&a, &b) {
+            if let Some(f) = segment_face(&a, &b).filter(|_| refine) {
                 let ua = a.uv_on(f, b.uv_on(f, a.uv).unwrap_or(a.uv)).unwrap_or(a.uv);
                 let ub = b.uv_on(f, ua).unwrap_or(b.uv);
                 let a2 = SectionPoint {
@@ -993,10 +1090,11 @@ fn dist_point_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
 /// Joins open pieces end to end (nearest free ends first) into closed
 /// loops; returns the loops (first point repeated at the end) and the ends
 /// that stayed open.
+#[allow(clippy::type_complexity)]
 fn chain_pieces(
     pieces: Vec<Vec<SectionPoint>>,
     tol: f64,
-) -> (Vec<Vec<SectionPoint>>, Vec<OpenEnd>) {
+) -> (Vec<Vec<SectionPoint>>, Vec<(Vec<SectionPoint>, f64)>) {
     let mut closed = Vec::new();
     let mut open: Vec<Vec<SectionPoint>> = Vec::new();
     for p in pieces {
@@ -1055,8 +1153,7 @@ fn chain_pieces(
                     let gap = best
                         .map_or(f64::INFINITY, |b| b.0)
                         .min(close_gap.max(f64::MIN_POSITIVE));
-                    open_ends.push(OpenEnd { at: end, gap });
-                    open_ends.push(OpenEnd { at: start, gap });
+                    open_ends.push((cur, gap));
                     break;
                 }
             }

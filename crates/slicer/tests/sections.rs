@@ -71,6 +71,9 @@ fn check(
             want["net_area"].as_f64().unwrap(),
         ),
     };
+    if !sec.open_ends.is_empty() {
+        return Err(format!("{name} z={z}: open ends {:?}", sec.open_ends));
+    }
     if sec.loops.len() != n {
         return Err(format!(
             "{name} z={z}: {} loops, want {n} (open ends {:?})",

@@ -1,0 +1,424 @@
+//! `trusurf section` and `trusurf slice`.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use serde::Serialize;
+use trusurf_geometry::Model;
+use trusurf_slicer::contour::{analyse_loop, resample, DEFAULT_CREASE_ANGLE};
+use trusurf_slicer::measures::{cusp_height, in_plane_difference};
+use trusurf_slicer::plan::AUTO_MAX_ALPHA;
+use trusurf_slicer::{
+    Edges, Inflection, Measure, Plan, PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb,
+};
+
+use crate::commands::{BboxJson, ModelArgs, OrientArgs};
+use crate::files;
+
+/// Arguments of `trusurf section`.
+#[derive(Debug, Args)]
+pub struct SectionArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    orient: OrientArgs,
+    /// Height of the cutting plane (mm, after orientation).
+    #[arg(long, allow_hyphen_values = true)]
+    z: f64,
+    /// Print JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Analyse this many points per loop (junctions and creases are kept).
+    #[arg(long, value_name = "N", conflicts_with = "spacing")]
+    points: Option<usize>,
+    /// Analyse one point every MM along each loop.
+    #[arg(long, value_name = "MM")]
+    spacing: Option<f64>,
+    /// Layer thickness for the per-point errors (mm).
+    #[arg(long, value_name = "MM", default_value_t = 1.0)]
+    thickness: f64,
+    /// Largest distance between the traced polyline and the curve (mm).
+    #[arg(long, value_name = "MM", default_value_t = SectionOptions::default().chord_tolerance)]
+    chord_tol: f64,
+}
+
+/// Measure names on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum MeasureArg {
+    Inplane,
+    Cusp,
+    Auto,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum InflectionArg {
+    None,
+    Halve,
+    Max3,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum EdgesArg {
+    Sloped,
+    Square,
+}
+
+/// Arguments of `trusurf slice`.
+#[derive(Debug, Args)]
+pub struct SliceArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    orient: OrientArgs,
+    /// Maximum allowable error (mm).
+    #[arg(
+        long,
+        value_name = "MM",
+        default_value_t = 0.1,
+        allow_hyphen_values = true
+    )]
+    tol: f64,
+    /// Error measure.
+    #[arg(long, value_enum, default_value = "auto")]
+    measure: MeasureArg,
+    /// Largest slope (degrees from the layer plane) judged in plane by `auto`.
+    #[arg(long, value_name = "DEG", default_value_t = AUTO_MAX_ALPHA.to_degrees())]
+    auto_alpha: f64,
+    /// Sheet thicknesses available (mm), e.g. 0.2,0.5,1,2,5,10.
+    #[arg(
+        long,
+        value_name = "T1,T2,...",
+        conflicts_with = "stock",
+        allow_hyphen_values = true
+    )]
+    thicknesses: Option<String>,
+    /// Stock file (TOML: [[sheet]] name, thickness; or thicknesses = [..]).
+    #[arg(long, value_name = "FILE.toml")]
+    stock: Option<PathBuf>,
+    /// Layers with an inflection: no change, halve the tolerance, or judge
+    /// by the largest of three curvatures.
+    #[arg(long, value_enum, default_value = "none")]
+    inflection: InflectionArg,
+    /// Constant layers of this thickness (baseline).
+    #[arg(long, value_name = "MM", allow_hyphen_values = true)]
+    uniform: Option<f64>,
+    /// Edge style: sloped (TruSurf) or square (baseline).
+    #[arg(long, value_enum, default_value = "sloped")]
+    edges: EdgesArg,
+    /// Write the plan as JSON to this file, or `-` for stdout.
+    #[arg(long, value_name = "PATH|-")]
+    json: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct LoopJson {
+    points: Vec<[f64; 2]>,
+    length: f64,
+    area: f64,
+    outer: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    samples: Option<Vec<SampleJson>>,
+}
+
+#[derive(Serialize)]
+struct SampleJson {
+    xyz: [f64; 3],
+    face: usize,
+    junction: bool,
+    crease: bool,
+    normal: [f64; 3],
+    tangent: [f64; 3],
+    c: [f64; 3],
+    alpha_deg: f64,
+    kappa: Option<f64>,
+    cusp: Option<f64>,
+    inplane_top: Option<f64>,
+    inplane_bottom: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct SectionJson {
+    z: f64,
+    loops: Vec<LoopJson>,
+    open_ends: Vec<[f64; 4]>,
+}
+
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+fn oriented_model(model: &ModelArgs, orient: &OrientArgs) -> Result<Model> {
+    let m = files::load(&model.source())?;
+    Ok(m.oriented(orient.orientation()?))
+}
+
+/// `trusurf section`.
+pub fn section(a: &SectionArgs) -> Result<()> {
+    if !(a.chord_tol > 0.0) {
+        bail!("--chord-tol must be a positive number of mm");
+    }
+    if !(a.thickness > 0.0) {
+        bail!("--thickness must be a positive number of mm");
+    }
+    let model = oriented_model(&a.model, &a.orient)?;
+    let opts = SectionOptions {
+        chord_tolerance: a.chord_tol,
+        ..SectionOptions::default()
+    };
+    let s = Sectioner::new(&model, opts);
+    let (zmin, zmax) = s.z_range();
+    if !(a.z >= zmin && a.z <= zmax) {
+        bail!(
+            "--z {} is outside the part, which spans z {zmin:.6} .. {zmax:.6} mm",
+            a.z
+        );
+    }
+    let sec = s.section(a.z);
+    for e in &sec.open_ends {
+        eprintln!(
+            "trusurf: warning: z = {}: a loop could not be closed at ({:.6}, {:.6}): gap {:.3e} mm",
+            a.z, e.at.x, e.at.y, e.gap
+        );
+    }
+    if sec.loops.is_empty() {
+        eprintln!("trusurf: warning: no closed loop at z = {}", a.z);
+    }
+    let analyse = a.points.is_some() || a.spacing.is_some();
+    let loops: Vec<LoopJson> = sec
+        .loops
+        .iter()
+        .map(|l| {
+            let samples = analyse.then(|| {
+                let g = analyse_loop(&model, l, DEFAULT_CREASE_ANGLE);
+                resample(&g, a.points, a.spacing)
+                    .iter()
+                    .map(|p| {
+                        let (top, bottom) = p.kappa.map_or((f64::NAN, f64::NAN), |k| {
+                            in_plane_difference(a.thickness, p.alpha, k)
+                        });
+                        SampleJson {
+                            xyz: p.at.xyz.to_array(),
+                            face: p.at.face,
+                            junction: p.at.junction,
+                            crease: p.crease,
+                            normal: p.normal.to_array(),
+                            tangent: p.tangent.to_array(),
+                            c: p.cutting.to_array(),
+                            alpha_deg: p.alpha.to_degrees(),
+                            kappa: p.kappa,
+                            cusp: p
+                                .kappa
+                                .and_then(|k| finite(cusp_height(a.thickness, p.alpha, k))),
+                            inplane_top: finite(top),
+                            inplane_bottom: finite(bottom),
+                        }
+                    })
+                    .collect()
+            });
+            LoopJson {
+                points: l.points.iter().map(|p| [p.xyz.x, p.xyz.y]).collect(),
+                length: l.length,
+                area: l.area,
+                outer: l.outer,
+                samples,
+            }
+        })
+        .collect();
+    let j = SectionJson {
+        z: a.z,
+        loops,
+        open_ends: sec
+            .open_ends
+            .iter()
+            .map(|e| [e.at.x, e.at.y, e.at.z, e.gap])
+            .collect(),
+    };
+    if a.json {
+        println!("{}", serde_json::to_string(&j)?);
+        return Ok(());
+    }
+    println!(
+        "z = {} mm: {} loop(s), total length {:.6} mm, net area {:.6} mm^2",
+        a.z,
+        j.loops.len(),
+        sec.total_length(),
+        sec.net_area()
+    );
+    for (k, l) in j.loops.iter().enumerate() {
+        println!(
+            "  loop {k}: {:<5} length {:>14.6} mm  area {:>16.6} mm^2  {} points",
+            if l.outer { "outer" } else { "hole" },
+            l.length,
+            l.area,
+            l.points.len()
+        );
+        if let Some(samples) = &l.samples {
+            println!(
+                "      {:>10} {:>10} {:>8} {:>12} {:>10} {:>10}",
+                "x", "y", "alpha", "kappa", "cusp", "inplane"
+            );
+            for p in samples {
+                let ip = p.inplane_top.zip(p.inplane_bottom).map(|(a, b)| a.max(b));
+                println!(
+                    "      {:>10.4} {:>10.4} {:>8.3} {:>12} {:>10} {:>10}{}",
+                    p.xyz[0],
+                    p.xyz[1],
+                    p.alpha_deg,
+                    p.kappa.map_or("-".into(), |k| format!("{k:.6}")),
+                    p.cusp.map_or("-".into(), |c| format!("{c:.6}")),
+                    ip.map_or("inf".into(), |c| format!("{c:.6}")),
+                    if p.crease {
+                        "  crease"
+                    } else if p.junction {
+                        "  junction"
+                    } else {
+                        ""
+                    }
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct ModelJson {
+    source: String,
+    surfaces: usize,
+    bbox: BboxJson,
+}
+
+#[derive(Serialize)]
+struct PlanJson<'a> {
+    settings: &'a PlanSettings,
+    model: ModelJson,
+    #[serde(flatten)]
+    plan: &'a Plan,
+}
+
+fn stock(a: &SliceArgs) -> Result<ThicknessDb> {
+    if let Some(list) = &a.thicknesses {
+        let ts: Vec<f64> = list
+            .split(',')
+            .filter(|t| !t.trim().is_empty())
+            .map(|t| {
+                t.trim()
+                    .parse::<f64>()
+                    .with_context(|| format!("--thicknesses: {t:?} is not a number"))
+            })
+            .collect::<Result<_>>()?;
+        return Ok(ThicknessDb::from_thicknesses(&ts).context("--thicknesses")?);
+    }
+    if let Some(p) = &a.stock {
+        let text =
+            std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+        return ThicknessDb::from_toml(&text).with_context(|| p.display().to_string());
+    }
+    Ok(ThicknessDb::default_db())
+}
+
+/// `trusurf slice`.
+pub fn slice(a: &SliceArgs) -> Result<()> {
+    let db = stock(a)?;
+    let mut settings = PlanSettings::new(a.tol, db);
+    settings.measure = match a.measure {
+        MeasureArg::Cusp => Measure::Cusp,
+        MeasureArg::Inplane => Measure::Inplane,
+        MeasureArg::Auto => Measure::Auto {
+            max_alpha: a.auto_alpha.to_radians(),
+        },
+    };
+    settings.inflection = match a.inflection {
+        InflectionArg::None => Inflection::None,
+        InflectionArg::Halve => Inflection::Halve,
+        InflectionArg::Max3 => Inflection::Max3,
+    };
+    settings.edges = match a.edges {
+        EdgesArg::Sloped => Edges::Sloped,
+        EdgesArg::Square => Edges::Square,
+    };
+    settings.uniform = a.uniform;
+    let model = oriented_model(&a.model, &a.orient)?;
+    let s = Sectioner::new(&model, SectionOptions::default());
+    let planner = Planner::new(&s, settings.clone())?;
+    let bar = progress_bar();
+    let plan = planner.plan(&mut |f| {
+        if let Some(b) = &bar {
+            b.set_position((f * 1000.0) as u64);
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let bbox = model.bbox();
+    let j = PlanJson {
+        settings: &settings,
+        model: ModelJson {
+            source: model.info.source.clone(),
+            surfaces: model.faces.len(),
+            bbox: bbox.into(),
+        },
+        plan: &plan,
+    };
+    let text = serde_json::to_string_pretty(&j)?;
+    match &a.json {
+        Some(p) if p.as_os_str() == "-" => {
+            println!("{text}");
+            return Ok(());
+        }
+        Some(p) => files::write_atomic(p, text.as_bytes())?,
+        None => {}
+    }
+    print_table(&plan, a.tol);
+    for w in model.info.warnings.iter().chain(&plan.warnings) {
+        eprintln!("trusurf: warning: {w}");
+    }
+    if let Some(p) = &a.json {
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn progress_bar() -> Option<indicatif::ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let b = indicatif::ProgressBar::new(1000);
+    b.set_style(
+        indicatif::ProgressStyle::with_template("slicing {bar:40} {percent:>3}% {elapsed}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    Some(b)
+}
+
+fn print_table(plan: &Plan, tol: f64) {
+    println!(
+        "{:>5} {:>10} {:>10} {:>9} {:>12}  {:<5} {:<15} {:>5}",
+        "layer", "z_bottom", "z_top", "t", "predicted", "infl", "limited_by", "loops"
+    );
+    for l in &plan.layers {
+        println!(
+            "{:>5} {:>10.4} {:>10.4} {:>9.4} {:>12}  {:<5} {:<15} {:>5}{}",
+            l.index,
+            l.z_bottom,
+            l.z_top,
+            l.thickness,
+            l.predicted_error
+                .map_or("unbounded".into(), |e| format!("{e:.6}")),
+            if l.inflection { "yes" } else { "" },
+            format!("{:?}", l.limited_by).to_lowercase(),
+            l.loops,
+            if l.within_tolerance { "" } else { "  OVER" }
+        );
+    }
+    let s = &plan.summary;
+    println!(
+        "{} layers, build height {:.4} mm, max predicted error {} (tolerance {tol} mm), {} over tolerance",
+        s.layers,
+        s.build_height,
+        s.max_predicted_error.map_or("unbounded".into(), |e| format!("{e:.6} mm")),
+        s.layers_over_tolerance
+    );
+}

@@ -1,0 +1,215 @@
+//! The geometry at every point of a contour loop, in the conventions of
+//! DESIGN.md: outward normal (oriented from the loop, never from the
+//! parameterisation), contour tangent, cutting vector, `alpha` and the
+//! normal curvature along the cutting vector (eqs 4-8).
+
+use glam::{DVec2, DVec3};
+use trusurf_geometry::{steepest_ascent, Model};
+
+use crate::section::{SectionLoop, SectionPoint, Sectioner};
+
+/// Angle (radians) between the normals of two faces above which their
+/// junction is a crease, where the ruling follows the edge.
+pub const DEFAULT_CREASE_ANGLE: f64 = 10.0 * std::f64::consts::PI / 180.0;
+
+/// Curvatures smaller than this (1/mm) count as zero when looking for a
+/// sign change (an inflection).
+pub const KAPPA_ZERO: f64 = 1e-9;
+
+/// Geometry of one contour point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointGeometry {
+    /// The section point.
+    pub at: SectionPoint,
+    /// Unit outward normal.
+    pub normal: DVec3,
+    /// Unit horizontal tangent along the loop.
+    pub tangent: DVec3,
+    /// Cutting vector: unit, pointing up; at a crease the edge's tangent.
+    pub cutting: DVec3,
+    /// Angle between the normal and the layer plane (`sin alpha = n_z`).
+    pub alpha: f64,
+    /// Normal curvature along the cutting vector, convex positive; `None`
+    /// at a crease (the ruling follows the edge).
+    pub kappa: Option<f64>,
+    /// True at a crease between two faces.
+    pub crease: bool,
+    /// +1 when the face's natural normal `s_u x s_v` is outward here, -1
+    /// when it is inward.
+    pub side: f64,
+}
+
+/// The outward normal of face `f` at `uv`, given the outward horizontal
+/// direction `out` (from the loop): the natural normal or its opposite.
+fn oriented_normal(
+    model: &Model,
+    f: usize,
+    uv: DVec2,
+    out: DVec2,
+) -> Option<(DVec3, f64, trusurf_geometry::SurfaceDerivs)> {
+    let s = &model.faces[f].surface;
+    let d = s.derivs(uv.x, uv.y);
+    let n = d.natural_normal().or_else(|| {
+        // A pole: step a little into the domain.
+        let [(u0, u1), (v0, v1)] = s.domain();
+        let (u, v) = (
+            uv.x + 1e-7 * (0.5 * (u0 + u1) - uv.x),
+            uv.y + 1e-7 * (0.5 * (v0 + v1) - uv.y),
+        );
+        s.derivs(u, v).natural_normal()
+    })?;
+    let side = if n.truncate().dot(out) >= 0.0 {
+        1.0
+    } else {
+        -1.0
+    };
+    Some((side * n, side, d))
+}
+
+/// Analyses every point of a loop (outer loops counter-clockwise, holes
+/// clockwise, so the material is on the left).
+pub fn analyse_loop(model: &Model, l: &SectionLoop, crease_angle: f64) -> Vec<PointGeometry> {
+    let n = l.points.len();
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let p = l.points[k];
+        let prev = l.points[(k + n - 1) % n].xyz.truncate();
+        let next = l.points[(k + 1) % n].xyz.truncate();
+        let travel = (next - prev).try_normalize().unwrap_or(DVec2::X);
+        let right = DVec2::new(travel.y, -travel.x);
+        let Some((normal, side, d)) = oriented_normal(model, p.face, p.uv, right) else {
+            continue;
+        };
+        let t = DVec2::new(-normal.y, normal.x)
+            .try_normalize()
+            .unwrap_or(travel);
+        let t = if t.dot(travel) < 0.0 { -t } else { t };
+        let tangent = t.extend(0.0);
+        let alpha = normal.z.clamp(-1.0, 1.0).asin();
+        let mut crease = false;
+        let mut cutting = steepest_ascent(normal).unwrap_or(DVec3::Z);
+        if let Some((f2, uv2)) = p.alt.filter(|a| a.0 != p.face) {
+            if let Some((n2, _, _)) = oriented_normal(model, f2, uv2, right) {
+                if normal.angle_between(n2) > crease_angle {
+                    let e = normal.cross(n2);
+                    if let Some(e) = e.try_normalize().filter(|e| e.z.abs() > 1e-9) {
+                        crease = true;
+                        cutting = if e.z < 0.0 { -e } else { e };
+                    }
+                }
+            }
+        }
+        let kappa = (!crease).then(|| d.normal_curvature(normal, cutting));
+        out.push(PointGeometry {
+            at: p,
+            normal,
+            tangent,
+            cutting,
+            alpha,
+            kappa,
+            crease,
+            side,
+        });
+    }
+    out
+}
+
+/// Walks on the surface from a contour point along its cutting direction
+/// until height `z` (Newton on the height along the parameter-space image
+/// of the cutting vector), staying on the face; returns the normal
+/// curvature there along the local cutting vector, with the same side.
+pub fn curvature_at_height(model: &Model, g: &PointGeometry, z: f64) -> Option<f64> {
+    let s = &model.faces[g.at.face].surface;
+    let [(u0, u1), (v0, v1)] = s.domain();
+    let d0 = s.derivs(g.at.uv.x, g.at.uv.y);
+    let (du, dv) = d0.tangent_to_param(g.cutting);
+    let (mut u, mut v) = (g.at.uv.x, g.at.uv.y);
+    let mut step = 0.0;
+    for _ in 0..crate::section::NEWTON_ITERATIONS {
+        let d = s.derivs(u, v);
+        let f = d.point.z - z;
+        if f.abs() < 1e-10 {
+            break;
+        }
+        let dz = d.su.z * du + d.sv.z * dv;
+        if dz.abs() < 1e-300 {
+            return None;
+        }
+        step -= f / dz;
+        u = (g.at.uv.x + step * du).clamp(u0, u1);
+        v = (g.at.uv.y + step * dv).clamp(v0, v1);
+    }
+    let d = s.derivs(u, v);
+    let n = d.natural_normal()? * g.side;
+    let c = steepest_ascent(n)?;
+    Some(d.normal_curvature(n, c))
+}
+
+/// Points spaced along a loop: `count` points evenly by arc length, or
+/// one every `spacing` mm; junctions and creases are always kept.
+pub fn resample(
+    points: &[PointGeometry],
+    count: Option<usize>,
+    spacing: Option<f64>,
+) -> Vec<PointGeometry> {
+    let n = points.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let mut cum = Vec::with_capacity(n + 1);
+    cum.push(0.0);
+    for k in 0..n {
+        let a = points[k].at.xyz;
+        let b = points[(k + 1) % n].at.xyz;
+        cum.push(cum[k] + (b - a).length());
+    }
+    let total = cum[n];
+    let step = match (count, spacing) {
+        (Some(c), _) if c > 0 => total / c as f64,
+        (_, Some(s)) if s > 0.0 => s,
+        _ => return points.to_vec(),
+    };
+    let mut out = Vec::new();
+    let mut next = 0.0;
+    for k in 0..n {
+        let keep = points[k].at.junction || points[k].crease;
+        if keep || cum[k] + 1e-12 >= next {
+            out.push(points[k]);
+            next = cum[k] + step;
+        }
+    }
+    out
+}
+
+/// Heights per face at which [`face_sides`] looks at the loops.
+const SIDE_PROBES: [f64; 3] = [0.25, 0.5, 0.75];
+
+/// For every face, +1 when its natural normal points out of the solid and
+/// -1 when it points in, decided from the loops of sections through the
+/// face (the material is on the left of a loop). Faces no section shows
+/// (horizontal caps) get +1.
+pub fn face_sides(s: &Sectioner<'_>, crease_angle: f64) -> Vec<f64> {
+    let model = s.model();
+    let n = model.faces.len();
+    let mut heights = Vec::new();
+    for fi in 0..n {
+        let (lo, hi) = s.face_z_range(fi);
+        if hi - lo > 1e-9 * (1.0 + hi.abs()) {
+            heights.extend(SIDE_PROBES.iter().map(|f| lo + f * (hi - lo)));
+        }
+    }
+    heights.sort_by(f64::total_cmp);
+    heights.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    let mut votes = vec![0.0; n];
+    for h in heights {
+        for l in &s.section_with(h, false).loops {
+            for p in analyse_loop(model, l, crease_angle) {
+                votes[p.at.face] += p.side;
+            }
+        }
+    }
+    votes
+        .iter()
+        .map(|&v| if v < 0.0 { -1.0 } else { 1.0 })
+        .collect()
+}

@@ -1,0 +1,745 @@
+//! The layer plan: the paper's greedy adaptive slicing ("the largest
+//! layer thickness that will produce an error less than the specified
+//! maximum", every candidate judged at the contour of its own mid-height),
+//! with surface joins and horizontal faces as layer boundaries, gaps
+//! filled exactly by sheet combinations where one exists, the paper's two
+//! inflection procedures, and the uniform and square-edged baselines.
+
+use serde::Serialize;
+use trusurf_geometry::Model;
+
+use crate::contour::{
+    analyse_loop, curvature_at_height, face_sides, PointGeometry, DEFAULT_CREASE_ANGLE, KAPPA_ZERO,
+};
+use crate::measures::{cusp_height, in_plane_difference, square_edge_cusp};
+use crate::section::Sectioner;
+use crate::stock::ThicknessDb;
+
+/// Which error measure judges a layer.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Measure {
+    /// Cusp height (eq 1).
+    Cusp,
+    /// In-plane difference at top and bottom (eqs 2-3).
+    Inplane,
+    /// In-plane where it is finite and `alpha` is at most `max_alpha`
+    /// (radians), cusp where the normal is near vertical.
+    Auto {
+        /// Largest `|alpha|` judged in plane.
+        max_alpha: f64,
+    },
+}
+
+/// Default `auto` threshold: in plane up to 60 degrees of slope.
+pub const AUTO_MAX_ALPHA: f64 = 60.0 * std::f64::consts::PI / 180.0;
+
+/// The paper's procedures for layers that contain an inflection.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Inflection {
+    /// No adjustment.
+    None,
+    /// Halve the allowable error of such a layer.
+    Halve,
+    /// Judge such a layer by the largest of the curvatures at its bottom,
+    /// middle and top.
+    Max3,
+}
+
+/// Edge style of the layers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Edges {
+    /// TruSurf's sloped edges along the rulings.
+    Sloped,
+    /// Conventional square edges (baseline: adaptive by the cusp `t |n_z|`,
+    /// Dolenc & Makela, judged at the layer's bottom and top).
+    Square,
+}
+
+/// Everything that decides a plan.
+#[derive(Clone, Debug, Serialize)]
+pub struct PlanSettings {
+    /// Maximum allowable error (mm).
+    pub tolerance: f64,
+    /// Error measure.
+    pub measure: Measure,
+    /// Sheets available.
+    pub stock: ThicknessDb,
+    /// Inflection procedure.
+    pub inflection: Inflection,
+    /// Edge style.
+    pub edges: Edges,
+    /// Constant layers of this thickness instead of adaptive ones.
+    pub uniform: Option<f64>,
+    /// Angle (radians) above which a junction is a crease.
+    pub crease_angle: f64,
+}
+
+impl PlanSettings {
+    /// Adaptive sloped layers with the given tolerance and stock.
+    pub fn new(tolerance: f64, stock: ThicknessDb) -> Self {
+        Self {
+            tolerance,
+            measure: Measure::Auto {
+                max_alpha: AUTO_MAX_ALPHA,
+            },
+            stock,
+            inflection: Inflection::None,
+            edges: Edges::Sloped,
+            uniform: None,
+            crease_angle: DEFAULT_CREASE_ANGLE,
+        }
+    }
+}
+
+/// Why a layer has the thickness it has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LimitedBy {
+    /// Every thicker sheet that fits predicts too much error.
+    Tolerance,
+    /// The thickest sheet was used.
+    ThickestSheet,
+    /// Thicker sheets do not fit below the next join or horizontal face
+    /// (or would leave a gap no combination of sheets fills).
+    Join,
+    /// As `Join`, the next boundary being the top of the part.
+    Top,
+    /// Even the thinnest sheet that fits predicts too much error.
+    ThinnestSheet,
+    /// No combination of sheets fills the gap to the next boundary: this
+    /// layer needs a sheet made to this thickness.
+    Custom,
+    /// Constant layers were asked for.
+    Uniform,
+    /// Chosen with the rest of its gap: the fewest layers within the
+    /// tolerance that fill the gap between two boundaries exactly.
+    Fill,
+}
+
+/// One layer of the plan.
+#[derive(Clone, Debug, Serialize)]
+pub struct Layer {
+    /// 0 at the bottom.
+    pub index: usize,
+    /// Bottom height (mm).
+    pub z_bottom: f64,
+    /// Top height (mm).
+    pub z_top: f64,
+    /// Thickness (mm).
+    pub thickness: f64,
+    /// Sheet name from the stock, if it is a stock sheet.
+    pub sheet: Option<String>,
+    /// Largest predicted error over the contour points at mid-height (mm);
+    /// `None` where it is unbounded (the layer plane misses the local
+    /// circle, or a horizontal surface).
+    pub predicted_error: Option<f64>,
+    /// The exact error (not computed yet).
+    pub actual_error: Option<f64>,
+    /// The curvature changes sign within the layer at some contour point.
+    pub inflection: bool,
+    /// Why this thickness.
+    pub limited_by: LimitedBy,
+    /// Whether the predicted error is within the tolerance that applied.
+    pub within_tolerance: bool,
+    /// Closed loops at mid-height.
+    pub loops: usize,
+    /// Contour points judged.
+    pub points: usize,
+    /// Crease points (judged by their neighbours, not by curvature).
+    pub creases: usize,
+}
+
+/// Totals of a plan.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Number of layers.
+    pub layers: usize,
+    /// Largest predicted error of any layer (mm); `None` if unbounded.
+    pub max_predicted_error: Option<f64>,
+    /// Layers whose predicted error is over the tolerance.
+    pub layers_over_tolerance: usize,
+    /// Height built (mm).
+    pub build_height: f64,
+    /// Layers that need a sheet made to measure.
+    pub custom_layers: usize,
+}
+
+/// A complete plan.
+#[derive(Clone, Debug, Serialize)]
+pub struct Plan {
+    /// Layers bottom to top.
+    pub layers: Vec<Layer>,
+    /// Heights that had to be layer boundaries (part bottom and top,
+    /// joins and horizontal faces).
+    pub boundaries: Vec<f64>,
+    /// Things the user should know.
+    pub warnings: Vec<String>,
+    /// Totals.
+    pub summary: Summary,
+}
+
+/// What can stop a plan.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// Tolerance not a positive number.
+    #[error("the tolerance must be a positive number of mm, not {0}")]
+    Tolerance(f64),
+    /// Uniform thickness not a positive number.
+    #[error("the uniform layer thickness must be a positive number of mm, not {0}")]
+    Uniform(f64),
+    /// The model has no height.
+    #[error("the model has no extent along the build direction")]
+    Flat,
+    /// No closed contour where one is needed.
+    #[error("no closed contour at z = {z:.6} mm (open surfaces?): {detail}")]
+    NoContour {
+        /// Height.
+        z: f64,
+        /// What was found.
+        detail: String,
+    },
+}
+
+/// Heights closer than this (mm) are the same layer boundary.
+pub const BOUNDARY_MERGE: f64 = 1e-6;
+/// Sheet combinations are matched to gaps in units of this (mm).
+pub const FILL_QUANTUM: f64 = 1e-3;
+/// Largest gap, in lattice steps of the sheet thicknesses' common divisor,
+/// filled by the exhaustive fewest-layers search; longer gaps use the
+/// paper's greedy choice with an exact-fill constraint.
+pub const DP_MAX_STATES: u64 = 150;
+
+fn gcd(a: u64, b: u64) -> u64 {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+/// Relative height step used to look just inside a layer's bottom and top.
+const INSIDE_STEP: f64 = 1e-6;
+
+/// One layer of an exact gap fill: sheet index, height reached (quanta
+/// from the gap's start) and its judgement.
+type FillStep = (usize, u64, Judged);
+
+/// The judgement of one candidate layer.
+#[derive(Clone, Debug)]
+struct Judged {
+    error: f64,
+    inflection: bool,
+    loops: usize,
+    points: usize,
+    creases: usize,
+}
+
+/// Heights of horizontal edges (joins, horizontal faces) of the model and
+/// its bottom and top.
+pub fn boundary_heights(model: &Model, z_range: (f64, f64)) -> Vec<f64> {
+    let size = (z_range.1 - z_range.0).abs().max(1.0);
+    let flat = 1e-9 * size;
+    let mut hs = vec![z_range.0, z_range.1];
+    for f in &model.faces {
+        let closed = f.surface.closed_directions();
+        let mut edges: Vec<(f64, trusurf_geometry::glam::DVec3)> = Vec::new();
+        for (k, c) in f.boundary().iter().enumerate() {
+            // Domain edges of an untrimmed face: 0, 2 run along u (closed
+            // in v makes them a seam), 1, 3 along v.
+            if !f.is_trimmed() && k < 4 && ((k % 2 == 0 && closed[1]) || (k % 2 == 1 && closed[0]))
+            {
+                continue;
+            }
+            let (a, b) = c.domain();
+            let pts: Vec<_> = (0..=16)
+                .map(|i| c.point(a + (b - a) * i as f64 / 16.0))
+                .collect();
+            let (lo, hi) = pts
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+                    (l.min(p.z), h.max(p.z))
+                });
+            let len: f64 = pts.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+            if hi - lo <= flat && len > flat {
+                edges.push((0.5 * (lo + hi), pts[8]));
+            }
+        }
+        // An edge met twice in one face's boundary is a seam, not a join.
+        for (i, e) in edges.iter().enumerate() {
+            let twin = edges.iter().enumerate().any(|(j, o)| {
+                j != i && (o.0 - e.0).abs() <= flat && (o.1 - e.1).length() <= 1e-6 * size
+            });
+            if !twin {
+                hs.push(e.0);
+            }
+        }
+    }
+    hs.sort_by(f64::total_cmp);
+    hs.dedup_by(|a, b| (*a - *b).abs() <= BOUNDARY_MERGE);
+    hs.retain(|&h| h >= z_range.0 - BOUNDARY_MERGE && h <= z_range.1 + BOUNDARY_MERGE);
+    hs
+}
+
+/// Which gap lengths (in quanta) sums of sheet thicknesses reach exactly.
+fn fill_table(stock: &[u64], max: u64) -> Vec<bool> {
+    let n = max as usize + 1;
+    let mut ok = vec![false; n];
+    ok[0] = true;
+    for i in 1..n {
+        ok[i] = stock.iter().any(|&t| t as usize <= i && ok[i - t as usize]);
+    }
+    ok
+}
+
+/// The planner.
+pub struct Planner<'s, 'm> {
+    sectioner: &'s Sectioner<'m>,
+    settings: PlanSettings,
+    /// Outward side of each face's natural normal, for screening.
+    sides: Vec<f64>,
+}
+
+impl<'s, 'm> Planner<'s, 'm> {
+    /// A planner over a prepared model.
+    pub fn new(sectioner: &'s Sectioner<'m>, settings: PlanSettings) -> Result<Self, PlanError> {
+        if !(settings.tolerance > 0.0 && settings.tolerance.is_finite()) {
+            return Err(PlanError::Tolerance(settings.tolerance));
+        }
+        if let Some(u) = settings.uniform {
+            if !(u > 0.0 && u.is_finite()) {
+                return Err(PlanError::Uniform(u));
+            }
+        }
+        let sides = face_sides(sectioner, settings.crease_angle);
+        Ok(Self {
+            sectioner,
+            settings,
+            sides,
+        })
+    }
+
+    /// Error of one contour point for a sloped layer of thickness `t`.
+    fn point_error(&self, t: f64, alpha: f64, kappa: f64) -> f64 {
+        match self.settings.measure {
+            Measure::Cusp => cusp_height(t, alpha, kappa),
+            Measure::Inplane => {
+                let (a, b) = in_plane_difference(t, alpha, kappa);
+                a.max(b)
+            }
+            Measure::Auto { max_alpha } => {
+                let (a, b) = in_plane_difference(t, alpha, kappa);
+                let e = a.max(b);
+                if alpha.abs() <= max_alpha && e.is_finite() {
+                    e
+                } else {
+                    cusp_height(t, alpha, kappa)
+                }
+            }
+        }
+    }
+
+    /// Contour points of the loops at height `z`.
+    fn contour(&self, z: f64) -> Result<(Vec<PointGeometry>, usize), PlanError> {
+        let sec = self.sectioner.section_with(z, false);
+        if sec.loops.is_empty() {
+            return Err(PlanError::NoContour {
+                z,
+                detail: if sec.open_ends.is_empty() {
+                    "nothing cut".into()
+                } else {
+                    format!(
+                        "{} open ends, largest gap {:.3e} mm",
+                        sec.open_ends.len(),
+                        sec.open_ends.iter().map(|e| e.gap).fold(0.0, f64::max)
+                    )
+                },
+            });
+        }
+        let model = self.sectioner.model();
+        let mut pts = Vec::new();
+        for l in &sec.loops {
+            pts.extend(analyse_loop(model, l, self.settings.crease_angle));
+        }
+        Ok((pts, sec.loops.len()))
+    }
+
+    /// Judges the layer `[z0, z0 + t]`.
+    fn judge(&self, z0: f64, t: f64) -> Result<Judged, PlanError> {
+        let model = self.sectioner.model();
+        if self.settings.edges == Edges::Square {
+            let mut error: f64 = 0.0;
+            let (mut loops, mut points) = (0, 0);
+            for z in [z0 + INSIDE_STEP * t, z0 + t - INSIDE_STEP * t] {
+                let (pts, nl) = self.contour(z)?;
+                loops = loops.max(nl);
+                points += pts.len();
+                for p in &pts {
+                    error = error.max(square_edge_cusp(t, p.normal.z));
+                }
+            }
+            return Ok(Judged {
+                error,
+                inflection: false,
+                loops,
+                points,
+                creases: 0,
+            });
+        }
+        // Screening: any one point over the tolerance rejects the layer
+        // (its error is the maximum over the points), before any chaining.
+        let zm = z0 + 0.5 * t;
+        let tol = self.settings.tolerance;
+        let mut over = None;
+        self.sectioner.for_each_crossing(zm, &mut |p| {
+            let d = model.faces[p.face].surface.derivs(p.uv.x, p.uv.y);
+            let Some(n) = d.natural_normal().map(|n| n * self.sides[p.face]) else {
+                return true;
+            };
+            let Some(c) = trusurf_geometry::steepest_ascent(n) else {
+                return true;
+            };
+            let e = self.point_error(t, n.z.clamp(-1.0, 1.0).asin(), d.normal_curvature(n, c));
+            if e > tol {
+                over = Some(e);
+                return false;
+            }
+            true
+        });
+        if let Some(error) = over {
+            return Ok(Judged {
+                error,
+                inflection: false,
+                loops: 0,
+                points: 0,
+                creases: 0,
+            });
+        }
+        let (pts, loops) = self.contour(zm)?;
+        let creases = pts.iter().filter(|p| p.crease).count();
+        // Curvatures at the bottom and top, for the inflection test.
+        let mut inflection = false;
+        let mut kappas = Vec::with_capacity(pts.len());
+        for p in pts.iter().filter(|p| !p.crease) {
+            let km = p.kappa.unwrap_or(0.0);
+            let kb = curvature_at_height(model, p, z0).unwrap_or(km);
+            let kt = curvature_at_height(model, p, z0 + t).unwrap_or(km);
+            let sign = |k: f64| {
+                if k > KAPPA_ZERO {
+                    1
+                } else if k < -KAPPA_ZERO {
+                    -1
+                } else {
+                    0
+                }
+            };
+            let s = [sign(kb), sign(km), sign(kt)];
+            if s.contains(&1) && s.contains(&-1) {
+                inflection = true;
+            }
+            kappas.push((p.alpha, kb, km, kt));
+        }
+        let max3 = inflection && self.settings.inflection == Inflection::Max3;
+        let mut error: f64 = 0.0;
+        for &(alpha, kb, km, kt) in &kappas {
+            let k = if max3 {
+                [kb, km, kt]
+                    .into_iter()
+                    .fold(0.0, |a: f64, b: f64| if b.abs() > a.abs() { b } else { a })
+            } else {
+                km
+            };
+            error = error.max(self.point_error(t, alpha, k));
+        }
+        Ok(Judged {
+            error,
+            inflection,
+            loops,
+            points: pts.len(),
+            creases,
+        })
+    }
+
+    /// The tolerance a judged layer must meet.
+    fn allowed(&self, j: &Judged) -> f64 {
+        if j.inflection && self.settings.inflection == Inflection::Halve {
+            0.5 * self.settings.tolerance
+        } else {
+            self.settings.tolerance
+        }
+    }
+
+    fn layer(
+        &self,
+        z0: f64,
+        t: f64,
+        sheet: Option<String>,
+        limited_by: LimitedBy,
+        j: &Judged,
+    ) -> Layer {
+        Layer {
+            index: 0,
+            z_bottom: z0,
+            z_top: z0 + t,
+            thickness: t,
+            sheet,
+            predicted_error: j.error.is_finite().then_some(j.error),
+            actual_error: None,
+            inflection: j.inflection,
+            limited_by,
+            within_tolerance: j.error <= self.allowed(j),
+            loops: j.loops,
+            points: j.points,
+            creases: j.creases,
+        }
+    }
+
+    /// A stock layer `[z, z1]` from sheet `i`.
+    fn stock_layer(&self, z: f64, z1: f64, i: usize, lim: LimitedBy, j: &Judged) -> Layer {
+        let sheet = &self.settings.stock.sheets()[i];
+        let mut l = self.layer(z, z1 - z, Some(sheet.name.clone()), lim, j);
+        l.thickness = sheet.thickness;
+        l
+    }
+
+    /// The fewest layers, each within the tolerance, that fill `[a, b]`
+    /// exactly (breadth-first over the lattice of sheet sums); `None` when
+    /// the gap is too long for this search or no such fill exists.
+    fn fill_gap_optimal(
+        &self,
+        a: f64,
+        gap_q: u64,
+        quanta: &[u64],
+    ) -> Result<Option<Vec<FillStep>>, PlanError> {
+        let g = quanta.iter().fold(gap_q, |x, &y| gcd(x, y)).max(1);
+        if !gap_q.is_multiple_of(g) || gap_q / g > DP_MAX_STATES {
+            return Ok(None);
+        }
+        let n = (gap_q / g) as usize;
+        let mut prev: Vec<Option<(usize, usize, Judged)>> = vec![None; n + 1];
+        let mut seen = vec![false; n + 1];
+        seen[0] = true;
+        let mut frontier = vec![0usize];
+        while !frontier.is_empty() && !seen[n] {
+            let mut next = Vec::new();
+            for &st in &frontier {
+                let z = a + (st as u64 * g) as f64 * FILL_QUANTUM;
+                for (i, &q) in quanta.iter().enumerate() {
+                    let to = st + (q / g) as usize;
+                    if to > n || seen[to] {
+                        continue;
+                    }
+                    let j = self.judge(z, self.settings.stock.sheets()[i].thickness)?;
+                    if j.error <= self.allowed(&j) {
+                        seen[to] = true;
+                        prev[to] = Some((st, i, j));
+                        next.push(to);
+                    }
+                }
+            }
+            frontier = next;
+        }
+        if !seen[n] {
+            return Ok(None);
+        }
+        let mut path = Vec::new();
+        let mut at = n;
+        while at > 0 {
+            let Some((from, i, j)) = prev[at].take() else {
+                return Ok(None);
+            };
+            path.push((i, at as u64 * g, j));
+            at = from;
+        }
+        path.reverse();
+        Ok(Some(path))
+    }
+
+    /// Layers filling the gap `[a, b]` between two forced boundaries.
+    fn fill_gap(
+        &self,
+        a: f64,
+        b: f64,
+        top_of_part: bool,
+        warnings: &mut Vec<String>,
+    ) -> Result<Vec<Layer>, PlanError> {
+        let sheets = self.settings.stock.sheets();
+        let quanta: Vec<u64> = sheets
+            .iter()
+            .map(|s| (s.thickness / FILL_QUANTUM).round().max(1.0) as u64)
+            .collect();
+        let thickest = sheets.iter().map(|s| s.thickness).fold(0.0, f64::max);
+        let gap_q = ((b - a) / FILL_QUANTUM).round() as u64;
+        let at = |q: u64| {
+            if q >= gap_q {
+                b
+            } else {
+                a + q as f64 * FILL_QUANTUM
+            }
+        };
+        let mut out = Vec::new();
+        if let Some(path) = self.fill_gap_optimal(a, gap_q, &quanta)? {
+            let mut z = a;
+            for (i, q, j) in path {
+                let z1 = at(q);
+                out.push(self.stock_layer(z, z1, i, LimitedBy::Fill, &j));
+                z = z1;
+            }
+            return Ok(out);
+        }
+        let fillable = fill_table(&quanta, gap_q);
+        if !fillable[gap_q as usize] {
+            warnings.push(format!(
+                "z {a:.4}..{b:.4} mm: no combination of sheets fills this {:.4} mm gap exactly",
+                b - a
+            ));
+        }
+        let mut z = a;
+        let mut used_q: u64 = 0;
+        while gap_q > used_q {
+            let rem_q = gap_q - used_q;
+            // Sheets that fit and, where the rest can be filled exactly,
+            // leave a rest that can.
+            let exact = fillable[rem_q as usize];
+            let fits: Vec<usize> = (0..sheets.len())
+                .filter(|&i| {
+                    quanta[i] <= rem_q && (!exact || fillable[(rem_q - quanta[i]) as usize])
+                })
+                .collect();
+            if fits.is_empty() {
+                // Less than the thinnest sheet is left: the last layer of
+                // the gap is made to measure (or the whole gap, if it is
+                // thinner than any sheet).
+                let z0 = match out.pop() {
+                    Some(l) => l.z_bottom,
+                    None => z,
+                };
+                let t = b - z0;
+                let j = self.judge(z0, t)?;
+                let from = sheets
+                    .iter()
+                    .rev()
+                    .find(|s| s.thickness >= t)
+                    .map(|s| s.name.clone());
+                warnings.push(format!(
+                    "z {z0:.4}..{b:.4} mm: this layer needs a sheet made to {t:.4} mm{} (predicted error {})",
+                    from.as_ref().map_or(String::new(), |f| format!(", cut from {f}")),
+                    fmt_err(j.error)
+                ));
+                out.push(self.layer(z0, t, from, LimitedBy::Custom, &j));
+                break;
+            }
+            let mut chosen: Option<(usize, Judged)> = None;
+            let mut rejected_fit = false;
+            for &i in &fits {
+                let j = self.judge(z, sheets[i].thickness)?;
+                if j.error <= self.allowed(&j) {
+                    chosen = Some((i, j));
+                    break;
+                }
+                rejected_fit = true;
+            }
+            let (i, j, lim) = match chosen {
+                Some((i, j)) => {
+                    let lim = if rejected_fit {
+                        LimitedBy::Tolerance
+                    } else if sheets[i].thickness >= thickest {
+                        LimitedBy::ThickestSheet
+                    } else if top_of_part {
+                        LimitedBy::Top
+                    } else {
+                        LimitedBy::Join
+                    };
+                    (i, j, lim)
+                }
+                None => {
+                    let i = *fits.last().unwrap_or(&0);
+                    let j = self.judge(z, sheets[i].thickness)?;
+                    (i, j, LimitedBy::ThinnestSheet)
+                }
+            };
+            // Heights come from whole quanta so the gap closes exactly at b.
+            used_q += quanta[i];
+            let z1 = at(used_q);
+            out.push(self.stock_layer(z, z1, i, lim, &j));
+            z = z1;
+        }
+        Ok(out)
+    }
+
+    /// Builds the plan; `progress` is told the fraction of the height done.
+    pub fn plan(&self, progress: &mut dyn FnMut(f64)) -> Result<Plan, PlanError> {
+        let (zmin, zmax) = self.sectioner.z_range();
+        if !(zmax - zmin > BOUNDARY_MERGE) {
+            return Err(PlanError::Flat);
+        }
+        let mut warnings = Vec::new();
+        let mut layers = Vec::new();
+        let boundaries = if self.settings.uniform.is_some() {
+            vec![zmin, zmax]
+        } else {
+            boundary_heights(self.sectioner.model(), (zmin, zmax))
+        };
+        if let Some(u) = self.settings.uniform {
+            let mut z = zmin;
+            while zmax - z > BOUNDARY_MERGE {
+                let t = u.min(zmax - z);
+                let j = self.judge(z, t)?;
+                let lim = if t < u {
+                    LimitedBy::Top
+                } else {
+                    LimitedBy::Uniform
+                };
+                layers.push(self.layer(z, t, None, lim, &j));
+                z += t;
+                progress((z - zmin) / (zmax - zmin));
+            }
+        } else {
+            for w in boundaries.windows(2) {
+                let top_of_part = (w[1] - zmax).abs() <= BOUNDARY_MERGE;
+                layers.extend(self.fill_gap(w[0], w[1], top_of_part, &mut warnings)?);
+                progress((w[1] - zmin) / (zmax - zmin));
+            }
+        }
+        for (k, l) in layers.iter_mut().enumerate() {
+            l.index = k;
+        }
+        let over = layers.iter().filter(|l| !l.within_tolerance).count();
+        if over > 0 {
+            warnings.push(format!(
+                "{over} layer(s) predicted over the tolerance (see limited_by)"
+            ));
+        }
+        let max_err = layers
+            .iter()
+            .map(|l| l.predicted_error)
+            .try_fold(0.0f64, |m, e| e.map(|e| m.max(e)));
+        let summary = Summary {
+            layers: layers.len(),
+            max_predicted_error: max_err,
+            layers_over_tolerance: over,
+            build_height: layers.last().map_or(0.0, |l| l.z_top)
+                - layers.first().map_or(0.0, |l| l.z_bottom),
+            custom_layers: layers
+                .iter()
+                .filter(|l| l.limited_by == LimitedBy::Custom)
+                .count(),
+        };
+        Ok(Plan {
+            layers,
+            boundaries,
+            warnings,
+            summary,
+        })
+    }
+}
+
+fn fmt_err(e: f64) -> String {
+    if e.is_finite() {
+        format!("{e:.4} mm")
+    } else {
+        "unbounded".into()
+    }
+}
