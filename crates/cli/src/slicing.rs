@@ -309,7 +309,7 @@ fn stock(a: &SliceArgs) -> Result<ThicknessDb> {
                     .with_context(|| format!("--thicknesses: {t:?} is not a number"))
             })
             .collect::<Result<_>>()?;
-        return Ok(ThicknessDb::from_thicknesses(&ts).context("--thicknesses")?);
+        return ThicknessDb::from_thicknesses(&ts).context("--thicknesses");
     }
     if let Some(p) = &a.stock {
         let text =
