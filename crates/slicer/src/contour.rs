@@ -114,35 +114,34 @@ pub fn analyse_loop(model: &Model, l: &SectionLoop, crease_angle: f64) -> Vec<Po
     out
 }
 
-/// Walks on the surface from a contour point along its cutting direction
-/// until height `z` (Newton on the height along the parameter-space image
-/// of the cutting vector), staying on the face; returns the normal
-/// curvature there along the local cutting vector, with the same side.
+/// Walks on the surface from a contour point along the steepest-ascent
+/// curve (the local cutting vector, re-taken at every step) until height
+/// `z`, staying on the face; returns the normal curvature there along the
+/// local cutting vector, with the same side. `None` where the walk meets a
+/// degenerate point or leaves the face before reaching `z`.
 pub fn curvature_at_height(model: &Model, g: &PointGeometry, z: f64) -> Option<f64> {
     let s = &model.faces[g.at.face].surface;
     let [(u0, u1), (v0, v1)] = s.domain();
-    let d0 = s.derivs(g.at.uv.x, g.at.uv.y);
-    let (du, dv) = d0.tangent_to_param(g.cutting);
     let (mut u, mut v) = (g.at.uv.x, g.at.uv.y);
-    let mut step = 0.0;
+    let total = (z - g.at.xyz.z).abs();
     for _ in 0..crate::section::NEWTON_ITERATIONS {
         let d = s.derivs(u, v);
+        let n = d.natural_normal()? * g.side;
+        let c = steepest_ascent(n)?;
         let f = d.point.z - z;
-        if f.abs() < 1e-10 {
-            break;
+        if f.abs() <= 1e-9 * (1.0 + total) {
+            return Some(d.normal_curvature(n, c));
         }
-        let dz = d.su.z * du + d.sv.z * dv;
-        if dz.abs() < 1e-300 {
+        // Along c the height changes at the rate c_z per unit length.
+        let step = (-f / c.z).clamp(-total - 1e-9, total + 1e-9);
+        let (du, dv) = d.tangent_to_param(c);
+        let (nu, nv) = ((u + step * du).clamp(u0, u1), (v + step * dv).clamp(v0, v1));
+        if nu == u && nv == v {
             return None;
         }
-        step -= f / dz;
-        u = (g.at.uv.x + step * du).clamp(u0, u1);
-        v = (g.at.uv.y + step * dv).clamp(v0, v1);
+        (u, v) = (nu, nv);
     }
-    let d = s.derivs(u, v);
-    let n = d.natural_normal()? * g.side;
-    let c = steepest_ascent(n)?;
-    Some(d.normal_curvature(n, c))
+    None
 }
 
 /// Points spaced along a loop: `count` points evenly by arc length, or
