@@ -245,8 +245,8 @@ fn info(a: &InfoArgs) -> Result<()> {
     for (k, name) in ["x", "y", "z"].iter().enumerate() {
         println!(
             "bbox {name}      {:>12.6} .. {:>12.6} mm   (size {:.6})",
-            lo[k],
-            hi[k],
+            lo[k] + 0.0,
+            hi[k] + 0.0,
             hi[k] - lo[k]
         );
     }

@@ -402,13 +402,16 @@ fn print_table(plan: &Plan, tol: f64) {
         println!(
             "{:>5} {:>10.4} {:>10.4} {:>9.4} {:>12}  {:<5} {:<15} {:>5}{}",
             l.index,
-            l.z_bottom,
-            l.z_top,
+            l.z_bottom + 0.0,
+            l.z_top + 0.0,
             l.thickness,
             l.predicted_error
                 .map_or("unbounded".into(), |e| format!("{e:.6}")),
             if l.inflection { "yes" } else { "" },
-            format!("{:?}", l.limited_by).to_lowercase(),
+            serde_json::to_value(l.limited_by)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default(),
             l.loops,
             if l.within_tolerance { "" } else { "  OVER" }
         );

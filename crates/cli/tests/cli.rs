@@ -142,3 +142,131 @@ fn info_on_fixtures() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("no surfaces"));
 }
+
+#[test]
+fn slice_the_built_in_sample_writes_a_plan() {
+    let d = temp_dir("slice");
+    let f = d.join("plan.json");
+    let out = trusurf(&[
+        "slice",
+        "--sample",
+        "case-study",
+        "--tol",
+        "0.05",
+        "--json",
+        f.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        table.contains("limited_by") && table.contains("layers, build height 200"),
+        "{table}"
+    );
+    let j: Value = serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
+    let layers = j["layers"].as_array().unwrap();
+    assert_eq!(
+        j["summary"]["layers"].as_u64().unwrap() as usize,
+        layers.len()
+    );
+    assert!(layers.len() > 20);
+    assert!((j["summary"]["build_height"].as_f64().unwrap() - 200.0).abs() < 1e-9);
+    assert_eq!(j["settings"]["tolerance"].as_f64().unwrap(), 0.05);
+    assert!(j["model"]["bbox"]["max"].is_array());
+    for key in [
+        "index",
+        "z_bottom",
+        "z_top",
+        "thickness",
+        "predicted_error",
+        "actual_error",
+        "inflection",
+        "limited_by",
+        "loops",
+        "points",
+    ] {
+        assert!(layers[0].get(key).is_some(), "layer key {key}");
+    }
+    assert!(layers[0]["actual_error"].is_null());
+    let mut z = 0.0;
+    for l in layers {
+        assert_eq!(l["z_bottom"].as_f64().unwrap(), z);
+        z = l["z_top"].as_f64().unwrap();
+    }
+    assert!((z - 200.0).abs() < 1e-9);
+    // JSON to stdout.
+    let j = ok_json(&[
+        "slice",
+        "--sample",
+        "case-study",
+        "--json",
+        "-",
+        "--edges",
+        "square",
+    ]);
+    assert!(j["layers"].as_array().unwrap().len() > layers.len());
+}
+
+#[test]
+fn section_prints_loops_as_json() {
+    let j = ok_json(&["section", "--sample", "case-study", "--z", "105", "--json"]);
+    assert_eq!(j["z"], 105.0);
+    let loops = j["loops"].as_array().unwrap();
+    assert_eq!(loops.len(), 1);
+    let r = 70.0 - 20.0 * 45.0 / 90.0;
+    let len = loops[0]["length"].as_f64().unwrap();
+    assert!(
+        (len - std::f64::consts::TAU * r).abs() < 1e-6 * len,
+        "{len}"
+    );
+    assert!(loops[0]["outer"].as_bool().unwrap());
+    assert!(loops[0]["area"].as_f64().unwrap() > 0.0);
+    let j = ok_json(&[
+        "section",
+        "--sample",
+        "case-study",
+        "--z",
+        "170",
+        "--json",
+        "--points",
+        "12",
+        "--thickness",
+        "2",
+    ]);
+    let samples = j["loops"][0]["samples"].as_array().unwrap();
+    assert!(samples.len() >= 12);
+    for p in samples {
+        let k = p["kappa"].as_f64().unwrap();
+        assert!((k - 1.0 / 50.0).abs() < 1e-9, "hemisphere curvature {k}");
+        assert!(
+            p["c"][2].as_f64().unwrap() > 0.0,
+            "cutting vector points up"
+        );
+    }
+}
+
+#[test]
+fn slice_and_section_reject_bad_settings() {
+    for args in [
+        vec!["slice", "--sample", "case-study", "--tol", "0"],
+        vec!["slice", "--sample", "case-study", "--tol", "-1"],
+        vec!["slice", "--sample", "case-study", "--tol", "NaN"],
+        vec!["slice", "--sample", "case-study", "--thicknesses", ""],
+        vec!["slice", "--sample", "case-study", "--thicknesses", "1,-2"],
+        vec!["slice", "--sample", "case-study", "--thicknesses", "1,x"],
+        vec!["slice", "--sample", "case-study", "--uniform", "0"],
+        vec!["section", "--sample", "case-study", "--z", "250"],
+        vec!["section", "--sample", "case-study", "--z", "-1"],
+    ] {
+        let out = trusurf(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert!(
+            err.starts_with("trusurf: error:") && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+}

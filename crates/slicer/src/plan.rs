@@ -54,7 +54,7 @@ pub enum Edges {
     /// TruSurf's sloped edges along the rulings.
     Sloped,
     /// Conventional square edges (baseline: adaptive by the cusp `t |n_z|`,
-    /// Dolenc & Makela, judged at the layer's bottom and top).
+    /// Dolenc & Makela, judged at the layer's bottom, middle and top).
     Square,
 }
 
@@ -366,14 +366,51 @@ impl<'s, 'm> Planner<'s, 'm> {
         Ok((pts, sec.loops.len()))
     }
 
+    /// Like [`Self::contour`], but a height within the join tolerance of
+    /// the part's bottom or top may have no contour (a pole, a point).
+    fn contour_near_ends(&self, z: f64) -> Result<(Vec<PointGeometry>, usize), PlanError> {
+        let (zmin, zmax) = self.sectioner.z_range();
+        let band = self.sectioner.options().join_tolerance;
+        match self.contour(z) {
+            Err(PlanError::NoContour { .. }) if z - zmin <= band || zmax - z <= band => {
+                Ok((Vec::new(), 0))
+            }
+            r => r,
+        }
+    }
+
     /// Judges the layer `[z0, z0 + t]`.
     fn judge(&self, z0: f64, t: f64) -> Result<Judged, PlanError> {
         let model = self.sectioner.model();
         if self.settings.edges == Edges::Square {
+            let levels = [z0 + INSIDE_STEP * t, z0 + 0.5 * t, z0 + t - INSIDE_STEP * t];
+            // Screening first, as for sloped edges.
+            let tol = self.settings.tolerance;
+            for &z in &levels {
+                let mut over = None;
+                self.sectioner.for_each_crossing(z, &mut |p| {
+                    let d = model.faces[p.face].surface.derivs(p.uv.x, p.uv.y);
+                    let nz = d.natural_normal().map_or(0.0, |n| n.z);
+                    let e = square_edge_cusp(t, nz);
+                    if e > tol {
+                        over = Some(e);
+                    }
+                    over.is_none()
+                });
+                if let Some(error) = over {
+                    return Ok(Judged {
+                        error,
+                        inflection: false,
+                        loops: 0,
+                        points: 0,
+                        creases: 0,
+                    });
+                }
+            }
             let mut error: f64 = 0.0;
             let (mut loops, mut points) = (0, 0);
-            for z in [z0 + INSIDE_STEP * t, z0 + t - INSIDE_STEP * t] {
-                let (pts, nl) = self.contour(z)?;
+            for z in levels {
+                let (pts, nl) = self.contour_near_ends(z)?;
                 loops = loops.max(nl);
                 points += pts.len();
                 for p in &pts {

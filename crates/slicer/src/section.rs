@@ -736,8 +736,13 @@ impl<'m> Sectioner<'m> {
     fn finish_loop(&self, pts: Vec<SectionPoint>, h: f64, refine: bool) -> Option<SectionLoop> {
         // Merge coincident neighbours (junctions of two faces, seams),
         // keeping the other side's parameters.
+        // Only the ends that chaining joined (flagged as junctions) are
+        // merged across the join tolerance; other points only when they
+        // coincide, so a loop smaller than the tolerance survives.
         let same = |a: &SectionPoint, b: &SectionPoint| {
-            (a.xyz - b.xyz).length() <= self.options.join_tolerance
+            let d = (a.xyz - b.xyz).length();
+            d <= 1e-12 * (1.0 + a.xyz.length())
+                || (a.junction && b.junction && d <= self.options.join_tolerance)
         };
         let mut merged: Vec<SectionPoint> = Vec::with_capacity(pts.len());
         for p in pts {
@@ -745,8 +750,8 @@ impl<'m> Sectioner<'m> {
                 if same(last, &p) {
                     if last.face != p.face || (last.uv - p.uv).length() > 0.0 {
                         last.alt = Some((p.face, p.uv));
-                        last.junction |= last.face != p.face;
                     }
+                    last.junction = last.face != p.face;
                     continue;
                 }
             }
@@ -756,8 +761,8 @@ impl<'m> Sectioner<'m> {
             let last = merged.pop().unwrap_or(merged[0]);
             if last.face != merged[0].face || (last.uv - merged[0].uv).length() > 0.0 {
                 merged[0].alt = Some((last.face, last.uv));
-                merged[0].junction |= last.face != merged[0].face;
             }
+            merged[0].junction = last.face != merged[0].face;
         }
         let n = merged.len();
         let mut refined = Vec::with_capacity(n * 2);
