@@ -877,6 +877,10 @@ impl<'m> Sectioner<'m> {
     fn measure(&self, pts: &[SectionPoint]) -> (f64, f64) {
         let n = pts.len();
         let (mut length, mut area) = (0.0, 0.0);
+        // Each point's tangent on its own face, evaluated once (its sign is
+        // fixed per segment below).
+        let own: Vec<Option<DVec2>> = pts.iter().map(|p| self.tangent(p, DVec2::X)).collect();
+        let along = |t: Option<DVec2>, dir: DVec2| t.map(|t| if t.dot(dir) < 0.0 { -t } else { t });
         for k in 0..n {
             let (a, b) = (&pts[k], &pts[(k + 1) % n]);
             let (pa, pb) = (a.xyz.truncate(), b.xyz.truncate());
@@ -886,30 +890,17 @@ impl<'m> Sectioner<'m> {
             if chord == 0.0 {
                 continue;
             }
-            // The face the segment runs on, and both ends' parameters there.
-            let (ta, tb) = match segment_face(a, b) {
-                Some(f) => {
-                    let ua = a.uv_on(f, b.uv).unwrap_or(a.uv);
-                    let ub = b.uv_on(f, ua).unwrap_or(b.uv);
-                    (
-                        self.tangent(
-                            &SectionPoint {
-                                face: f,
-                                uv: ua,
-                                ..*a
-                            },
-                            c,
-                        ),
-                        self.tangent(
-                            &SectionPoint {
-                                face: f,
-                                uv: ub,
-                                ..*b
-                            },
-                            c,
-                        ),
-                    )
+            // The face the segment runs on, and both ends' tangents there.
+            let on = |p: &SectionPoint, own: Option<DVec2>, f: usize, near: DVec2| {
+                if p.face == f && p.alt.is_none_or(|x| x.0 != f) {
+                    along(own, c)
+                } else {
+                    let uv = p.uv_on(f, near).unwrap_or(p.uv);
+                    self.tangent(&SectionPoint { face: f, uv, ..*p }, c)
                 }
+            };
+            let (ta, tb) = match segment_face(a, b) {
+                Some(f) => (on(a, own[k], f, b.uv), on(b, own[(k + 1) % n], f, a.uv)),
                 None => (None, None),
             };
             let phi = match (ta, tb) {
