@@ -34,7 +34,13 @@ pub fn fixtures_dir() -> Option<PathBuf> {
 pub fn fixtures_or_skip(test: &str) -> Option<PathBuf> {
     let d = fixtures_dir();
     if d.is_none() {
-        eprintln!("{test}: skipped (no fixtures: set TRUSURF_FIXTURES or put shared/fixtures beside the repo)");
+        // Written to the process's stderr handle directly: the test
+        // harness captures only the print macros, so this shows.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "{test}: skipped (no fixtures: set TRUSURF_FIXTURES or put shared/fixtures beside the repo)"
+        );
     }
     d
 }
