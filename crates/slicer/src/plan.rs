@@ -150,6 +150,9 @@ pub struct Layer {
     pub points: usize,
     /// Crease points (judged by their neighbours, not by curvature).
     pub creases: usize,
+    /// Largest gap (mm) of a contour piece at mid-height that could not be
+    /// closed into a loop, if any.
+    pub open_gap: Option<f64>,
 }
 
 /// Totals of a plan.
@@ -235,6 +238,15 @@ struct Judged {
     loops: usize,
     points: usize,
     creases: usize,
+    /// Largest gap of a piece that could not be closed into a loop.
+    open_gap: Option<f64>,
+}
+
+/// The analysed contour at one height.
+struct Contour {
+    points: Vec<PointGeometry>,
+    loops: usize,
+    open_gap: Option<f64>,
 }
 
 /// Heights of horizontal edges (joins, horizontal faces) of the model and
@@ -342,51 +354,58 @@ impl<'s, 'm> Planner<'s, 'm> {
     }
 
     /// Contour points of the loops at height `z`.
-    fn contour(&self, z: f64) -> Result<(Vec<PointGeometry>, usize), PlanError> {
+    fn contour(&self, z: f64) -> Result<Contour, PlanError> {
         let sec = self.sectioner.section_with(z, false);
+        let open_gap = (!sec.open_ends.is_empty())
+            .then(|| sec.open_ends.iter().map(|e| e.gap).fold(0.0, f64::max));
         if sec.loops.is_empty() {
             return Err(PlanError::NoContour {
                 z,
-                detail: if sec.open_ends.is_empty() {
-                    "nothing cut".into()
-                } else {
-                    format!(
-                        "{} open ends, largest gap {:.3e} mm",
-                        sec.open_ends.len(),
-                        sec.open_ends.iter().map(|e| e.gap).fold(0.0, f64::max)
-                    )
+                detail: match open_gap {
+                    None => "nothing cut".into(),
+                    Some(g) => format!("{} open ends, largest gap {g:.3e} mm", sec.open_ends.len()),
                 },
             });
         }
         let model = self.sectioner.model();
-        let mut pts = Vec::new();
+        let mut points = Vec::new();
         for l in &sec.loops {
-            pts.extend(analyse_loop(model, l, self.settings.crease_angle));
+            points.extend(analyse_loop(model, l, self.settings.crease_angle));
         }
-        Ok((pts, sec.loops.len()))
+        Ok(Contour {
+            points,
+            loops: sec.loops.len(),
+            open_gap,
+        })
     }
 
     /// Like [`Self::contour`], but a height within the join tolerance of
     /// the part's bottom or top may have no contour (a pole, a point).
-    fn contour_near_ends(&self, z: f64) -> Result<(Vec<PointGeometry>, usize), PlanError> {
+    fn contour_near_ends(&self, z: f64) -> Result<Contour, PlanError> {
         let (zmin, zmax) = self.sectioner.z_range();
         let band = self.sectioner.options().join_tolerance;
         match self.contour(z) {
             Err(PlanError::NoContour { .. }) if z - zmin <= band || zmax - z <= band => {
-                Ok((Vec::new(), 0))
+                Ok(Contour {
+                    points: Vec::new(),
+                    loops: 0,
+                    open_gap: None,
+                })
             }
             r => r,
         }
     }
 
-    /// Judges the layer `[z0, z0 + t]`.
-    fn judge(&self, z0: f64, t: f64) -> Result<Judged, PlanError> {
+    /// Judges the layer `[z0, z0 + t]`; with `screen`, a layer is rejected
+    /// at the first contour point over the tolerance (its error is then
+    /// only a lower bound).
+    fn judge(&self, z0: f64, t: f64, screen: bool) -> Result<Judged, PlanError> {
         let model = self.sectioner.model();
         if self.settings.edges == Edges::Square {
             let levels = [z0 + INSIDE_STEP * t, z0 + 0.5 * t, z0 + t - INSIDE_STEP * t];
             // Screening first, as for sloped edges.
             let tol = self.settings.tolerance;
-            for &z in &levels {
+            for &z in levels.iter().filter(|_| screen) {
                 let mut over = None;
                 self.sectioner.for_each_crossing(z, &mut |p| {
                     let d = model.faces[p.face].surface.derivs(p.uv.x, p.uv.y);
@@ -404,16 +423,22 @@ impl<'s, 'm> Planner<'s, 'm> {
                         loops: 0,
                         points: 0,
                         creases: 0,
+                        open_gap: None,
                     });
                 }
             }
             let mut error: f64 = 0.0;
             let (mut loops, mut points) = (0, 0);
+            let mut open_gap: Option<f64> = None;
             for z in levels {
-                let (pts, nl) = self.contour_near_ends(z)?;
-                loops = loops.max(nl);
-                points += pts.len();
-                for p in &pts {
+                let c = self.contour_near_ends(z)?;
+                loops = loops.max(c.loops);
+                points += c.points.len();
+                open_gap = match (open_gap, c.open_gap) {
+                    (Some(a), Some(b)) => Some(a.max(b)),
+                    (a, b) => a.or(b),
+                };
+                for p in &c.points {
                     error = error.max(square_edge_cusp(t, p.normal.z));
                 }
             }
@@ -423,6 +448,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                 loops,
                 points,
                 creases: 0,
+                open_gap,
             });
         }
         // Screening: any one point over the tolerance rejects the layer
@@ -430,7 +456,11 @@ impl<'s, 'm> Planner<'s, 'm> {
         let zm = z0 + 0.5 * t;
         let tol = self.settings.tolerance;
         let mut over = None;
+        let skip = !screen;
         self.sectioner.for_each_crossing(zm, &mut |p| {
+            if skip {
+                return false;
+            }
             let d = model.faces[p.face].surface.derivs(p.uv.x, p.uv.y);
             let Some(n) = d.natural_normal().map(|n| n * self.sides[p.face]) else {
                 return true;
@@ -452,9 +482,14 @@ impl<'s, 'm> Planner<'s, 'm> {
                 loops: 0,
                 points: 0,
                 creases: 0,
+                open_gap: None,
             });
         }
-        let (pts, loops) = self.contour(zm)?;
+        let Contour {
+            points: pts,
+            loops,
+            open_gap,
+        } = self.contour(zm)?;
         let creases = pts.iter().filter(|p| p.crease).count();
         // Curvatures at the bottom and top, for the inflection test.
         let mut inflection = false;
@@ -496,6 +531,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             loops,
             points: pts.len(),
             creases,
+            open_gap,
         })
     }
 
@@ -530,6 +566,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             loops: j.loops,
             points: j.points,
             creases: j.creases,
+            open_gap: j.open_gap,
         }
     }
 
@@ -568,7 +605,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                     if to > n || seen[to] {
                         continue;
                     }
-                    let j = self.judge(z, self.settings.stock.sheets()[i].thickness)?;
+                    let j = self.judge(z, self.settings.stock.sheets()[i].thickness, true)?;
                     if j.error <= self.allowed(&j) {
                         seen[to] = true;
                         prev[to] = Some((st, i, j));
@@ -654,7 +691,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                     None => z,
                 };
                 let t = b - z0;
-                let j = self.judge(z0, t)?;
+                let j = self.judge(z0, t, false)?;
                 let from = sheets
                     .iter()
                     .rev()
@@ -671,7 +708,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             let mut chosen: Option<(usize, Judged)> = None;
             let mut rejected_fit = false;
             for &i in &fits {
-                let j = self.judge(z, sheets[i].thickness)?;
+                let j = self.judge(z, sheets[i].thickness, true)?;
                 if j.error <= self.allowed(&j) {
                     chosen = Some((i, j));
                     break;
@@ -693,7 +730,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                 }
                 None => {
                     let i = *fits.last().unwrap_or(&0);
-                    let j = self.judge(z, sheets[i].thickness)?;
+                    let j = self.judge(z, sheets[i].thickness, false)?;
                     (i, j, LimitedBy::ThinnestSheet)
                 }
             };
@@ -723,7 +760,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             let mut z = zmin;
             while zmax - z > BOUNDARY_MERGE {
                 let t = u.min(zmax - z);
-                let j = self.judge(z, t)?;
+                let j = self.judge(z, t, false)?;
                 let lim = if t < u {
                     LimitedBy::Top
                 } else {
@@ -742,6 +779,12 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
         for (k, l) in layers.iter_mut().enumerate() {
             l.index = k;
+            if let Some(g) = l.open_gap {
+                let zm = 0.5 * (l.z_bottom + l.z_top);
+                warnings.push(format!(
+                    "layer {k}: at z {zm:.4} mm a contour piece could not be closed into a loop (gap {g:.3e} mm); it was left out"
+                ));
+            }
         }
         let over = layers.iter().filter(|l| !l.within_tolerance).count();
         if over > 0 {

@@ -69,6 +69,12 @@ fn check_cover(p: &Plan, bottom: f64, top: f64) {
     for l in &p.layers {
         assert!(l.z_top > l.z_bottom);
         assert!(
+            l.loops >= 1 && l.points > 0,
+            "layer {} was judged on no contour",
+            l.index
+        );
+        assert!(l.open_gap.is_none(), "layer {}: open contour", l.index);
+        assert!(
             (l.z_top - l.z_bottom - l.thickness).abs() < 1e-6,
             "layer {}: thickness {} vs {}",
             l.index,
