@@ -6,6 +6,7 @@
 use glam::DVec3;
 
 use crate::face::{BoundaryCurve, Face};
+use crate::numeric::golden_section_max;
 
 /// An axis-aligned box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -82,46 +83,11 @@ impl Default for BboxOptions {
     }
 }
 
-/// Golden-section search for the maximum of `f` on `[a, b]`.
-fn golden_max(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, iters: usize) -> (f64, f64) {
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let mut c = b - g * (b - a);
-    let mut d = a + g * (b - a);
-    let (mut fc, mut fd) = (f(c), f(d));
-    for _ in 0..iters {
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = f(d);
-        }
-        if b - a <= f64::EPSILON * (a.abs() + b.abs()) {
-            break;
-        }
-    }
-    let t = 0.5 * (a + b);
-    (t, f(t))
-}
-
 /// Extremes of each coordinate along a boundary curve.
 fn curve_extremes(c: &BoundaryCurve<'_>, opts: &BboxOptions, bb: &mut Aabb) {
-    let bps = c.breakpoints();
-    let per = opts.curve_samples_per_span.max(2);
-    let mut ts = Vec::with_capacity((bps.len() - 1) * per + 1);
-    for w in bps.windows(2) {
-        for k in 0..per {
-            ts.push(w[0] + (w[1] - w[0]) * k as f64 / per as f64);
-        }
-    }
-    ts.push(*bps.last().unwrap_or(&0.0));
-    let pts: Vec<DVec3> = ts.iter().map(|&t| c.point(t)).collect();
+    let samples = c.sample(opts.curve_samples_per_span.max(2));
+    let ts: Vec<f64> = samples.iter().map(|s| s.0).collect();
+    let pts: Vec<DVec3> = samples.iter().map(|s| s.1).collect();
     for p in &pts {
         bb.include(*p);
     }
@@ -144,8 +110,12 @@ fn curve_extremes(c: &BoundaryCurve<'_>, opts: &BboxOptions, bb: &mut Aabb) {
                     let a = ts[i.saturating_sub(1)];
                     let b = ts[(i + 1).min(ts.len() - 1)];
                     if b > a {
-                        let (t, _) =
-                            golden_max(|t| sign * c.point(t)[axis], a, b, opts.golden_iterations);
+                        let (t, _) = golden_section_max(
+                            |t| sign * c.point(t)[axis],
+                            a,
+                            b,
+                            opts.golden_iterations,
+                        );
                         bb.include(c.point(t));
                     }
                 }

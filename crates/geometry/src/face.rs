@@ -287,6 +287,23 @@ impl BoundaryCurve<'_> {
             Self::Model(c) | Self::OnSurface(_, c) => c.breakpoints(),
         }
     }
+    /// `(t, point)` at `per_span` steps over every polynomial piece of the
+    /// defining curve, ends included.
+    pub fn sample(&self, per_span: usize) -> Vec<(f64, DVec3)> {
+        let bps = self.breakpoints();
+        let per = per_span.max(1);
+        let mut out = Vec::with_capacity((bps.len() - 1) * per + 1);
+        for w in bps.windows(2) {
+            for k in 0..per {
+                let t = w[0] + (w[1] - w[0]) * k as f64 / per as f64;
+                out.push((t, self.point(t)));
+            }
+        }
+        let t = *bps.last().unwrap_or(&0.0);
+        out.push((t, self.point(t)));
+        out
+    }
+
     /// Model-space point at `t`.
     #[inline]
     pub fn point(&self, t: f64) -> DVec3 {

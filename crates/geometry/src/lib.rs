@@ -24,6 +24,7 @@ pub mod curve;
 pub mod differential;
 pub mod face;
 pub mod model;
+pub mod numeric;
 pub mod project;
 pub mod sample;
 pub mod surface;

@@ -242,6 +242,21 @@ struct Judged {
     open_gap: Option<f64>,
 }
 
+impl Judged {
+    /// A candidate rejected by screening: `error` is its first point over
+    /// the tolerance, a lower bound of its error.
+    fn rejected(error: f64) -> Self {
+        Self {
+            error,
+            inflection: false,
+            loops: 0,
+            points: 0,
+            creases: 0,
+            open_gap: None,
+        }
+    }
+}
+
 /// The analysed contour at one height.
 struct Contour {
     points: Vec<PointGeometry>,
@@ -396,6 +411,30 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
     }
 
+    /// The first exact grid crossing at height `z` whose error (from its
+    /// derivatives and face) is over the tolerance: any one such point
+    /// rejects a layer, since its error is the maximum over its points.
+    fn screen(
+        &self,
+        z: f64,
+        error: &dyn Fn(&trusurf_geometry::SurfaceDerivs, usize) -> Option<f64>,
+    ) -> Option<f64> {
+        let model = self.sectioner.model();
+        let tol = self.settings.tolerance;
+        let mut over = None;
+        self.sectioner.for_each_crossing(z, &mut |p| {
+            let d = model.faces[p.face].surface.derivs(p.uv.x, p.uv.y);
+            match error(&d, p.face) {
+                Some(e) if e > tol => {
+                    over = Some(e);
+                    false
+                }
+                _ => true,
+            }
+        });
+        over
+    }
+
     /// Judges the layer `[z0, z0 + t]`; with `screen`, a layer is rejected
     /// at the first contour point over the tolerance (its error is then
     /// only a lower bound).
@@ -404,27 +443,12 @@ impl<'s, 'm> Planner<'s, 'm> {
         if self.settings.edges == Edges::Square {
             let levels = [z0 + INSIDE_STEP * t, z0 + 0.5 * t, z0 + t - INSIDE_STEP * t];
             // Screening first, as for sloped edges.
-            let tol = self.settings.tolerance;
             for &z in levels.iter().filter(|_| screen) {
-                let mut over = None;
-                self.sectioner.for_each_crossing(z, &mut |p| {
-                    let d = model.faces[p.face].surface.derivs(p.uv.x, p.uv.y);
-                    let nz = d.natural_normal().map_or(0.0, |n| n.z);
-                    let e = square_edge_cusp(t, nz);
-                    if e > tol {
-                        over = Some(e);
-                    }
-                    over.is_none()
+                let over = self.screen(z, &|d, _| {
+                    d.natural_normal().map(|n| square_edge_cusp(t, n.z))
                 });
                 if let Some(error) = over {
-                    return Ok(Judged {
-                        error,
-                        inflection: false,
-                        loops: 0,
-                        points: 0,
-                        creases: 0,
-                        open_gap: None,
-                    });
+                    return Ok(Judged::rejected(error));
                 }
             }
             let mut error: f64 = 0.0;
@@ -454,36 +478,15 @@ impl<'s, 'm> Planner<'s, 'm> {
         // Screening: any one point over the tolerance rejects the layer
         // (its error is the maximum over the points), before any chaining.
         let zm = z0 + 0.5 * t;
-        let tol = self.settings.tolerance;
-        let mut over = None;
-        let skip = !screen;
-        self.sectioner.for_each_crossing(zm, &mut |p| {
-            if skip {
-                return false;
-            }
-            let d = model.faces[p.face].surface.derivs(p.uv.x, p.uv.y);
-            let Some(n) = d.natural_normal().map(|n| n * self.sides[p.face]) else {
-                return true;
-            };
-            let Some(c) = trusurf_geometry::steepest_ascent(n) else {
-                return true;
-            };
-            let e = self.point_error(t, n.z.clamp(-1.0, 1.0).asin(), d.normal_curvature(n, c));
-            if e > tol {
-                over = Some(e);
-                return false;
-            }
-            true
-        });
-        if let Some(error) = over {
-            return Ok(Judged {
-                error,
-                inflection: false,
-                loops: 0,
-                points: 0,
-                creases: 0,
-                open_gap: None,
+        if screen {
+            let over = self.screen(zm, &|d, face| {
+                let n = d.natural_normal()? * self.sides[face];
+                let c = trusurf_geometry::steepest_ascent(n)?;
+                Some(self.point_error(t, n.z.clamp(-1.0, 1.0).asin(), d.normal_curvature(n, c)))
             });
+            if let Some(error) = over {
+                return Ok(Judged::rejected(error));
+            }
         }
         let Contour {
             points: pts,

@@ -323,7 +323,7 @@ impl<'m> Sectioner<'m> {
             f.boundary()
                 .into_iter()
                 .map(|c| {
-                    let pts = sample_curve(&c, BOUNDARY_SAMPLES_PER_SPAN);
+                    let pts = c.sample(BOUNDARY_SAMPLES_PER_SPAN);
                     (c, pts)
                 })
                 .collect()
@@ -619,7 +619,12 @@ impl<'m> Sectioner<'m> {
                 if d - sag > limit.min(best) {
                     continue;
                 }
-                let (t, _) = golden_min(|t| (c.point(t) - p).length(), w[0].0, w[1].0, 60);
+                let (t, _) = trusurf_geometry::numeric::golden_section_min(
+                    |t| (c.point(t) - p).length(),
+                    w[0].0,
+                    w[1].0,
+                    60,
+                );
                 best = best.min((c.point(t) - p).length());
             }
         }
@@ -1001,7 +1006,7 @@ fn root_on_iso(
 fn boundary_crossings(face: &Face, h: f64, z_eps: f64) -> Vec<DVec3> {
     let mut out = Vec::new();
     for c in face.boundary() {
-        let samples = sample_curve(&c, BOUNDARY_SAMPLES_PER_SPAN);
+        let samples = c.sample(BOUNDARY_SAMPLES_PER_SPAN);
         for w in samples.windows(2) {
             let ((ta, pa), (tb, pb)) = (w[0], w[1]);
             let (fa, fb) = (pa.z - h, pb.z - h);
@@ -1033,44 +1038,6 @@ fn boundary_crossings(face: &Face, h: f64, z_eps: f64) -> Vec<DVec3> {
 
 /// Samples per polynomial piece of a boundary curve.
 const BOUNDARY_SAMPLES_PER_SPAN: usize = 16;
-
-/// Golden-section search for the minimum of `f` on `[a, b]`.
-fn golden_min(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, iters: usize) -> (f64, f64) {
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
-    let (mut fc, mut fd) = (f(c), f(d));
-    for _ in 0..iters {
-        if fc < fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = f(d);
-        }
-    }
-    let t = 0.5 * (a + b);
-    (t, f(t))
-}
-
-fn sample_curve(c: &BoundaryCurve<'_>, per: usize) -> Vec<(f64, DVec3)> {
-    let bps = c.breakpoints();
-    let mut out = Vec::with_capacity((bps.len() - 1) * per + 1);
-    for w in bps.windows(2) {
-        for k in 0..per {
-            let t = w[0] + (w[1] - w[0]) * k as f64 / per as f64;
-            out.push((t, c.point(t)));
-        }
-    }
-    let t = *bps.last().unwrap_or(&0.0);
-    out.push((t, c.point(t)));
-    out
-}
 
 fn dist_point_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
     let ab = b - a;

@@ -1,0 +1,54 @@
+//! Small one-dimensional searches shared by the geometry and its users.
+
+/// Golden-section search for the maximum of `f` on `[a, b]`: `(t, f(t))`
+/// after at most `iters` steps (or when the bracket stops shrinking).
+pub fn golden_section_max(
+    f: impl Fn(f64) -> f64,
+    mut a: f64,
+    mut b: f64,
+    iters: usize,
+) -> (f64, f64) {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..iters {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+        if (b - a).abs() <= f64::EPSILON * (a.abs() + b.abs()) {
+            break;
+        }
+    }
+    let t = 0.5 * (a + b);
+    (t, f(t))
+}
+
+/// Golden-section search for the minimum of `f` on `[a, b]`.
+pub fn golden_section_min(f: impl Fn(f64) -> f64, a: f64, b: f64, iters: usize) -> (f64, f64) {
+    let (t, v) = golden_section_max(|x| -f(x), a, b, iters);
+    (t, -v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_the_extremes_of_a_parabola() {
+        let (t, v) = golden_section_max(|x| 3.0 - (x - 0.3).powi(2), -1.0, 2.0, 100);
+        assert!((t - 0.3).abs() < 1e-7 && (v - 3.0).abs() < 1e-14);
+        let (t, v) = golden_section_min(|x| (x + 0.7).powi(2) + 1.0, -2.0, 1.0, 100);
+        assert!((t + 0.7).abs() < 1e-7 && (v - 1.0).abs() < 1e-14);
+    }
+}
