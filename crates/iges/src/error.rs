@@ -23,6 +23,9 @@ pub struct IgesError {
     pub entity: Option<EntityRef>,
     /// What was wrong.
     pub message: String,
+    /// True when the file is valid but uses an entity trusurf does not
+    /// read yet (the face using it is skipped with a warning).
+    pub unsupported: bool,
 }
 
 impl fmt::Display for IgesError {
@@ -56,6 +59,7 @@ impl Ctx<'_> {
             line,
             entity,
             message: message.into(),
+            unsupported: false,
         }
     }
 }

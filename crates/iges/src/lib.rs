@@ -30,6 +30,7 @@ pub fn read_file(path: &Path) -> Result<Model, IgesError> {
         line: 0,
         entity: None,
         message: format!("cannot read the file: {e}"),
+        unsupported: false,
     })?;
     read_bytes(&bytes, &name)
 }

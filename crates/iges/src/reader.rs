@@ -17,6 +17,13 @@ use crate::records::{field, Record, PARAM_COLUMNS};
 /// groups, subfigures) before the file is taken as cyclic.
 pub const MAX_POINTER_DEPTH: usize = 64;
 
+/// Valid IGES curves trusurf does not read yet: a face trimmed by one is
+/// used without that loop, with a warning.
+const UNSUPPORTED_CURVES: &[u32] = &[104, 130];
+/// Valid IGES surfaces trusurf does not read yet: a face on one is skipped
+/// with a warning.
+const UNSUPPORTED_SURFACES: &[u32] = &[114, 140];
+
 /// Samples per polynomial piece of a boundary curve when an unbounded
 /// analytic surface is sized to cover it.
 pub const BOUNDARY_SAMPLES_PER_SPAN: usize = 16;
@@ -448,13 +455,15 @@ impl<'a> Reader<'a> {
             112 => self.parametric_spline(&p)?,
             126 => vec![self.bspline_curve(&p)?],
             t => {
-                return Err(p.err(
+                let mut e = p.err(
                     0,
                     format!(
                         "entity type {t} ({}) is not a curve trusurf can read here",
                         type_name(t)
                     ),
-                ))
+                );
+                e.unsupported = UNSUPPORTED_CURVES.contains(&t);
+                return Err(e);
             }
         };
         Ok(curves.iter().map(|c| c.transformed(&m)).collect())
@@ -606,13 +615,17 @@ impl<'a> Reader<'a> {
                 ))
             }
             190..=198 => Ok(Base::Unbounded(self.analytic(d, &p)?.transformed(&own))),
-            t => Err(p.err(
-                0,
-                format!(
-                    "entity type {t} ({}) is not a surface trusurf can read",
-                    type_name(t)
-                ),
-            )),
+            t => {
+                let mut e = p.err(
+                    0,
+                    format!(
+                        "entity type {t} ({}) is not a surface trusurf can read",
+                        type_name(t)
+                    ),
+                );
+                e.unsupported = UNSUPPORTED_SURFACES.contains(&t);
+                Err(e)
+            }
         }
     }
 
@@ -829,11 +842,35 @@ impl<'a> Reader<'a> {
         }))
     }
 
+    /// `Ok(Some(x))` for a result, `Ok(None)` with a warning for an
+    /// entity trusurf does not read yet, the error otherwise.
+    fn supported<T>(
+        &mut self,
+        d: &DirEntry,
+        r: Result<T, IgesError>,
+    ) -> Result<Option<T>, IgesError> {
+        match r {
+            Ok(x) => Ok(Some(x)),
+            Err(e) if e.unsupported => {
+                self.warnings.push(format!(
+                    "DE {} ({}) skipped: {}",
+                    d.de,
+                    type_name(d.entity_type),
+                    e.message
+                ));
+                Ok(None)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
     /// IGES 144.
     fn trimmed_surface(&mut self, d: &'a DirEntry) -> Result<Option<Face>, IgesError> {
         let p = self.params(d)?;
         let sd = self.entry(p.ptr(1)?, d)?;
-        let base = self.surface(sd)?;
+        let Some(base) = self.supported(d, self.surface(sd))? else {
+            return Ok(None);
+        };
         let native = matches!(base, Base::Native(_));
         let n1 = p.int(2)?;
         let n2 = p.count(3, 1)?;
@@ -874,7 +911,9 @@ impl<'a> Reader<'a> {
     fn bounded_surface(&mut self, d: &'a DirEntry) -> Result<Option<Face>, IgesError> {
         let p = self.params(d)?;
         let sd = self.entry(p.ptr(2)?, d)?;
-        let base = self.surface(sd)?;
+        let Some(base) = self.supported(d, self.surface(sd))? else {
+            return Ok(None);
+        };
         let native = matches!(base, Base::Native(_));
         let n = p.count(3, 1)?;
         let mut loops = Vec::with_capacity(n);
@@ -939,7 +978,9 @@ impl<'a> Reader<'a> {
     fn brep_face(&mut self, d: &'a DirEntry) -> Result<Option<Face>, IgesError> {
         let p = self.params(d)?;
         let sd = self.entry(p.ptr(1)?, d)?;
-        let base = self.surface(sd)?;
+        let Some(base) = self.supported(d, self.surface(sd))? else {
+            return Ok(None);
+        };
         let native = matches!(base, Base::Native(_));
         let n = p.count(2, 1)?;
         let outer_flag = p.int(3)? != 0;
@@ -1007,9 +1048,21 @@ impl<'a> Reader<'a> {
             return Ok(());
         }
         match d.entity_type {
-            144 => out.extend(self.trimmed_surface(d)?),
-            143 => out.extend(self.bounded_surface(d)?),
-            186 => self.solid(d, out)?,
+            144 => {
+                let r = self.trimmed_surface(d);
+                out.extend(self.supported(d, r)?.flatten());
+            }
+            143 => {
+                let r = self.bounded_surface(d);
+                out.extend(self.supported(d, r)?.flatten());
+            }
+            186 => {
+                let mut faces = Vec::new();
+                let r = self.solid(d, &mut faces);
+                if self.supported(d, r)?.is_some() {
+                    out.extend(faces);
+                }
+            }
             128 | 118 | 120 | 122 => {
                 let base = self.surface(d)?;
                 out.extend(self.make_face(d, base, None, Vec::new(), d)?);

@@ -301,3 +301,49 @@ fn copious_data_boundary_and_parametric_spline_generatrix() {
     let m = f.read(2, "MM");
     assert_bbox(&m, [-10.0, -10.0, 0.0], [10.0, 10.0, 5.0], 1e-9);
 }
+
+#[test]
+fn unsupported_entities_skip_their_face_with_a_warning() {
+    let mut f = File::default();
+    let sq = square(&mut f, 10.0, 1);
+    // A conic arc (104) as a hole: valid IGES, not read yet.
+    let conic = f.add(
+        104,
+        1,
+        &p(&[1.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 1.0, 0.0]),
+        0,
+        1,
+    );
+    let hole = f.add(142, 0, &ptrs(&[0, sq, 0, conic, 2]), 0, 1);
+    f.add(144, 0, &ptrs(&[sq, 0, 1, 0, hole]), 0, 0);
+    let sq2 = square(&mut f, 5.0, 0);
+    let _ = sq2;
+    let m = f.read(2, "MM");
+    assert_eq!(
+        m.faces.len(),
+        1,
+        "the second square is read, the first face is skipped"
+    );
+    assert!(
+        m.info.warnings.iter().any(|w| w.contains("conic")),
+        "{:?}",
+        m.info.warnings
+    );
+}
+
+#[test]
+fn units_by_name_and_other_flags() {
+    for (flag, name, mm) in [
+        (3, "IN", 25.4),
+        (3, "CM", 10.0),
+        (10, "CM", 10.0),
+        (6, "M", 1000.0),
+        (9, "UM", 0.001),
+    ] {
+        let mut f = File::default();
+        square(&mut f, 1.0, 0);
+        let m = f.read(flag, name);
+        assert_eq!(m.info.scale_to_mm, mm, "{flag} {name}");
+        assert!((m.bbox().max.x - mm).abs() < 1e-12 * mm.max(1.0));
+    }
+}

@@ -334,3 +334,43 @@ fn gaps_no_sheet_combination_fills_are_reported() {
         p.warnings
     );
 }
+
+#[test]
+fn reference_case_study_part_plans_like_the_sample() {
+    let Some(dir) = fixtures_or_skip("reference_case_study_part_plans_like_the_sample") else {
+        return;
+    };
+    for file in ["revolved_3surf_b128.igs", "revolved_3surf_trimmed.igs"] {
+        let m = trusurf_iges::read_file(&dir.join(file)).unwrap();
+        let sample = sample::case_study().unwrap();
+        for tol in [0.1, 0.01] {
+            let p = plan(&m, PlanSettings::new(tol, ThicknessDb::default_db()));
+            check_cover(&p, 0.0, 200.0);
+            for join in [60.0, 150.0] {
+                assert!(
+                    p.layers
+                        .iter()
+                        .all(|l| !(l.z_bottom < join - 1e-9 && l.z_top > join + 1e-9)),
+                    "{file}: a layer straddles {join}"
+                );
+            }
+            let q = plan(&sample, PlanSettings::new(tol, ThicknessDb::default_db()));
+            assert_eq!(p.layers.len(), q.layers.len(), "{file} at {tol}");
+            for (a, b) in p.layers.iter().zip(&q.layers) {
+                assert!(
+                    (a.z_top - b.z_top).abs() < 1e-9,
+                    "{file}: layer {} ends at {} vs {}",
+                    a.index,
+                    a.z_top,
+                    b.z_top
+                );
+                let (ea, eb) = (a.predicted_error.unwrap(), b.predicted_error.unwrap());
+                assert!(
+                    (ea - eb).abs() <= 1e-6 * eb.max(1e-6),
+                    "{file}: layer {} error {ea} vs {eb}",
+                    a.index
+                );
+            }
+        }
+    }
+}
