@@ -6,7 +6,7 @@
 use glam::{DVec2, DVec3};
 use trusurf_geometry::{steepest_ascent, Model};
 
-use crate::section::{SectionLoop, SectionPoint, Sectioner};
+use crate::section::{loop_contains, SectionLoop, SectionPoint, Sectioner};
 
 /// Angle (radians) between the normals of two faces above which their
 /// junction is a crease, where the ruling follows the edge.
@@ -207,8 +207,62 @@ pub fn face_sides(s: &Sectioner<'_>, crease_angle: f64) -> Vec<f64> {
             }
         }
     }
-    votes
-        .iter()
-        .map(|&v| if v < 0.0 { -1.0 } else { 1.0 })
+    let (zmin, zmax) = s.z_range();
+    let probe = CAP_PROBE * (zmax - zmin).max(1.0);
+    (0..n)
+        .map(|fi| {
+            if votes[fi] != 0.0 {
+                return if votes[fi] < 0.0 { -1.0 } else { 1.0 };
+            }
+            horizontal_face_side(s, fi, probe).unwrap_or(1.0)
+        })
         .collect()
+}
+
+/// Relative height step (of the part's height) at which a horizontal face
+/// is probed for material just below and just above it.
+pub const CAP_PROBE: f64 = 1e-5;
+
+/// The side of a horizontal face no section shows: its outward normal
+/// points up when the material is just below it and down when it is just
+/// above (point-in-loop of the sections a little below and above).
+fn horizontal_face_side(s: &Sectioner<'_>, fi: usize, probe: f64) -> Option<f64> {
+    let face = &s.model().faces[fi];
+    let [(u0, u1), (v0, v1)] = face.surface.domain();
+    const GRID: usize = 8;
+    let (u, v) = (0..=GRID * GRID)
+        .map(|k| {
+            if k == 0 {
+                (0.5, 0.5)
+            } else {
+                let (i, j) = ((k - 1) % GRID, (k - 1) / GRID);
+                (
+                    (i as f64 + 0.5) / GRID as f64,
+                    (j as f64 + 0.5) / GRID as f64,
+                )
+            }
+        })
+        .map(|(a, b)| (u0 + a * (u1 - u0), v0 + b * (v1 - v0)))
+        .find(|&(u, v)| face.contains_uv(u, v))?;
+    let d = face.surface.derivs(u, v);
+    let n = d.natural_normal()?;
+    if n.z.abs() < 0.5 {
+        return None;
+    }
+    let q = d.point.truncate();
+    let solid_at = |z: f64| {
+        s.section_with(z, false)
+            .loops
+            .iter()
+            .filter(|l| loop_contains(l, q))
+            .count()
+            % 2
+            == 1
+    };
+    let (below, above) = (solid_at(d.point.z - probe), solid_at(d.point.z + probe));
+    match (below, above) {
+        (true, false) => Some(n.z.signum()),
+        (false, true) => Some(-n.z.signum()),
+        _ => None,
+    }
 }

@@ -212,3 +212,65 @@ fn sections_match_the_reference() {
     );
     let _ = DVec3::ZERO;
 }
+
+/// The outward side of every face, decided from the contour loops (never
+/// from the parameterisation), matches the reference's outward normals,
+/// and the curvature along the cutting vector follows.
+#[test]
+fn outward_normals_from_the_loops_match_the_reference() {
+    use trusurf_geometry::{closest_point, steepest_ascent, ProjectOptions};
+    let Some(dir) = fixtures_or_skip("outward_normals_from_the_loops_match_the_reference") else {
+        return;
+    };
+    let mut checked = 0;
+    for (_, r) in references(&dir) {
+        for (fname, _) in r["files"].as_object().unwrap() {
+            if !fname.ends_with(".igs") {
+                continue;
+            }
+            let m = trusurf_iges::read_file(&dir.join(fname)).unwrap();
+            let s = Sectioner::new(&m, SectionOptions::default());
+            let sides = trusurf_slicer::contour::face_sides(
+                &s,
+                trusurf_slicer::contour::DEFAULT_CREASE_ANGLE,
+            );
+            for sample in r["samples"].as_array().unwrap() {
+                let v = |k: &str| {
+                    let a = sample[k].as_array().unwrap();
+                    DVec3::new(
+                        a[0].as_f64().unwrap(),
+                        a[1].as_f64().unwrap(),
+                        a[2].as_f64().unwrap(),
+                    )
+                };
+                let (p, n_ref) = (v("xyz"), v("normal"));
+                let opts = ProjectOptions::default();
+                let (fi, pr) = m
+                    .faces
+                    .iter()
+                    .enumerate()
+                    .map(|(i, f)| (i, closest_point(&f.surface, p, &opts)))
+                    .filter(|(i, pr)| m.faces[*i].contains_uv(pr.u, pr.v) || pr.distance < 1e-9)
+                    .min_by(|a, b| a.1.distance.total_cmp(&b.1.distance))
+                    .unwrap();
+                let d = m.faces[fi].surface.derivs(pr.u, pr.v);
+                let n = d.natural_normal().unwrap() * sides[fi];
+                assert!(
+                    (n - n_ref).length() < 1e-6,
+                    "{fname} sample {}: normal {n} vs {n_ref} (face {fi})",
+                    sample["id"]
+                );
+                if let Some(k_ref) = sample["kappa_c"].as_f64() {
+                    let k = d.normal_curvature(n, steepest_ascent(n).unwrap());
+                    assert!(
+                        (k - k_ref).abs() < 1e-6 * k_ref.abs().max(1e-3),
+                        "{fname} sample {}: kappa {k} vs {k_ref}",
+                        sample["id"]
+                    );
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 300, "{checked}");
+}
