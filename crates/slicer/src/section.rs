@@ -427,15 +427,34 @@ impl<'m> Sectioner<'m> {
         let (nu, nv) = (g.us.len(), g.vs.len());
         let above = |z: f64| z >= h - self.z_eps;
         // Edge crossings, indexed: u-edges (i, j): (i,j)-(i+1,j) at j*nu+i,
-        // v-edges (i, j): (i,j)-(i,j+1) at nu*nv + j*nu + i.
-        let mut cross: std::collections::HashMap<usize, SectionPoint> =
-            std::collections::HashMap::new();
-        let mut links: Vec<(usize, usize)> = Vec::new();
-        let crossing = |e: usize, cross: &mut std::collections::HashMap<usize, SectionPoint>| {
-            cross
-                .entry(e)
-                .or_insert_with(|| self.edge_crossing(fi, h, e));
-        };
+        // v-edges (i, j): (i,j)-(i,j+1) at nu*nv + j*nu + i. `slot` maps an
+        // edge to its crossing, `adj` holds each crossing's (at most two)
+        // neighbours in the cells on either side of its edge.
+        const NONE: u32 = u32::MAX;
+        let mut slot = vec![NONE; 2 * nu * nv];
+        let mut pts: Vec<SectionPoint> = Vec::new();
+        let mut adj: Vec<[u32; 2]> = Vec::new();
+        let mut crossing =
+            |e: usize, pts: &mut Vec<SectionPoint>, adj: &mut Vec<[u32; 2]>| -> u32 {
+                if slot[e] == NONE {
+                    slot[e] = pts.len() as u32;
+                    pts.push(self.edge_crossing(fi, h, e));
+                    adj.push([NONE; 2]);
+                }
+                slot[e]
+            };
+        let mut pair =
+            |a: usize, b: usize, pts: &mut Vec<SectionPoint>, adj: &mut Vec<[u32; 2]>| {
+                let (ia, ib) = (crossing(a, pts, adj), crossing(b, pts, adj));
+                for (x, y) in [(ia, ib), (ib, ia)] {
+                    let n = &mut adj[x as usize];
+                    if n[0] == NONE {
+                        n[0] = y;
+                    } else if n[1] == NONE {
+                        n[1] = y;
+                    }
+                }
+            };
         for j in 0..nv - 1 {
             let (lo, hi) = g.row_range[j];
             if hi < h - self.z_eps || lo >= h - self.z_eps {
@@ -454,79 +473,53 @@ impl<'m> Sectioner<'m> {
                 let top = (j + 1) * nu + i; // u-edge at j+1
                 let left = nu * nv + j * nu + i; // v-edge at i
                 let right = nu * nv + j * nu + i + 1; // v-edge at i+1
-                let mut pair = |a: usize, b: usize, cross: &mut std::collections::HashMap<usize, SectionPoint>| {
-                    crossing(a, cross);
-                    crossing(b, cross);
-                    links.push((a, b));
-                };
                 match case {
-                    1 | 14 => pair(left, bottom, &mut cross),
-                    2 | 13 => pair(bottom, right, &mut cross),
-                    3 | 12 => pair(left, right, &mut cross),
-                    4 | 11 => pair(right, top, &mut cross),
-                    6 | 9 => pair(bottom, top, &mut cross),
-                    7 | 8 => pair(left, top, &mut cross),
+                    1 | 14 => pair(left, bottom, &mut pts, &mut adj),
+                    2 | 13 => pair(bottom, right, &mut pts, &mut adj),
+                    3 | 12 => pair(left, right, &mut pts, &mut adj),
+                    4 | 11 => pair(right, top, &mut pts, &mut adj),
+                    6 | 9 => pair(bottom, top, &mut pts, &mut adj),
+                    7 | 8 => pair(left, top, &mut pts, &mut adj),
                     5 | 10 => {
                         // Saddle: the cell centre decides.
                         let pc =
                             s.point(0.5 * (g.us[i] + g.us[i + 1]), 0.5 * (g.vs[j] + g.vs[j + 1]));
-                        let centre_above = above(pc.z);
-                        if (case == 5) == centre_above {
-                            pair(left, top, &mut cross);
-                            pair(bottom, right, &mut cross);
+                        if (case == 5) == above(pc.z) {
+                            pair(left, top, &mut pts, &mut adj);
+                            pair(bottom, right, &mut pts, &mut adj);
                         } else {
-                            pair(left, bottom, &mut cross);
-                            pair(right, top, &mut cross);
+                            pair(left, bottom, &mut pts, &mut adj);
+                            pair(right, top, &mut pts, &mut adj);
                         }
                     }
                     _ => {}
                 }
             }
         }
-        // Link crossings into chains: each edge has at most two links.
-        let mut adj: std::collections::HashMap<usize, Vec<usize>> =
-            std::collections::HashMap::new();
-        for &(a, b) in &links {
-            adj.entry(a).or_default().push(b);
-            adj.entry(b).or_default().push(a);
-        }
-        let mut used: std::collections::HashSet<usize> = std::collections::HashSet::new();
-        let mut starts: Vec<usize> = adj
-            .iter()
-            .filter(|(_, n)| n.len() == 1)
-            .map(|(k, _)| *k)
-            .collect();
-        starts.sort_unstable();
-        let mut rest: Vec<usize> = adj.keys().copied().collect();
-        rest.sort_unstable();
-        starts.extend(rest);
-        for start in starts {
-            if used.contains(&start) {
+        // Walk the chains: open ones from their ends first, then loops.
+        let n = pts.len();
+        let mut used = vec![false; n];
+        let degree = |k: usize| adj[k].iter().filter(|&&x| x != NONE).count();
+        let starts = (0..n).filter(|&k| degree(k) == 1).chain(0..n);
+        for start in starts.collect::<Vec<_>>() {
+            if used[start] {
                 continue;
             }
-            let mut chain = vec![start];
-            used.insert(start);
+            let mut chain = vec![pts[start]];
+            used[start] = true;
             let mut cur = start;
-            loop {
-                let next = adj[&cur].iter().copied().find(|n| !used.contains(n));
-                match next {
-                    Some(n) => {
-                        used.insert(n);
-                        chain.push(n);
-                        cur = n;
-                    }
-                    None => break,
-                }
+            while let Some(&next) = adj[cur].iter().find(|&&x| x != NONE && !used[x as usize]) {
+                cur = next as usize;
+                used[cur] = true;
+                chain.push(pts[cur]);
             }
-            let closed = chain.len() > 2 && adj[&cur].contains(&start);
-            let mut pts: Vec<SectionPoint> = chain.iter().map(|e| cross[e]).collect();
-            if closed {
-                pts.push(pts[0]);
+            if chain.len() > 2 && adj[cur].contains(&(start as u32)) {
+                chain.push(pts[start]);
             }
             if g.trimmed {
-                self.clip_to_face(fi, h, pts, out);
+                self.clip_to_face(fi, h, chain, out);
             } else {
-                out.push(pts);
+                out.push(chain);
             }
         }
     }
