@@ -316,8 +316,7 @@ fn unsupported_entities_skip_their_face_with_a_warning() {
     );
     let hole = f.add(142, 0, &ptrs(&[0, sq, 0, conic, 2]), 0, 1);
     f.add(144, 0, &ptrs(&[sq, 0, 1, 0, hole]), 0, 0);
-    let sq2 = square(&mut f, 5.0, 0);
-    let _ = sq2;
+    square(&mut f, 5.0, 0);
     let m = f.read(2, "MM");
     assert_eq!(
         m.faces.len(),

@@ -136,7 +136,7 @@ fn counts_bboxes_and_samples_match_the_reference() {
     let refs = references(&dir);
     assert!(refs.len() >= 8);
     let mut checked_files = 0;
-    for (stem, r) in &refs {
+    for (_, r) in &refs {
         let files = r["files"].as_object().unwrap();
         for (fname, meta) in files {
             if !fname.ends_with(".igs") {
@@ -188,7 +188,6 @@ fn counts_bboxes_and_samples_match_the_reference() {
                 .is_some_and(|v| v.starts_with("b128"));
             check_samples(&m, r, fname, natural_outward);
         }
-        let _ = stem;
     }
     assert!(checked_files >= 17, "checked {checked_files} IGES files");
 }

@@ -2,7 +2,6 @@
 //! `BRepAlgoAPI_Section`, refined onto the exact surfaces).
 
 use trusurf_geometry::glam::{DVec2, DVec3};
-use trusurf_slicer::section::loop_contains;
 use trusurf_slicer::{Section, SectionOptions, Sectioner};
 use trusurf_testkit::{fixtures_or_skip, references};
 
@@ -168,7 +167,6 @@ fn check(
                 "{name} z={z}: a traced point is {far:e} mm off the reference polyline"
             ));
         }
-        let _ = loop_contains;
     }
     for l in &sec.loops {
         for p in &l.points {
@@ -210,7 +208,6 @@ fn sections_match_the_reference() {
         failures.len(),
         failures.join("\n")
     );
-    let _ = DVec3::ZERO;
 }
 
 /// The outward side of every face, decided from the contour loops (never
