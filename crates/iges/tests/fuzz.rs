@@ -5,6 +5,7 @@
 
 use proptest::prelude::*;
 use trusurf_geometry::sample;
+use trusurf_testkit::mutate::{apply, Mutation, NUMBERS};
 
 /// Seed files: the written sample always, and some fixtures when present.
 fn seeds() -> Vec<(String, Vec<u8>)> {
@@ -35,36 +36,6 @@ fn seeds() -> Vec<(String, Vec<u8>)> {
     out
 }
 
-#[derive(Clone, Debug)]
-enum Mutation {
-    Flip { at: f64, byte: u8 },
-    CutLine { at: f64 },
-    RepeatLine { at: f64 },
-    Truncate { at: f64 },
-    Number { at: f64, with: usize },
-}
-
-const NUMBERS: &[&str] = &[
-    "0",
-    "-1",
-    "1",
-    "2",
-    "31",
-    "-7",
-    "1000000000000",
-    "99999999",
-    "1.0E308",
-    "-1.0E308",
-    "NaN",
-    "1.0D",
-    ".",
-    "3H",
-    "999H",
-    "0.0",
-    "-0.0",
-    "1E-320",
-];
-
 fn mutation() -> impl Strategy<Value = Mutation> {
     prop_oneof![
         (0.0f64..1.0, any::<u8>()).prop_map(|(at, byte)| Mutation::Flip { at, byte }),
@@ -73,49 +44,6 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         (0.0f64..1.0).prop_map(|at| Mutation::Truncate { at }),
         (0.0f64..1.0, 0..NUMBERS.len()).prop_map(|(at, with)| Mutation::Number { at, with }),
     ]
-}
-
-fn apply(data: &mut Vec<u8>, m: &Mutation) {
-    let n = data.len();
-    if n == 0 {
-        return;
-    }
-    let pos = |at: f64| ((at * n as f64) as usize).min(n - 1);
-    let line_bounds = |p: usize, d: &[u8]| {
-        let s = d[..p]
-            .iter()
-            .rposition(|&b| b == b'\n')
-            .map_or(0, |i| i + 1);
-        let e = d[p..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(d.len(), |i| p + i + 1);
-        (s, e)
-    };
-    match *m {
-        Mutation::Flip { at, byte } => data[pos(at)] = byte,
-        Mutation::CutLine { at } => {
-            let (s, e) = line_bounds(pos(at), data);
-            data.drain(s..e);
-        }
-        Mutation::RepeatLine { at } => {
-            let (s, e) = line_bounds(pos(at), data);
-            let line = data[s..e].to_vec();
-            data.splice(e..e, line);
-        }
-        Mutation::Truncate { at } => data.truncate(pos(at)),
-        Mutation::Number { at, with } => {
-            let p = pos(at);
-            if let Some(off) = data[p..].iter().position(|b| b.is_ascii_digit()) {
-                let s = p + off;
-                let e = data[s..]
-                    .iter()
-                    .position(|b| !(b.is_ascii_digit() || *b == b'.' || *b == b'E'))
-                    .map_or(data.len(), |i| s + i);
-                data.splice(s..e, NUMBERS[with].bytes());
-            }
-        }
-    }
 }
 
 fn cases() -> u32 {

@@ -133,7 +133,8 @@ pub fn curvature_at_height(model: &Model, g: &PointGeometry, z: f64) -> Option<f
             return Some(d.normal_curvature(n, c));
         }
         // Along c the height changes at the rate c_z per unit length.
-        let step = (-f / c.z).clamp(-total - 1e-9, total + 1e-9);
+        let lim = total + 1e-9;
+        let step = (-f / c.z).max(-lim).min(lim);
         let (du, dv) = d.tangent_to_param(c);
         let (nu, nv) = ((u + step * du).clamp(u0, u1), (v + step * dv).clamp(v0, v1));
         if nu == u && nv == v {

@@ -196,6 +196,9 @@ pub enum PlanError {
     /// The model has no height.
     #[error("the model has no extent along the build direction")]
     Flat,
+    /// The model is taller than a plan is made for.
+    #[error("the model is {0:.3e} mm tall; plans are made for parts up to {max} mm", max = MAX_BUILD_HEIGHT)]
+    TooTall(f64),
     /// No closed contour where one is needed.
     #[error("no closed contour at z = {z:.6} mm (open surfaces?): {detail}")]
     NoContour {
@@ -208,6 +211,9 @@ pub enum PlanError {
 
 /// Heights closer than this (mm) are the same layer boundary.
 pub const BOUNDARY_MERGE: f64 = 1e-6;
+/// Tallest part planned (mm): 100 m, far past any stack of sheets, and a
+/// bound on the exact-fill tables (one entry per quantum of height).
+pub const MAX_BUILD_HEIGHT: f64 = 1e5;
 /// Sheet combinations are matched to gaps in units of this (mm).
 pub const FILL_QUANTUM: f64 = 1e-3;
 /// Largest gap, in lattice steps of the sheet thicknesses' common divisor,
@@ -751,6 +757,9 @@ impl<'s, 'm> Planner<'s, 'm> {
         let (zmin, zmax) = self.sectioner.z_range();
         if !(zmax - zmin > BOUNDARY_MERGE) {
             return Err(PlanError::Flat);
+        }
+        if !(zmax - zmin <= MAX_BUILD_HEIGHT) {
+            return Err(PlanError::TooTall(zmax - zmin));
         }
         let mut warnings = Vec::new();
         let mut layers = Vec::new();

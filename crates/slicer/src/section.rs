@@ -251,7 +251,8 @@ impl<'m> Sectioner<'m> {
             z_eps: HEIGHT_RESIDUAL * size * 1e3,
             z_range,
             on_boundary: (ON_BOUNDARY_RESOLUTIONS * model.info.resolution_mm)
-                .clamp(1e-9 * size, 1e-4),
+                .max(1e-9 * size)
+                .min(1e-4),
         }
     }
 

@@ -374,3 +374,44 @@ fn reference_case_study_part_plans_like_the_sample() {
         }
     }
 }
+
+/// Mutated fixture files that still read must section and plan without a
+/// panic (an error is fine).
+#[test]
+fn mutated_models_never_panic_the_slicer() {
+    use trusurf_testkit::mutate::{apply, Mutator};
+    let Some(dir) = fixtures_or_skip("mutated_models_never_panic_the_slicer") else {
+        return;
+    };
+    let files = [
+        "revolved_3surf_trimmed.igs",
+        "sphere_r50_b128.igs",
+        "filleted_box_trimmed.igs",
+        "torus_R60_r20_trimmed.igs",
+    ];
+    let mut rng = Mutator::new(0x7275_7375_7266);
+    let mut planned = 0;
+    let cases: usize = std::env::var("TRUSURF_FUZZ_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(48);
+    for case in 0..cases {
+        let name = files[case % files.len()];
+        let mut data = std::fs::read(dir.join(name)).unwrap();
+        apply(&mut data, &rng.next_mutation());
+        let Ok(m) = trusurf_iges::read_bytes(&data, name) else {
+            continue;
+        };
+        let s = Sectioner::new(&m, SectionOptions::default());
+        let (lo, hi) = s.z_range();
+        for k in 0..5 {
+            let _ = s.section(lo + (hi - lo) * k as f64 / 4.0);
+        }
+        if let Ok(p) = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())) {
+            if p.plan(&mut |_| {}).is_ok() {
+                planned += 1;
+            }
+        }
+    }
+    assert!(planned > 0, "no mutated model got as far as a plan");
+}
