@@ -91,8 +91,16 @@ fn close(a: DVec3, b: DVec3, scale: f64, tol: f64) -> bool {
     (a - b).length() <= tol * scale.max(1.0)
 }
 
+/// 96 cases, or `PROPTEST_CASES`.
+fn cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(96)
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
 
     #[test]
     fn derivatives_match_finite_differences(case in surface_case()) {
