@@ -659,6 +659,21 @@ impl<'m> Sectioner<'m> {
         }
     }
 
+    /// True when a section point lies on the edge of its face: on a
+    /// trimming curve of a trimmed face, on the domain boundary otherwise.
+    fn on_face_edge(&self, p: &SectionPoint) -> bool {
+        let g = &self.grids[p.face];
+        if g.trimmed {
+            return self.boundary_distance(p.face, p.xyz, self.on_boundary) <= self.on_boundary;
+        }
+        let [(u0, u1), (v0, v1)] = self.model.faces[p.face].surface.domain();
+        let (eu, ev) = (1e-12 * (u1 - u0), 1e-12 * (v1 - v0));
+        (p.uv.x - u0).abs() <= eu
+            || (u1 - p.uv.x).abs() <= eu
+            || (p.uv.y - v0).abs() <= ev
+            || (v1 - p.uv.y).abs() <= ev
+    }
+
     /// The exact section at height `h`.
     pub fn section(&self, h: f64) -> Section {
         self.section_with(h, true)
@@ -711,8 +726,12 @@ impl<'m> Sectioner<'m> {
             })
         };
         let mut open_ends = Vec::new();
+        // A piece running only along its face's edge, that closes into no
+        // loop, is where the plane touches the part along that edge (a
+        // tangential contact), not a gap.
+        let on_edge = |p: &SectionPoint| self.on_face_edge(p);
         for (piece, gap) in open {
-            if piece.iter().all(on_loops) {
+            if piece.iter().all(on_loops) || piece.iter().all(on_edge) {
                 continue;
             }
             open_ends.push(OpenEnd {
@@ -1007,7 +1026,16 @@ fn boundary_crossings(face: &Face, h: f64, z_eps: f64) -> Vec<DVec3> {
             if (fa >= -z_eps) == (fb >= -z_eps) {
                 continue;
             }
-            // Bisection with secant steps on the boundary curve.
+            // An end on the plane (within the height tolerance) is the
+            // crossing; otherwise bisect with the same above/below rule.
+            if fa.abs() <= z_eps {
+                out.push(pa);
+                continue;
+            }
+            if fb.abs() <= z_eps {
+                out.push(pb);
+                continue;
+            }
             let (mut lo, mut hi, mut flo) = (ta, tb, fa);
             let mut p = pa;
             for _ in 0..100 {

@@ -271,3 +271,56 @@ fn outward_normals_from_the_loops_match_the_reference() {
     }
     assert!(checked > 300, "{checked}");
 }
+
+/// Parts turned on their side still give closed loops at every height
+/// (trimming edges then cross the planes at their vertices and along
+/// their straight pieces).
+#[test]
+fn parts_on_their_side_close_their_loops() {
+    use trusurf_geometry::BuildOrientation;
+    let Some(dir) = fixtures_or_skip("parts_on_their_side_close_their_loops") else {
+        return;
+    };
+    let mut checked = 0;
+    for name in [
+        "twisted_loft_trimmed.igs",
+        "twisted_loft_b128.igs",
+        "filleted_box_trimmed.igs",
+        "filleted_box_nurbs_trimmed.igs",
+        "revolved_3surf_trimmed.igs",
+        "torus_R60_r20_trimmed.igs",
+        "cone_frustum_trimmed.igs",
+    ] {
+        let m = trusurf_iges::read_file(&dir.join(name)).unwrap();
+        for up in [DVec3::X, -DVec3::Y, DVec3::new(1.0, 1.0, 1.0)] {
+            let mo = m.oriented(BuildOrientation::from_up(up).unwrap());
+            let s = Sectioner::new(&mo, SectionOptions::default());
+            let (lo, hi) = s.z_range();
+            // Even heights, and the heights of trimming-curve ends (where
+            // an edge crosses the plane at its vertex).
+            let mut heights: Vec<f64> = (1..12).map(|k| lo + (hi - lo) * k as f64 / 12.0).collect();
+            let mut ends: Vec<f64> = mo
+                .faces
+                .iter()
+                .flat_map(|f| f.boundary().into_iter().map(|c| c.point(c.domain().0).z))
+                .filter(|&z| z > lo + 1e-6 && z < hi - 1e-6)
+                .collect();
+            ends.sort_by(f64::total_cmp);
+            ends.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+            heights.extend(ends.iter().step_by(ends.len().div_ceil(12).max(1)));
+            for z in heights {
+                for refine in [true, false] {
+                    let sec = s.section_with(z, refine);
+                    assert!(
+                        !sec.loops.is_empty() && sec.open_ends.is_empty(),
+                        "{name} up {up} z {z}: {} loops, open {:?}",
+                        sec.loops.len(),
+                        sec.open_ends
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 400);
+}

@@ -12,13 +12,27 @@ pub enum Mutation {
         byte: u8,
     },
     /// Remove the line holding that position.
-    CutLine { at: f64 },
+    CutLine {
+        /// Where.
+        at: f64,
+    },
     /// Repeat that line.
-    RepeatLine { at: f64 },
+    RepeatLine {
+        /// Where.
+        at: f64,
+    },
     /// Cut the file there.
-    Truncate { at: f64 },
+    Truncate {
+        /// Where.
+        at: f64,
+    },
     /// Replace the next number with `NUMBERS[with]`.
-    Number { at: f64, with: usize },
+    Number {
+        /// Where.
+        at: f64,
+        /// Which replacement.
+        with: usize,
+    },
 }
 
 /// Replacement numbers: edge values a reader must survive.
