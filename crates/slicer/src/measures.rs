@@ -7,12 +7,16 @@
 //! the normal curvature `kappa` along the cutting vector. The local
 //! surface is the circle of radius `R = 1/|kappa|` through the point.
 
+/// `cos(alpha)` at or below which the surface counts as horizontal: the
+/// ruling would be horizontal and the predictions are unbounded.
+pub const HORIZONTAL_COS: f64 = 1e-9;
+
 /// Half length of the ruling, `L = t / (2 cos alpha)` (infinite for a
 /// horizontal surface).
 #[inline]
 pub fn half_ruling(t: f64, alpha: f64) -> f64 {
     let c = alpha.cos().abs();
-    if c == 0.0 {
+    if c <= HORIZONTAL_COS {
         f64::INFINITY
     } else {
         t / (2.0 * c)

@@ -766,7 +766,20 @@ impl<'s, 'm> Planner<'s, 'm> {
         let boundaries = if self.settings.uniform.is_some() {
             vec![zmin, zmax]
         } else {
-            boundary_heights(self.sectioner.model(), (zmin, zmax))
+            let mut b = boundary_heights(self.sectioner.model(), (zmin, zmax));
+            // Heights where the part is horizontal somewhere (a summit, a
+            // saddle, a tangent edge): a ruling through such a point at a
+            // layer's mid-height would be horizontal, so they are layer
+            // boundaries too.
+            b.extend(
+                self.sectioner
+                    .horizontal_heights()
+                    .into_iter()
+                    .filter(|&h| h > zmin && h < zmax),
+            );
+            b.sort_by(f64::total_cmp);
+            b.dedup_by(|x, y| (*x - *y).abs() <= BOUNDARY_MERGE);
+            b
         };
         if let Some(u) = self.settings.uniform {
             let mut z = zmin;

@@ -139,6 +139,9 @@ impl Section {
 /// One face prepared for sectioning.
 #[derive(Clone, Debug)]
 struct FaceGrid<'m> {
+    /// Horizontal points `(u, v, z, summit or hollow)` of the surface
+    /// (before trimming).
+    horizontal: Vec<(f64, f64, f64, bool)>,
     /// Boundary curves of a trimmed face with samples `(t, point)`.
     boundary: Vec<(BoundaryCurve<'m>, Vec<(f64, DVec3)>)>,
     us: Vec<f64>,
@@ -173,32 +176,59 @@ fn merge_sorted(mut v: Vec<f64>, extra: &[f64], min_gap: f64) -> Vec<f64> {
     v
 }
 
-/// Parameters of interior critical points of the height on a surface
-/// (Newton from the grid's local extremes), so they can be grid lines.
-fn height_critical_points(s: &NurbsSurface, us: &[f64], vs: &[f64], z: &[f64]) -> Vec<(f64, f64)> {
-    let nu = us.len();
-    let mut out = Vec::new();
+/// Largest `sin^2` of the slope at a grid vertex from which Newton's method
+/// looks for a horizontal point nearby.
+const SLOPE_CANDIDATE: f64 = 0.05;
+/// A vertex whose `sin^2` of slope is below this is horizontal itself (a
+/// ridge or a flat region, where Newton's system is singular).
+const SLOPE_FLAT: f64 = 1e-24;
+
+/// Points where the surface is horizontal (`z_u = z_v = 0`: maxima, minima,
+/// saddles, and flat ridges or regions), as `(u, v, z)`: Newton's method
+/// on the height gradient from the grid vertices where the slope is
+/// locally least, kept inside the domain. The flag is true for a strict
+/// summit or hollow (the height's Hessian is definite).
+fn horizontal_points(s: &NurbsSurface, us: &[f64], vs: &[f64]) -> Vec<(f64, f64, f64, bool)> {
+    let (nu, nv) = (us.len(), vs.len());
+    let mut slope = Vec::with_capacity(nu * nv);
+    for &v in vs {
+        for &u in us {
+            let d = s.derivs(u, v);
+            let m = d.su.length_squared() + d.sv.length_squared();
+            slope.push(if m > 0.0 {
+                (d.su.z * d.su.z + d.sv.z * d.sv.z) / m
+            } else {
+                0.0
+            });
+        }
+    }
     let [(u0, u1), (v0, v1)] = s.domain();
-    for j in 1..vs.len().saturating_sub(1) {
-        for i in 1..nu.saturating_sub(1) {
-            let here = z[j * nu + i];
-            let mut is_max = true;
-            let mut is_min = true;
-            for dj in [-1i64, 0, 1] {
-                for di in [-1i64, 0, 1] {
-                    if di == 0 && dj == 0 {
-                        continue;
+    let mut out: Vec<(f64, f64, f64, bool)> = Vec::new();
+    for j in 0..nv {
+        for i in 0..nu {
+            let here = slope[j * nu + i];
+            if here > SLOPE_CANDIDATE {
+                continue;
+            }
+            let mut least = true;
+            for dj in -1i64..=1 {
+                for di in -1i64..=1 {
+                    let (a, b) = (i as i64 + di, j as i64 + dj);
+                    if (di, dj) != (0, 0)
+                        && a >= 0
+                        && b >= 0
+                        && (a as usize) < nu
+                        && (b as usize) < nv
+                    {
+                        least &= slope[b as usize * nu + a as usize] >= here;
                     }
-                    let k = ((j as i64 + dj) as usize) * nu + (i as i64 + di) as usize;
-                    is_max &= z[k] <= here;
-                    is_min &= z[k] >= here;
                 }
             }
-            if !(is_max || is_min) {
+            if !least {
                 continue;
             }
             let (mut u, mut v) = (us[i], vs[j]);
-            let mut ok = false;
+            let mut found = here <= SLOPE_FLAT;
             for _ in 0..NEWTON_ITERATIONS {
                 let d = s.derivs(u, v);
                 let (gu, gv) = (d.su.z, d.sv.z);
@@ -207,20 +237,29 @@ fn height_critical_points(s: &NurbsSurface, us: &[f64], vs: &[f64], z: &[f64]) -
                 if det.abs() < 1e-300 {
                     break;
                 }
-                let du = (-gu * c + gv * b) / det;
-                let dv = (-gv * a + gu * b) / det;
-                u += du;
-                v += dv;
-                if !(u0..=u1).contains(&u) || !(v0..=v1).contains(&v) {
-                    break;
-                }
-                if (d.su * du + d.sv * dv).length() < 1e-13 * (1.0 + d.point.length()) {
-                    ok = true;
+                let (nu_, nv_) = (
+                    (u + (-gu * c + gv * b) / det).clamp(u0, u1),
+                    (v + (-gv * a + gu * b) / det).clamp(v0, v1),
+                );
+                let moved = (d.su * (nu_ - u) + d.sv * (nv_ - v)).length();
+                (u, v) = (nu_, nv_);
+                if moved < 1e-13 * (1.0 + d.point.length()) {
+                    let d = s.derivs(u, v);
+                    let m = d.su.length_squared() + d.sv.length_squared();
+                    found |= m == 0.0 || (d.su.z * d.su.z + d.sv.z * d.sv.z) / m <= 1e-20;
                     break;
                 }
             }
-            if ok {
-                out.push((u, v));
+            if !found {
+                continue;
+            }
+            let d = s.derivs(u, v);
+            let definite = d.suu.z * d.svv.z - d.suv.z * d.suv.z > 0.0;
+            if !out
+                .iter()
+                .any(|q| (q.0 - u).abs() <= 1e-9 * (u1 - u0) && (q.1 - v).abs() <= 1e-9 * (v1 - v0))
+            {
+                out.push((u, v, d.point.z, definite));
             }
         }
     }
@@ -266,6 +305,27 @@ impl<'m> Sectioner<'m> {
         self.z_range
     }
 
+    /// Heights where the real part of some face is horizontal (its summits,
+    /// hollows, saddles, flat ridges and horizontal regions), sorted.
+    pub fn horizontal_heights(&self) -> Vec<f64> {
+        let mut hs = Vec::new();
+        for (fi, g) in self.grids.iter().enumerate() {
+            let face = &self.model.faces[fi];
+            for &(u, v, z, _) in &g.horizontal {
+                let p = face.surface.point(u, v);
+                if !g.trimmed
+                    || face.contains_uv(u, v)
+                    || self.boundary_distance(fi, p, self.on_boundary) <= self.on_boundary
+                {
+                    hs.push(z);
+                }
+            }
+        }
+        hs.sort_by(f64::total_cmp);
+        hs.dedup_by(|a, b| (*a - *b).abs() <= self.z_eps);
+        hs
+    }
+
     /// Height range of face `fi` (of its sampling grid).
     pub fn face_z_range(&self, fi: usize) -> (f64, f64) {
         self.grids[fi].range
@@ -294,13 +354,17 @@ impl<'m> Sectioner<'m> {
             }
             z
         };
-        let z0 = eval(&us, &vs);
-        let crit = height_critical_points(s, &us, &vs, &z0);
-        let z = if crit.is_empty() {
-            z0
+        let crit = horizontal_points(s, &us, &vs);
+        // Summits and hollows become grid vertices, so a plane just below
+        // a summit still sees a sign change; saddles and flat ridges do
+        // not (a plane through them would meet the grid in a degenerate
+        // vertex).
+        let summits: Vec<_> = crit.iter().filter(|c| c.3).collect();
+        let z = if summits.is_empty() {
+            eval(&us, &vs)
         } else {
-            let cu: Vec<f64> = crit.iter().map(|c| c.0).collect();
-            let cv: Vec<f64> = crit.iter().map(|c| c.1).collect();
+            let cu: Vec<f64> = summits.iter().map(|c| c.0).collect();
+            let cv: Vec<f64> = summits.iter().map(|c| c.1).collect();
             let du = 1e-9 * (s.domain()[0].1 - s.domain()[0].0);
             let dv = 1e-9 * (s.domain()[1].1 - s.domain()[1].0);
             us = merge_sorted(us, &cu, du);
@@ -332,6 +396,7 @@ impl<'m> Sectioner<'m> {
             Vec::new()
         };
         FaceGrid {
+            horizontal: crit,
             boundary,
             us,
             vs,

@@ -415,3 +415,40 @@ fn mutated_models_never_panic_the_slicer() {
     }
     assert!(planned > 0, "no mutated model got as far as a plan");
 }
+
+#[test]
+fn horizontal_points_are_layer_boundaries() {
+    use std::f64::consts::PI;
+    use trusurf_geometry::BuildOrientation;
+    // A torus (R 60, r 20) on its side: summit and bottom at +-80, saddles
+    // at the top and bottom of the hole, +-40.
+    let tube = NurbsCurve::arc(
+        DVec3::new(60.0, 0.0, 0.0),
+        DVec3::X,
+        DVec3::Z,
+        20.0,
+        -PI,
+        PI,
+    )
+    .unwrap();
+    let m = revolved(&[tube]).oriented(BuildOrientation::from_up(DVec3::X).unwrap());
+    let p = plan(&m, PlanSettings::new(0.05, ThicknessDb::default_db()));
+    check_cover(&p, -80.0, 80.0);
+    for h in [-40.0, 40.0] {
+        assert!(
+            p.boundaries.iter().any(|b| (b - h).abs() < 1e-6),
+            "saddle {h} is a boundary: {:?}",
+            p.boundaries
+        );
+    }
+    for l in &p.layers {
+        assert!(
+            l.predicted_error.is_some_and(|e| e <= 0.05),
+            "layer {} at {}..{}: {:?}",
+            l.index,
+            l.z_bottom,
+            l.z_top,
+            l.predicted_error
+        );
+    }
+}
