@@ -54,6 +54,9 @@ pub const HEIGHT_RESIDUAL: f64 = 1e-13;
 /// A point within this many model resolutions (the file's own tolerance)
 /// of a trimming edge is on that edge.
 pub const ON_BOUNDARY_RESOLUTIONS: f64 = 10.0;
+/// How many height tolerances a section that leaves open pieces (a plane
+/// through an edge or seam) is moved to close them.
+pub const PERTURB_STEPS: f64 = 10.0;
 /// Deepest recursive halving of one chord.
 pub const MAX_CHORD_DEPTH: usize = 24;
 
@@ -148,6 +151,8 @@ struct FaceGrid<'m> {
     vs: Vec<f64>,
     /// Height at each grid vertex, `u` fastest.
     z: Vec<f64>,
+    /// Each grid vertex, `u` fastest (seeds for projections).
+    xyz: Vec<DVec3>,
     /// Lowest and highest vertex height of each row of cells.
     row_range: Vec<(f64, f64)>,
     /// Height range of the whole face grid.
@@ -346,13 +351,13 @@ impl<'m> Sectioner<'m> {
         };
         let (mut us, mut vs) = (params(0), params(1));
         let eval = |us: &[f64], vs: &[f64]| {
-            let mut z = Vec::with_capacity(us.len() * vs.len());
+            let mut xyz = Vec::with_capacity(us.len() * vs.len());
             for &v in vs {
                 for &u in us {
-                    z.push(s.point(u, v).z);
+                    xyz.push(s.point(u, v));
                 }
             }
-            z
+            xyz
         };
         let crit = horizontal_points(s, &us, &vs);
         // Summits and hollows become grid vertices, so a plane just below
@@ -360,7 +365,7 @@ impl<'m> Sectioner<'m> {
         // not (a plane through them would meet the grid in a degenerate
         // vertex).
         let summits: Vec<_> = crit.iter().filter(|c| c.3).collect();
-        let z = if summits.is_empty() {
+        let xyz = if summits.is_empty() {
             eval(&us, &vs)
         } else {
             let cu: Vec<f64> = summits.iter().map(|c| c.0).collect();
@@ -371,6 +376,7 @@ impl<'m> Sectioner<'m> {
             vs = merge_sorted(vs, &cv, dv);
             eval(&us, &vs)
         };
+        let z: Vec<f64> = xyz.iter().map(|p| p.z).collect();
         let nu = us.len();
         let trimmed = f.is_trimmed();
         let mut row_range = Vec::with_capacity(vs.len() - 1);
@@ -401,6 +407,7 @@ impl<'m> Sectioner<'m> {
             us,
             vs,
             z,
+            xyz,
             row_range,
             range,
             trimmed,
@@ -565,6 +572,7 @@ impl<'m> Sectioner<'m> {
         // Walk the chains: open ones from their ends first, then loops.
         let n = pts.len();
         let mut used = vec![false; n];
+        let mut chains = Vec::new();
         let degree = |k: usize| adj[k].iter().filter(|&&x| x != NONE).count();
         let starts = (0..n).filter(|&k| degree(k) == 1).chain(0..n);
         for start in starts.collect::<Vec<_>>() {
@@ -582,10 +590,95 @@ impl<'m> Sectioner<'m> {
             if chain.len() > 2 && adj[cur].contains(&(start as u32)) {
                 chain.push(pts[start]);
             }
-            if g.trimmed {
-                self.clip_to_face(fi, h, chain, out);
-            } else {
-                out.push(chain);
+            chains.push(chain);
+        }
+        if !g.trimmed {
+            out.extend(chains);
+            return;
+        }
+        let ends = boundary_crossings(&self.model.faces[fi], h, self.z_eps);
+        let mut used = vec![false; ends.len()];
+        let first = out.len();
+        for chain in chains {
+            self.clip_to_face(fi, h, chain, &ends, &mut used, out);
+        }
+        // Boundary crossings no chain reached: the section cuts a piece of
+        // the face smaller than a grid cell (a corner). Pair them.
+        for (k, e) in ends.iter().enumerate() {
+            let near_piece = out[first..].iter().any(|c| {
+                c.iter()
+                    .any(|p| (p.xyz - *e).length() <= self.options.join_tolerance)
+            });
+            used[k] |= near_piece;
+        }
+        self.pair_loose_ends(fi, h, &ends, &mut used, out);
+    }
+
+    /// Joins boundary crossings of face `fi` that no traced chain reached,
+    /// two by two (nearest first), where the section between them runs on
+    /// the real part of the face.
+    fn pair_loose_ends(
+        &self,
+        fi: usize,
+        h: f64,
+        ends: &[DVec3],
+        used: &mut [bool],
+        out: &mut Vec<Vec<SectionPoint>>,
+    ) {
+        let face = &self.model.faces[fi];
+        let s = &face.surface;
+        let g = &self.grids[fi];
+        let loose: Vec<usize> = (0..ends.len()).filter(|&k| !used[k]).collect();
+        if loose.len() < 2 {
+            return;
+        }
+        // Parameters of each loose end: Newton from the nearest grid vertex.
+        let uv_of = |p: DVec3| {
+            let (mut best, mut at) = (f64::INFINITY, (g.us[0], g.vs[0]));
+            for (j, &v) in g.vs.iter().enumerate() {
+                for (i, &u) in g.us.iter().enumerate() {
+                    let d = (g.xyz[j * g.us.len() + i] - p).length_squared();
+                    if d < best {
+                        best = d;
+                        at = (u, v);
+                    }
+                }
+            }
+            let pr = trusurf_geometry::project::refine(s, p, at.0, at.1, &Default::default());
+            DVec2::new(pr.u, pr.v)
+        };
+        let uvs: Vec<DVec2> = loose.iter().map(|&k| uv_of(ends[k])).collect();
+        let mut taken = vec![false; loose.len()];
+        for a in 0..loose.len() {
+            if taken[a] {
+                continue;
+            }
+            let mut order: Vec<usize> = (0..loose.len()).filter(|&b| b != a && !taken[b]).collect();
+            order.sort_by(|&x, &y| {
+                (ends[loose[x]] - ends[loose[a]])
+                    .length()
+                    .total_cmp(&(ends[loose[y]] - ends[loose[a]]).length())
+            });
+            for b in order {
+                let (pa, pb) = (ends[loose[a]], ends[loose[b]]);
+                let m = 0.5 * (uvs[a] + uvs[b]);
+                let Some((u, v, q)) = self.onto_plane(s, h, m.x, m.y) else {
+                    continue;
+                };
+                let chord = (pb - pa).length();
+                if chord > 0.0 && (q - 0.5 * (pa + pb)).length() < chord && face.contains_uv(u, v) {
+                    let point = |p: DVec3, uv: DVec2| SectionPoint {
+                        xyz: DVec3::new(p.x, p.y, h),
+                        face: fi,
+                        uv,
+                        junction: true,
+                        alt: None,
+                    };
+                    out.push(vec![point(pa, uvs[a]), point(pb, uvs[b])]);
+                    taken[a] = true;
+                    taken[b] = true;
+                    break;
+                }
             }
         }
     }
@@ -597,6 +690,8 @@ impl<'m> Sectioner<'m> {
         fi: usize,
         h: f64,
         pts: Vec<SectionPoint>,
+        ends: &[DVec3],
+        used: &mut [bool],
         out: &mut Vec<Vec<SectionPoint>>,
     ) {
         let face = &self.model.faces[fi];
@@ -613,21 +708,22 @@ impl<'m> Sectioner<'m> {
             out.push(pts);
             return;
         }
-        let ends = boundary_crossings(face, h, self.z_eps);
-        let snap = |a: &SectionPoint, b: &SectionPoint| -> Option<SectionPoint> {
+        let mut snap = |a: &SectionPoint, b: &SectionPoint| -> Option<SectionPoint> {
             // The exact boundary crossing nearest to the segment a-b.
-            let mut best: Option<(f64, DVec3)> = None;
-            for &e in &ends {
+            let mut best: Option<(f64, usize)> = None;
+            for (k, &e) in ends.iter().enumerate() {
                 let d = dist_point_segment(e, a.xyz, b.xyz);
                 if best.is_none_or(|x| d < x.0) {
-                    best = Some((d, e));
+                    best = Some((d, k));
                 }
             }
-            let (d, e) = best?;
+            let (d, k) = best?;
+            let e = ends[k];
             let seg = (b.xyz - a.xyz).length();
             if d > seg.max(self.options.join_tolerance) {
                 return None;
             }
+            used[k] = true;
             // Its parameters: project from the inside point.
             let pr = trusurf_geometry::project::refine(
                 &face.surface,
@@ -754,6 +850,25 @@ impl<'m> Sectioner<'m> {
         } else {
             h
         };
+        let first = self.section_at(h, h_eff, refine);
+        if first.open_ends.is_empty() {
+            return first;
+        }
+        // A plane through an edge or a seam of the model can leave pieces
+        // that do not close: look a hair below, then above (the result is
+        // reported at h; the shift is far below the model's resolution).
+        let step = PERTURB_STEPS * self.z_eps;
+        for dz in [-step, step, -10.0 * step, 10.0 * step] {
+            let s = self.section_at(h, h_eff + dz, refine);
+            if s.open_ends.is_empty() && !s.loops.is_empty() {
+                return s;
+            }
+        }
+        first
+    }
+
+    /// The section traced at `h_eff`, reported at height `h`.
+    fn section_at(&self, h: f64, h_eff: f64, refine: bool) -> Section {
         let mut pieces = Vec::new();
         for fi in 0..self.grids.len() {
             let g = &self.grids[fi];

@@ -298,7 +298,7 @@ fn parts_on_their_side_close_their_loops() {
             let (lo, hi) = s.z_range();
             // Even heights, and the heights of trimming-curve ends (where
             // an edge crosses the plane at its vertex).
-            let mut heights: Vec<f64> = (1..12).map(|k| lo + (hi - lo) * k as f64 / 12.0).collect();
+            let mut heights: Vec<f64> = (1..24).map(|k| lo + (hi - lo) * k as f64 / 24.0).collect();
             let mut ends: Vec<f64> = mo
                 .faces
                 .iter()
@@ -323,4 +323,44 @@ fn parts_on_their_side_close_their_loops() {
         }
     }
     assert!(checked > 400);
+}
+
+/// Two encodings of one part (analytic 108/120 faces and their NURBS
+/// conversion), stood on a corner, give the same sections.
+#[test]
+fn analytic_and_nurbs_encodings_section_alike() {
+    use trusurf_geometry::BuildOrientation;
+    let Some(dir) = fixtures_or_skip("analytic_and_nurbs_encodings_section_alike") else {
+        return;
+    };
+    let up = BuildOrientation::from_up(DVec3::new(1.0, 1.0, 1.0)).unwrap();
+    let a = trusurf_iges::read_file(&dir.join("filleted_box_trimmed.igs"))
+        .unwrap()
+        .oriented(up);
+    let b = trusurf_iges::read_file(&dir.join("filleted_box_nurbs_trimmed.igs"))
+        .unwrap()
+        .oriented(up);
+    let (sa, sb) = (
+        Sectioner::new(&a, SectionOptions::default()),
+        Sectioner::new(&b, SectionOptions::default()),
+    );
+    let (lo, hi) = sa.z_range();
+    for k in 1..40 {
+        let z = lo + (hi - lo) * k as f64 / 40.0;
+        let (x, y) = (sa.section(z), sb.section(z));
+        assert_eq!(x.loops.len(), 1, "z {z}: {:?}", x.open_ends);
+        assert_eq!(y.loops.len(), 1, "z {z}: {:?}", y.open_ends);
+        assert!(
+            (x.total_length() - y.total_length()).abs() < 1e-6 * y.total_length(),
+            "z {z}: length {} vs {}",
+            x.total_length(),
+            y.total_length()
+        );
+        assert!(
+            (x.net_area() - y.net_area()).abs() < 1e-6 * y.net_area(),
+            "z {z}: area {} vs {}",
+            x.net_area(),
+            y.net_area()
+        );
+    }
 }
