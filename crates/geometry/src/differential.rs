@@ -92,8 +92,12 @@ impl SurfaceDerivs {
     pub fn natural_normal(&self) -> Option<DVec3> {
         let n = self.su.cross(self.sv);
         let len = n.length();
-        let scale = self.su.length() * self.sv.length();
-        if len > DEGENERATE_NORMAL_RATIO * scale && len > 0.0 {
+        let (lu, lv) = (self.su.length(), self.sv.length());
+        let scale = lu * lv;
+        // A partial derivative that has collapsed against the other (a
+        // pole) leaves only rounding noise in the cross product.
+        let collapsed = lu <= DEGENERATE_NORMAL_RATIO * lv || lv <= DEGENERATE_NORMAL_RATIO * lu;
+        if !collapsed && len > DEGENERATE_NORMAL_RATIO * scale && len > 0.0 {
             Some(n / len)
         } else {
             None

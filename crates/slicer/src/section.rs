@@ -188,6 +188,19 @@ const SLOPE_CANDIDATE: f64 = 0.05;
 /// ridge or a flat region, where Newton's system is singular).
 const SLOPE_FLAT: f64 = 1e-24;
 
+/// Whether the surface normal at `(u, v)` is vertical (at a degenerate
+/// point, a pole, the normal just inside the domain is used: a zero height
+/// gradient there can come from the collapsed parameterisation alone).
+fn normal_is_vertical(s: &NurbsSurface, u: f64, v: f64) -> bool {
+    let [(u0, u1), (v0, v1)] = s.domain();
+    let n = s.derivs(u, v).natural_normal().or_else(|| {
+        let (um, vm) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
+        s.derivs(u + 1e-6 * (um - u), v + 1e-6 * (vm - v))
+            .natural_normal()
+    });
+    n.is_some_and(|n| n.z.abs() >= 1.0 - 1e-9)
+}
+
 /// Points where the surface is horizontal (`z_u = z_v = 0`: maxima, minima,
 /// saddles, and flat ridges or regions), as `(u, v, z)`: Newton's method
 /// on the height gradient from the grid vertices where the slope is
@@ -255,7 +268,7 @@ fn horizontal_points(s: &NurbsSurface, us: &[f64], vs: &[f64]) -> Vec<(f64, f64,
                     break;
                 }
             }
-            if !found {
+            if !found || !normal_is_vertical(s, u, v) {
                 continue;
             }
             let d = s.derivs(u, v);
