@@ -16,6 +16,10 @@ pub struct TrimLoop {
     /// Curves in model space (may be empty).
     pub model: Vec<NurbsCurve>,
     polygon: Vec<DVec2>,
+    /// Indices where a new curve starts in `polygon`: the step into such a
+    /// vertex (and the closing step) is not an edge, since a file's curves
+    /// need not run head to tail.
+    breaks: Vec<usize>,
 }
 
 /// Where a face came from in its file.
@@ -63,8 +67,12 @@ impl TrimLoop {
     /// model-space curves projected onto the surface.
     pub fn new(surface: &NurbsSurface, uv: Vec<NurbsCurve>, model: Vec<NurbsCurve>) -> Self {
         let mut polygon = Vec::new();
+        let mut breaks = Vec::new();
         if !uv.is_empty() {
             for c in &uv {
+                if uv.len() > 1 {
+                    breaks.push(polygon.len());
+                }
                 let per = if c.degree() == 1 {
                     1
                 } else {
@@ -100,7 +108,12 @@ impl TrimLoop {
             polygon = spread_poles(surface, &polygon);
         }
         unwrap_periodic(surface, &mut polygon, uv.is_empty());
-        Self { uv, model, polygon }
+        Self {
+            uv,
+            model,
+            polygon,
+            breaks,
+        }
     }
 
     /// The loop with its model-space curves mapped by `m` (the
@@ -110,6 +123,7 @@ impl TrimLoop {
             uv: self.uv.clone(),
             model: self.model.iter().map(|c| c.transformed(m)).collect(),
             polygon: self.polygon.clone(),
+            breaks: self.breaks.clone(),
         }
     }
 
@@ -123,8 +137,12 @@ impl TrimLoop {
         let n = self.polygon.len();
         let mut count = 0;
         for i in 0..n {
+            let j = (i + 1) % n;
+            if !self.breaks.is_empty() && (j == 0 || self.breaks.binary_search(&j).is_ok()) {
+                continue;
+            }
             let a = self.polygon[i];
-            let b = self.polygon[(i + 1) % n];
+            let b = self.polygon[j];
             if (a.y > q.y) != (b.y > q.y) {
                 let x = a.x + (q.y - a.y) * (b.x - a.x) / (b.y - a.y);
                 if x > q.x {
