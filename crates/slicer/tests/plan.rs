@@ -452,3 +452,47 @@ fn horizontal_points_are_layer_boundaries() {
         );
     }
 }
+
+/// The same part as untrimmed B-spline surfaces and as trimmed faces, in
+/// several build orientations, gives the same plan.
+#[test]
+fn encodings_of_one_part_plan_alike_in_any_orientation() {
+    use trusurf_geometry::BuildOrientation;
+    let Some(dir) = fixtures_or_skip("encodings_of_one_part_plan_alike_in_any_orientation") else {
+        return;
+    };
+    for base in [
+        "cylinder_r40_h100",
+        "cone_frustum",
+        "sphere_r50",
+        "torus_R60_r20",
+        "revolved_3surf",
+        "twisted_loft",
+    ] {
+        let a = trusurf_iges::read_file(&dir.join(format!("{base}_b128.igs"))).unwrap();
+        let b = trusurf_iges::read_file(&dir.join(format!("{base}_trimmed.igs"))).unwrap();
+        for up in [DVec3::Z, DVec3::X, DVec3::new(1.0, 1.0, 1.0)] {
+            let o = BuildOrientation::from_up(up).unwrap();
+            let (pa, pb) = (
+                plan(
+                    &a.oriented(o),
+                    PlanSettings::new(0.05, ThicknessDb::default_db()),
+                ),
+                plan(
+                    &b.oriented(o),
+                    PlanSettings::new(0.05, ThicknessDb::default_db()),
+                ),
+            );
+            assert_eq!(pa.layers.len(), pb.layers.len(), "{base} up {up}");
+            for (x, y) in pa.layers.iter().zip(&pb.layers) {
+                assert!(
+                    (x.z_top - y.z_top).abs() < 1e-6,
+                    "{base} up {up}: layer {} ends at {} vs {}",
+                    x.index,
+                    x.z_top,
+                    y.z_top
+                );
+            }
+        }
+    }
+}
