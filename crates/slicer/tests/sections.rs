@@ -3,7 +3,7 @@
 
 use trusurf_geometry::glam::{DVec2, DVec3};
 use trusurf_slicer::{Section, SectionOptions, Sectioner};
-use trusurf_testkit::{fixtures_or_skip, references};
+use trusurf_testkit::{fixtures_or_skip, referenced_iges};
 
 /// Loop count must match; total length and net area within this, relative.
 const REL_TOL: f64 = 1e-6;
@@ -185,19 +185,14 @@ fn sections_match_the_reference() {
     };
     let mut failures = Vec::new();
     let mut checked = 0;
-    for (_, r) in references(&dir) {
-        for (fname, _) in r["files"].as_object().unwrap() {
-            if !fname.ends_with(".igs") {
-                continue;
-            }
-            let m = trusurf_iges::read_file(&dir.join(fname)).unwrap();
-            let s = Sectioner::new(&m, SectionOptions::default());
-            for want in r["sections"].as_array().unwrap() {
-                let sec = s.section(want["z"].as_f64().unwrap());
-                checked += 1;
-                if let Err(e) = check(fname, &s, &sec, want) {
-                    failures.push(e);
-                }
+    for (fname, r) in referenced_iges(&dir) {
+        let m = trusurf_iges::read_file(&dir.join(&fname)).unwrap();
+        let s = Sectioner::new(&m, SectionOptions::default());
+        for want in r["sections"].as_array().unwrap() {
+            let sec = s.section(want["z"].as_f64().unwrap());
+            checked += 1;
+            if let Err(e) = check(&fname, &s, &sec, want) {
+                failures.push(e);
             }
         }
     }
@@ -220,53 +215,46 @@ fn outward_normals_from_the_loops_match_the_reference() {
         return;
     };
     let mut checked = 0;
-    for (_, r) in references(&dir) {
-        for (fname, _) in r["files"].as_object().unwrap() {
-            if !fname.ends_with(".igs") {
-                continue;
-            }
-            let m = trusurf_iges::read_file(&dir.join(fname)).unwrap();
-            let s = Sectioner::new(&m, SectionOptions::default());
-            let sides = trusurf_slicer::contour::face_sides(
-                &s,
-                trusurf_slicer::contour::DEFAULT_CREASE_ANGLE,
+    for (fname, r) in referenced_iges(&dir) {
+        let m = trusurf_iges::read_file(&dir.join(&fname)).unwrap();
+        let s = Sectioner::new(&m, SectionOptions::default());
+        let sides =
+            trusurf_slicer::contour::face_sides(&s, trusurf_slicer::contour::DEFAULT_CREASE_ANGLE);
+        for sample in r["samples"].as_array().unwrap() {
+            let v = |k: &str| {
+                let a = sample[k].as_array().unwrap();
+                DVec3::new(
+                    a[0].as_f64().unwrap(),
+                    a[1].as_f64().unwrap(),
+                    a[2].as_f64().unwrap(),
+                )
+            };
+            let (p, n_ref) = (v("xyz"), v("normal"));
+            let opts = ProjectOptions::default();
+            let (fi, pr) = m
+                .faces
+                .iter()
+                .enumerate()
+                .map(|(i, f)| (i, closest_point(&f.surface, p, &opts)))
+                .filter(|(i, pr)| m.faces[*i].contains_uv(pr.u, pr.v) || pr.distance < 1e-9)
+                .min_by(|a, b| a.1.distance.total_cmp(&b.1.distance))
+                .unwrap();
+            let d = m.faces[fi].surface.derivs(pr.u, pr.v);
+            let n = d.natural_normal().unwrap() * sides[fi];
+            assert!(
+                (n - n_ref).length() < 1e-6,
+                "{fname} sample {}: normal {n} vs {n_ref} (face {fi})",
+                sample["id"]
             );
-            for sample in r["samples"].as_array().unwrap() {
-                let v = |k: &str| {
-                    let a = sample[k].as_array().unwrap();
-                    DVec3::new(
-                        a[0].as_f64().unwrap(),
-                        a[1].as_f64().unwrap(),
-                        a[2].as_f64().unwrap(),
-                    )
-                };
-                let (p, n_ref) = (v("xyz"), v("normal"));
-                let opts = ProjectOptions::default();
-                let (fi, pr) = m
-                    .faces
-                    .iter()
-                    .enumerate()
-                    .map(|(i, f)| (i, closest_point(&f.surface, p, &opts)))
-                    .filter(|(i, pr)| m.faces[*i].contains_uv(pr.u, pr.v) || pr.distance < 1e-9)
-                    .min_by(|a, b| a.1.distance.total_cmp(&b.1.distance))
-                    .unwrap();
-                let d = m.faces[fi].surface.derivs(pr.u, pr.v);
-                let n = d.natural_normal().unwrap() * sides[fi];
+            if let Some(k_ref) = sample["kappa_c"].as_f64() {
+                let k = d.normal_curvature(n, steepest_ascent(n).unwrap());
                 assert!(
-                    (n - n_ref).length() < 1e-6,
-                    "{fname} sample {}: normal {n} vs {n_ref} (face {fi})",
+                    (k - k_ref).abs() < 1e-6 * k_ref.abs().max(1e-3),
+                    "{fname} sample {}: kappa {k} vs {k_ref}",
                     sample["id"]
                 );
-                if let Some(k_ref) = sample["kappa_c"].as_f64() {
-                    let k = d.normal_curvature(n, steepest_ascent(n).unwrap());
-                    assert!(
-                        (k - k_ref).abs() < 1e-6 * k_ref.abs().max(1e-3),
-                        "{fname} sample {}: kappa {k} vs {k_ref}",
-                        sample["id"]
-                    );
-                }
-                checked += 1;
             }
+            checked += 1;
         }
     }
     assert!(checked > 300, "{checked}");

@@ -68,6 +68,24 @@ pub fn references(dir: &Path) -> Vec<(String, Value)> {
     out
 }
 
+/// Every IGES file a reference describes, as (file name, its reference).
+pub fn referenced_iges(dir: &Path) -> Vec<(String, Value)> {
+    let mut out = Vec::new();
+    for (_, r) in references(dir) {
+        let names: Vec<String> = r["files"]
+            .as_object()
+            .expect("files")
+            .keys()
+            .filter(|f| f.ends_with(".igs"))
+            .cloned()
+            .collect();
+        for f in names {
+            out.push((f, r.clone()));
+        }
+    }
+    out
+}
+
 /// Every `.igs` file in the fixtures folder and its `real/` subfolder.
 pub fn iges_files(dir: &Path) -> Vec<PathBuf> {
     let mut out = Vec::new();
