@@ -1,4 +1,20 @@
-//! Small one-dimensional searches shared by the geometry and its users.
+//! Small one-dimensional searches and the relative tolerances shared by
+//! the geometry and its users.
+
+/// Relative size of a Newton step (against the point's distance from the
+/// origin plus one, in mm) at which an iteration has converged.
+pub const CONVERGED_STEP: f64 = 1e-13;
+
+/// Relative distance (of a parameter range or of a position plus one mm)
+/// within which two parameters or points are the same.
+pub const SAME_POINT: f64 = 1e-12;
+
+/// Fraction of the way to the middle of the domain that an evaluation on
+/// a degenerate point (a pole) is moved to find the limit normal there.
+pub const POLE_NUDGE: f64 = 1e-7;
+
+/// `1 - |n_z|` below which a unit normal counts as vertical.
+pub const VERTICAL_NORMAL: f64 = 1e-9;
 
 /// Golden-section search for the maximum of `f` on `[a, b]`: `(t, f(t))`
 /// after at most `iters` steps (or when the bracket stops shrinking).

@@ -4,6 +4,7 @@
 //! normal curvature along the cutting vector (eqs 4-8).
 
 use glam::{DVec2, DVec3};
+use trusurf_geometry::numeric::{POLE_NUDGE, SAME_POINT, VERTICAL_NORMAL};
 use trusurf_geometry::{steepest_ascent, Model};
 
 use crate::section::{loop_contains, SectionLoop, SectionPoint, Sectioner};
@@ -11,6 +12,11 @@ use crate::section::{loop_contains, SectionLoop, SectionPoint, Sectioner};
 /// Angle (radians) between the normals of two faces above which their
 /// junction is a crease, where the ruling follows the edge.
 pub const DEFAULT_CREASE_ANGLE: f64 = 10.0 * std::f64::consts::PI / 180.0;
+
+/// Relative height (of the walk's length plus one mm) at which a walk to a
+/// height has arrived; also the relative height below which a face counts
+/// as flat for the side probes.
+pub const WALK_HEIGHT_TOLERANCE: f64 = 1e-9;
 
 /// Curvatures smaller than this (1/mm) count as zero when looking for a
 /// sign change (an inflection).
@@ -53,8 +59,8 @@ fn oriented_normal(
         // A pole: step a little into the domain.
         let [(u0, u1), (v0, v1)] = s.domain();
         let (u, v) = (
-            uv.x + 1e-7 * (0.5 * (u0 + u1) - uv.x),
-            uv.y + 1e-7 * (0.5 * (v0 + v1) - uv.y),
+            uv.x + POLE_NUDGE * (0.5 * (u0 + u1) - uv.x),
+            uv.y + POLE_NUDGE * (0.5 * (v0 + v1) - uv.y),
         );
         s.derivs(u, v).natural_normal()
     })?;
@@ -92,7 +98,7 @@ pub fn analyse_loop(model: &Model, l: &SectionLoop, crease_angle: f64) -> Vec<Po
             if let Some((n2, _, _)) = oriented_normal(model, f2, uv2, right) {
                 if normal.angle_between(n2) > crease_angle {
                     let e = normal.cross(n2);
-                    if let Some(e) = e.try_normalize().filter(|e| e.z.abs() > 1e-9) {
+                    if let Some(e) = e.try_normalize().filter(|e| e.z.abs() > VERTICAL_NORMAL) {
                         crease = true;
                         cutting = if e.z < 0.0 { -e } else { e };
                     }
@@ -129,11 +135,11 @@ pub fn curvature_at_height(model: &Model, g: &PointGeometry, z: f64) -> Option<f
         let n = d.natural_normal()? * g.side;
         let c = steepest_ascent(n)?;
         let f = d.point.z - z;
-        if f.abs() <= 1e-9 * (1.0 + total) {
+        if f.abs() <= WALK_HEIGHT_TOLERANCE * (1.0 + total) {
             return Some(d.normal_curvature(n, c));
         }
         // Along c the height changes at the rate c_z per unit length.
-        let lim = total + 1e-9;
+        let lim = total * (1.0 + WALK_HEIGHT_TOLERANCE) + WALK_HEIGHT_TOLERANCE;
         let step = (-f / c.z).max(-lim).min(lim);
         let (du, dv) = d.tangent_to_param(c);
         let (nu, nv) = ((u + step * du).clamp(u0, u1), (v + step * dv).clamp(v0, v1));
@@ -173,7 +179,7 @@ pub fn resample(
     let mut next = 0.0;
     for k in 0..n {
         let keep = points[k].at.junction || points[k].crease;
-        if keep || cum[k] + 1e-12 >= next {
+        if keep || cum[k] * (1.0 + SAME_POINT) + SAME_POINT >= next {
             out.push(points[k]);
             next = cum[k] + step;
         }
@@ -194,12 +200,12 @@ pub fn face_sides(s: &Sectioner<'_>, crease_angle: f64) -> Vec<f64> {
     let mut heights = Vec::new();
     for fi in 0..n {
         let (lo, hi) = s.face_z_range(fi);
-        if hi - lo > 1e-9 * (1.0 + hi.abs()) {
+        if hi - lo > WALK_HEIGHT_TOLERANCE * (1.0 + hi.abs()) {
             heights.extend(SIDE_PROBES.iter().map(|f| lo + f * (hi - lo)));
         }
     }
     heights.sort_by(f64::total_cmp);
-    heights.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    heights.dedup_by(|a, b| (*a - *b).abs() < WALK_HEIGHT_TOLERANCE);
     let mut votes = vec![0.0; n];
     for h in heights {
         for l in &s.section_with(h, false).loops {

@@ -209,6 +209,12 @@ pub enum PlanError {
     },
 }
 
+/// Relative height spread (of the part's height) below which a boundary
+/// edge is horizontal.
+pub const FLAT_EDGE: f64 = 1e-9;
+/// Relative distance (of the part's height) within which two horizontal
+/// edges of one face are the two sides of a seam.
+pub const SEAM_TWIN: f64 = 1e-6;
 /// Heights closer than this (mm) are the same layer boundary.
 pub const BOUNDARY_MERGE: f64 = 1e-6;
 /// Tallest part planned (mm): 100 m, far past any stack of sheets, and a
@@ -274,7 +280,7 @@ struct Contour {
 /// its bottom and top.
 pub fn boundary_heights(model: &Model, z_range: (f64, f64)) -> Vec<f64> {
     let size = (z_range.1 - z_range.0).abs().max(1.0);
-    let flat = 1e-9 * size;
+    let flat = FLAT_EDGE * size;
     let mut hs = vec![z_range.0, z_range.1];
     for f in &model.faces {
         let closed = f.surface.closed_directions();
@@ -303,7 +309,7 @@ pub fn boundary_heights(model: &Model, z_range: (f64, f64)) -> Vec<f64> {
         // An edge met twice in one face's boundary is a seam, not a join.
         for (i, e) in edges.iter().enumerate() {
             let twin = edges.iter().enumerate().any(|(j, o)| {
-                j != i && (o.0 - e.0).abs() <= flat && (o.1 - e.1).length() <= 1e-6 * size
+                j != i && (o.0 - e.0).abs() <= flat && (o.1 - e.1).length() <= SEAM_TWIN * size
             });
             if !twin {
                 hs.push(e.0);

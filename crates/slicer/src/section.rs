@@ -15,6 +15,7 @@
 //! above).
 
 use glam::{DVec2, DVec3};
+use trusurf_geometry::numeric::{CONVERGED_STEP, POLE_NUDGE, SAME_POINT, VERTICAL_NORMAL};
 use trusurf_geometry::{BoundaryCurve, Face, Model, NurbsSurface};
 
 /// Settings of the section tracer.
@@ -54,6 +55,12 @@ pub const HEIGHT_RESIDUAL: f64 = 1e-13;
 /// A point within this many model resolutions (the file's own tolerance)
 /// of a trimming edge is on that edge.
 pub const ON_BOUNDARY_RESOLUTIONS: f64 = 10.0;
+/// Relative distance (of a parameter range) within which two grid lines or
+/// two horizontal points are one.
+pub const SAME_PARAMETER: f64 = 1e-9;
+/// Relative difference of length and of area below which two loops at one
+/// height (lying on each other) are one loop met twice.
+pub const DUPLICATE_LOOP: f64 = 1e-6;
 /// How many height tolerances a section that leaves open pieces (a plane
 /// through an edge or seam) is moved to close them.
 pub const PERTURB_STEPS: f64 = 10.0;
@@ -195,10 +202,10 @@ fn normal_is_vertical(s: &NurbsSurface, u: f64, v: f64) -> bool {
     let [(u0, u1), (v0, v1)] = s.domain();
     let n = s.derivs(u, v).natural_normal().or_else(|| {
         let (um, vm) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
-        s.derivs(u + 1e-6 * (um - u), v + 1e-6 * (vm - v))
+        s.derivs(u + POLE_NUDGE * (um - u), v + POLE_NUDGE * (vm - v))
             .natural_normal()
     });
-    n.is_some_and(|n| n.z.abs() >= 1.0 - 1e-9)
+    n.is_some_and(|n| n.z.abs() >= 1.0 - VERTICAL_NORMAL)
 }
 
 /// Points where the surface is horizontal (`z_u = z_v = 0`: maxima, minima,
@@ -261,7 +268,7 @@ fn horizontal_points(s: &NurbsSurface, us: &[f64], vs: &[f64]) -> Vec<(f64, f64,
                 );
                 let moved = (d.su * (nu_ - u) + d.sv * (nv_ - v)).length();
                 (u, v) = (nu_, nv_);
-                if moved < 1e-13 * (1.0 + d.point.length()) {
+                if moved < CONVERGED_STEP * (1.0 + d.point.length()) {
                     let d = s.derivs(u, v);
                     let m = d.su.length_squared() + d.sv.length_squared();
                     found |= m == 0.0 || (d.su.z * d.su.z + d.sv.z * d.sv.z) / m <= 1e-20;
@@ -273,10 +280,10 @@ fn horizontal_points(s: &NurbsSurface, us: &[f64], vs: &[f64]) -> Vec<(f64, f64,
             }
             let d = s.derivs(u, v);
             let definite = d.suu.z * d.svv.z - d.suv.z * d.suv.z > 0.0;
-            if !out
-                .iter()
-                .any(|q| (q.0 - u).abs() <= 1e-9 * (u1 - u0) && (q.1 - v).abs() <= 1e-9 * (v1 - v0))
-            {
+            if !out.iter().any(|q| {
+                (q.0 - u).abs() <= SAME_PARAMETER * (u1 - u0)
+                    && (q.1 - v).abs() <= SAME_PARAMETER * (v1 - v0)
+            }) {
                 out.push((u, v, d.point.z, definite));
             }
         }
@@ -383,8 +390,8 @@ impl<'m> Sectioner<'m> {
         } else {
             let cu: Vec<f64> = summits.iter().map(|c| c.0).collect();
             let cv: Vec<f64> = summits.iter().map(|c| c.1).collect();
-            let du = 1e-9 * (s.domain()[0].1 - s.domain()[0].0);
-            let dv = 1e-9 * (s.domain()[1].1 - s.domain()[1].0);
+            let du = SAME_PARAMETER * (s.domain()[0].1 - s.domain()[0].0);
+            let dv = SAME_PARAMETER * (s.domain()[1].1 - s.domain()[1].0);
             us = merge_sorted(us, &cu, du);
             vs = merge_sorted(vs, &cv, dv);
             eval(&us, &vs)
@@ -820,7 +827,7 @@ impl<'m> Sectioner<'m> {
             };
             let moved = (np - p).length();
             (u, v, p) = (nu, nv, np);
-            if moved <= 1e-13 * (1.0 + p.length()) {
+            if moved <= CONVERGED_STEP * (1.0 + p.length()) {
                 break;
             }
         }
@@ -841,7 +848,7 @@ impl<'m> Sectioner<'m> {
             return self.boundary_distance(p.face, p.xyz, self.on_boundary) <= self.on_boundary;
         }
         let [(u0, u1), (v0, v1)] = self.model.faces[p.face].surface.domain();
-        let (eu, ev) = (1e-12 * (u1 - u0), 1e-12 * (v1 - v0));
+        let (eu, ev) = (SAME_POINT * (u1 - u0), SAME_POINT * (v1 - v0));
         (p.uv.x - u0).abs() <= eu
             || (u1 - p.uv.x).abs() <= eu
             || (p.uv.y - v0).abs() <= ev
@@ -952,7 +959,7 @@ impl<'m> Sectioner<'m> {
         // coincide, so a loop smaller than the tolerance survives.
         let same = |a: &SectionPoint, b: &SectionPoint| {
             let d = (a.xyz - b.xyz).length();
-            d <= 1e-12 * (1.0 + a.xyz.length())
+            d <= SAME_POINT * (1.0 + a.xyz.length())
                 || (a.junction && b.junction && d <= self.options.join_tolerance)
         };
         let mut merged: Vec<SectionPoint> = Vec::with_capacity(pts.len());
@@ -1125,7 +1132,7 @@ impl<'m> Sectioner<'m> {
                 }
                 _ => 0.0,
             };
-            if phi.abs() < 1e-12 || phi.abs() > std::f64::consts::PI {
+            if phi.abs() < SAME_POINT || phi.abs() > std::f64::consts::PI {
                 length += chord;
                 continue;
             }
@@ -1201,7 +1208,7 @@ fn root_on_iso(
         } else {
             0.5 * (lo + hi)
         };
-        if (hi - lo).abs() <= 1e-15 * (1.0 + a.abs().max(b.abs())) {
+        if (hi - lo).abs() <= f64::EPSILON * (1.0 + a.abs().max(b.abs())) {
             return t;
         }
     }
@@ -1235,7 +1242,7 @@ fn boundary_crossings(face: &Face, h: f64, z_eps: f64) -> Vec<DVec3> {
                 let t = 0.5 * (lo + hi);
                 p = c.point(t);
                 let f = p.z - h;
-                if f.abs() <= z_eps * 1e-3 || (hi - lo).abs() < 1e-15 * (1.0 + ta.abs()) {
+                if f.abs() <= z_eps * 1e-3 || (hi - lo).abs() < f64::EPSILON * (1.0 + ta.abs()) {
                     break;
                 }
                 if (f < 0.0) == (flo < 0.0) {
@@ -1280,7 +1287,7 @@ fn chain_pieces(
             continue;
         }
         let (a, b) = (p[0].xyz, p[p.len() - 1].xyz);
-        if p.len() > 3 && (a - b).length() <= tol.min(1e-9 * (1.0 + a.length()).max(1e-12)) {
+        if p.len() > 3 && (a - b).length() <= tol.min(SAME_PARAMETER * (1.0 + a.length())) {
             closed.push(p);
         } else {
             open.push(p);
@@ -1353,7 +1360,7 @@ fn dedupe_loops(loops: &mut Vec<SectionLoop>, tol: f64) {
             let rel = (a.length - b.length).abs() / a.length.max(b.length);
             let ra =
                 (a.area.abs() - b.area.abs()).abs() / a.area.abs().max(b.area.abs()).max(1e-300);
-            if rel < 1e-6 && ra < 1e-6 {
+            if rel < DUPLICATE_LOOP && ra < DUPLICATE_LOOP {
                 let p = a.points[0].xyz;
                 let near = b
                     .points
