@@ -6,7 +6,13 @@
 use glam::DVec3;
 
 use crate::face::{BoundaryCurve, Face};
-use crate::numeric::golden_section_max;
+use crate::numeric::{golden_section_max, SAME_POINT};
+
+/// Relative size of the coordinate's Hessian determinant (or diagonal)
+/// below which the critical set is a ridge and Newton steps only across it.
+const RIDGE_RATIO: f64 = 1e-12;
+/// Relative gradient of a coordinate at which a point is critical.
+const CRITICAL_GRADIENT: f64 = 1e-9;
 
 /// An axis-aligned box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -196,17 +202,17 @@ fn newton_extreme(
         let (huu, huv, hvv) = (d.suu[axis], d.suv[axis], d.svv[axis]);
         let det = huu * hvv - huv * huv;
         let scale = (huu.abs() + hvv.abs() + huv.abs()).max(1e-300);
-        let (du, dv) = if det.abs() > 1e-12 * scale * scale {
+        let (du, dv) = if det.abs() > RIDGE_RATIO * scale * scale {
             ((-gu * hvv + gv * huv) / det, (-gv * huu + gu * huv) / det)
         } else {
             // A ridge: move along the directions where the coordinate bends.
             (
-                if huu.abs() > 1e-12 * scale {
+                if huu.abs() > RIDGE_RATIO * scale {
                     -gu / huu
                 } else {
                     0.0
                 },
-                if hvv.abs() > 1e-12 * scale {
+                if hvv.abs() > RIDGE_RATIO * scale {
                     -gv / hvv
                 } else {
                     0.0
@@ -218,14 +224,14 @@ fn newton_extreme(
         if u < u0 || u > u1 || v < v0 || v > v1 {
             return None;
         }
-        if (d.su * du + d.sv * dv).length() < 1e-12 * (1.0 + d.point.length()) {
+        if (d.su * du + d.sv * dv).length() < SAME_POINT * (1.0 + d.point.length()) {
             break;
         }
     }
     let d = s.derivs(u, v);
     let g = (d.su[axis].powi(2) + d.sv[axis].powi(2)).sqrt();
     let scale = d.su.length() + d.sv.length();
-    if g <= 1e-9 * scale.max(1e-300) && face.contains_uv(u, v) {
+    if g <= CRITICAL_GRADIENT * scale.max(f64::MIN_POSITIVE) && face.contains_uv(u, v) {
         Some(d.point)
     } else {
         None

@@ -99,7 +99,7 @@ fn refine(pieces: Vec<Piece>, breaks: &[f64]) -> Vec<Piece> {
     let mut out = Vec::new();
     for mut piece in pieces {
         for &b in breaks {
-            let tol = 1e-12;
+            let tol = crate::numeric::SAME_POINT;
             if b > piece.t0 + tol && b < piece.t1 - tol {
                 let s = (b - piece.t0) / (piece.t1 - piece.t0);
                 let (l, r) = split(&piece.ctrl, s);
@@ -154,7 +154,7 @@ pub fn make_compatible(
     }
     let mut breaks: Vec<f64> = pa.iter().chain(&pb).map(|x| x.t0).collect();
     breaks.sort_by(f64::total_cmp);
-    breaks.dedup_by(|x, y| (*x - *y).abs() < 1e-12);
+    breaks.dedup_by(|x, y| (*x - *y).abs() < crate::numeric::SAME_POINT);
     let pa = refine(pa, &breaks);
     let pb = refine(pb, &breaks);
     Ok((assemble(&pa)?, assemble(&pb)?))

@@ -61,9 +61,9 @@ impl BuildOrientation {
     /// The rotation that carries `up` to +z (the identity for +z, a half
     /// turn about x for -z).
     pub fn rotation(&self) -> DAffine3 {
-        if (self.up - DVec3::Z).length() < 1e-15 {
+        if (self.up - DVec3::Z).length() < f64::EPSILON {
             DAffine3::IDENTITY
-        } else if (self.up + DVec3::Z).length() < 1e-15 {
+        } else if (self.up + DVec3::Z).length() < f64::EPSILON {
             DAffine3::from_quat(DQuat::from_rotation_x(std::f64::consts::PI))
         } else {
             DAffine3::from_quat(DQuat::from_rotation_arc(self.up, DVec3::Z))
