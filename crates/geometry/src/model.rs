@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 
 use glam::{DAffine3, DQuat, DVec3};
+use rayon::prelude::*;
 
 use crate::bbox::{face_bbox, Aabb, BboxOptions};
 use crate::face::Face;
@@ -108,9 +109,10 @@ impl Model {
     /// Tight bounding box of all faces.
     pub fn bbox(&self) -> Aabb {
         let opts = BboxOptions::default();
+        // Faces are independent: their boxes are found in parallel.
         self.faces
-            .iter()
+            .par_iter()
             .map(|f| face_bbox(f, &opts))
-            .fold(Aabb::EMPTY, Aabb::union)
+            .reduce(|| Aabb::EMPTY, Aabb::union)
     }
 }

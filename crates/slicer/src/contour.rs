@@ -4,6 +4,7 @@
 //! normal curvature along the cutting vector (eqs 4-8).
 
 use glam::{DVec2, DVec3};
+use rayon::prelude::*;
 use trusurf_geometry::numeric::{POLE_NUDGE, SAME_POINT, VERTICAL_NORMAL};
 use trusurf_geometry::{steepest_ascent, Model};
 
@@ -206,13 +207,24 @@ pub fn face_sides(s: &Sectioner<'_>, crease_angle: f64) -> Vec<f64> {
     }
     heights.sort_by(f64::total_cmp);
     heights.dedup_by(|a, b| (*a - *b).abs() < WALK_HEIGHT_TOLERANCE);
-    let mut votes = vec![0.0; n];
-    for h in heights {
-        for l in &s.section_with(h, false).loops {
-            for p in analyse_loop(model, l, crease_angle) {
-                votes[p.at.face] += p.side;
+    // Each height's votes are independent: sections in parallel.
+    let per_height: Vec<Vec<(usize, f64)>> = heights
+        .par_iter()
+        .map(|&h| {
+            let mut v = Vec::new();
+            for l in &s.section_with(h, false).loops {
+                v.extend(
+                    analyse_loop(model, l, crease_angle)
+                        .iter()
+                        .map(|p| (p.at.face, p.side)),
+                );
             }
-        }
+            v
+        })
+        .collect();
+    let mut votes = vec![0.0; n];
+    for (f, side) in per_height.into_iter().flatten() {
+        votes[f] += side;
     }
     let (zmin, zmax) = s.z_range();
     let probe = CAP_PROBE * (zmax - zmin).max(1.0);

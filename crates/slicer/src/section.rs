@@ -15,6 +15,7 @@
 //! above).
 
 use glam::{DVec2, DVec3};
+use rayon::prelude::*;
 use trusurf_geometry::numeric::{CONVERGED_STEP, POLE_NUDGE, SAME_POINT, VERTICAL_NORMAL};
 use trusurf_geometry::{BoundaryCurve, Face, Model, NurbsSurface};
 
@@ -296,10 +297,16 @@ impl<'m> Sectioner<'m> {
     pub fn new(model: &'m Model, options: SectionOptions) -> Self {
         let mut grids = Vec::with_capacity(model.faces.len());
         let mut zr = (f64::INFINITY, f64::NEG_INFINITY);
-        for f in &model.faces {
-            let g = Self::grid(f, &options);
+        // Faces are prepared independently, in parallel.
+        grids.extend(
+            model
+                .faces
+                .par_iter()
+                .map(|f| Self::grid(f, &options))
+                .collect::<Vec<_>>(),
+        );
+        for g in &grids {
             zr = (zr.0.min(g.range.0), zr.1.max(g.range.1));
-            grids.push(g);
         }
         let size = (zr.1 - zr.0).abs().max(1.0);
         let bb = model.bbox();
