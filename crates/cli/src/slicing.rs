@@ -17,6 +17,10 @@ use trusurf_slicer::{
 use crate::commands::{BboxJson, ModelArgs, OrientArgs};
 use crate::files;
 
+/// Smallest chord tolerance accepted by `section` (mm): far below any
+/// cutting machine, and a bound on the points traced.
+const MIN_CHORD_TOLERANCE: f64 = 1e-6;
+
 /// Arguments of `trusurf section`.
 #[derive(Debug, Args)]
 pub struct SectionArgs {
@@ -156,8 +160,8 @@ fn oriented_model(model: &ModelArgs, orient: &OrientArgs) -> Result<Model> {
 
 /// `trusurf section`.
 pub fn section(a: &SectionArgs) -> Result<()> {
-    if !(a.chord_tol > 0.0) {
-        bail!("--chord-tol must be a positive number of mm");
+    if !(a.chord_tol >= MIN_CHORD_TOLERANCE) {
+        bail!("--chord-tol must be a number of mm of at least {MIN_CHORD_TOLERANCE}");
     }
     if !(a.thickness > 0.0) {
         bail!("--thickness must be a positive number of mm");
@@ -323,6 +327,9 @@ fn stock(a: &SliceArgs) -> Result<ThicknessDb> {
 pub fn slice(a: &SliceArgs) -> Result<()> {
     let db = stock(a)?;
     let mut settings = PlanSettings::new(a.tol, db);
+    if !(0.0..=90.0).contains(&a.auto_alpha) {
+        bail!("--auto-alpha must be between 0 and 90 degrees");
+    }
     settings.measure = match a.measure {
         MeasureArg::Cusp => Measure::Cusp,
         MeasureArg::Inplane => Measure::Inplane,

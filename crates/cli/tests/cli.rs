@@ -258,6 +258,18 @@ fn slice_and_section_reject_bad_settings() {
         vec!["slice", "--sample", "case-study", "--thicknesses", "1,-2"],
         vec!["slice", "--sample", "case-study", "--thicknesses", "1,x"],
         vec!["slice", "--sample", "case-study", "--uniform", "0"],
+        vec!["slice", "--sample", "case-study", "--uniform", "0.0000001"],
+        vec!["slice", "--sample", "case-study", "--thicknesses", "0.0001"],
+        vec!["slice", "--sample", "case-study", "--auto-alpha", "100"],
+        vec![
+            "section",
+            "--sample",
+            "case-study",
+            "--z",
+            "100",
+            "--chord-tol",
+            "1e-9",
+        ],
         vec!["section", "--sample", "case-study", "--z", "250"],
         vec!["section", "--sample", "case-study", "--z", "-1"],
     ] {

@@ -191,8 +191,11 @@ pub enum PlanError {
     #[error("the tolerance must be a positive number of mm, not {0}")]
     Tolerance(f64),
     /// Uniform thickness not a positive number.
-    #[error("the uniform layer thickness must be a positive number of mm, not {0}")]
+    #[error("the uniform layer thickness must be a number of mm of at least {min}, not {0}", min = crate::stock::MIN_SHEET)]
     Uniform(f64),
+    /// More layers than a plan is made for.
+    #[error("more than {MAX_LAYERS} layers would be needed (sheets too thin for this part?)")]
+    TooManyLayers,
     /// The model has no height.
     #[error("the model has no extent along the build direction")]
     Flat,
@@ -217,6 +220,9 @@ pub const FLAT_EDGE: f64 = 1e-9;
 pub const SEAM_TWIN: f64 = 1e-6;
 /// Heights closer than this (mm) are the same layer boundary.
 pub const BOUNDARY_MERGE: f64 = 1e-6;
+/// Most layers in one plan: a bound against a sheet list or a uniform
+/// thickness far too thin for the part.
+pub const MAX_LAYERS: usize = 1_000_000;
 /// Tallest part planned (mm): 100 m, far past any stack of sheets, and a
 /// bound on the exact-fill tables (one entry per quantum of height).
 pub const MAX_BUILD_HEIGHT: f64 = 1e5;
@@ -348,7 +354,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             return Err(PlanError::Tolerance(settings.tolerance));
         }
         if let Some(u) = settings.uniform {
-            if !(u > 0.0 && u.is_finite()) {
+            if !(u >= crate::stock::MIN_SHEET && u.is_finite()) {
                 return Err(PlanError::Uniform(u));
             }
         }
@@ -766,6 +772,19 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
         if !(zmax - zmin <= MAX_BUILD_HEIGHT) {
             return Err(PlanError::TooTall(zmax - zmin));
+        }
+        let thinnest = match self.settings.uniform {
+            Some(u) => u,
+            None => self
+                .settings
+                .stock
+                .sheets()
+                .iter()
+                .map(|s| s.thickness)
+                .fold(f64::INFINITY, f64::min),
+        };
+        if (zmax - zmin) / thinnest > MAX_LAYERS as f64 && self.settings.uniform.is_some() {
+            return Err(PlanError::TooManyLayers);
         }
         let mut warnings = Vec::new();
         let mut layers = Vec::new();

@@ -23,8 +23,8 @@ pub enum StockError {
     /// No sheet at all.
     #[error("the thickness list is empty")]
     Empty,
-    /// A thickness that is not a positive number.
-    #[error("sheet {name:?}: thickness {thickness} is not a positive number of mm")]
+    /// A thickness that is not a positive number of at least [`MIN_SHEET`].
+    #[error("sheet {name:?}: thickness {thickness} is not a number of mm of at least {MIN_SHEET}")]
     Thickness {
         /// Sheet name.
         name: String,
@@ -35,6 +35,10 @@ pub enum StockError {
     #[error("stock file: {0}")]
     File(String),
 }
+
+/// Thinnest sheet accepted (mm): sheet combinations are matched to gaps in
+/// micrometres.
+pub const MIN_SHEET: f64 = 0.001;
 
 /// The default database, 0.2 mm to 70 mm as in the paper's case study.
 pub const DEFAULT_THICKNESSES: &[f64] = &[
@@ -58,7 +62,7 @@ impl ThicknessDb {
             return Err(StockError::Empty);
         }
         for s in &sheets {
-            if !(s.thickness > 0.0 && s.thickness.is_finite()) {
+            if !(s.thickness >= MIN_SHEET && s.thickness.is_finite()) {
                 return Err(StockError::Thickness {
                     name: s.name.clone(),
                     thickness: s.thickness,
