@@ -153,6 +153,18 @@ pub fn basis_derivs<const N: usize>(
     n_ctrl: usize,
     u: f64,
 ) -> BasisDerivs<N> {
+    basis_derivs_upto::<N, true>(knots, degree, n_ctrl, u)
+}
+
+/// As [`basis_derivs`], with the second derivatives only when `SECOND`
+/// (they are left zero otherwise, which saves a third of the work).
+#[inline]
+pub fn basis_derivs_upto<const N: usize, const SECOND: bool>(
+    knots: &[f64],
+    degree: usize,
+    n_ctrl: usize,
+    u: f64,
+) -> BasisDerivs<N> {
     let p = degree;
     debug_assert!(p < N);
     let span = find_span(knots, p, n_ctrl, u);
@@ -175,7 +187,7 @@ pub fn basis_derivs<const N: usize>(
         };
         values[1][j] = pf * (t1 - t2);
     }
-    if p >= 2 {
+    if SECOND && p >= 2 {
         // First derivatives of the degree p-1 functions N_{span-p+1+j}.
         let mut d1 = [0.0; N];
         let q = p - 1;

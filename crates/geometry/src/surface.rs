@@ -4,7 +4,7 @@
 use glam::{DAffine3, DVec3, DVec4};
 
 use crate::basis::{
-    basis_derivs, breakpoints, validate_knots, CUBIC_ORDER, MAX_ORDER, SMALL_ORDER,
+    basis_derivs_upto, breakpoints, validate_knots, CUBIC_ORDER, MAX_ORDER, SMALL_ORDER,
 };
 use crate::curve::{clamp_domain, homogeneous, NurbsCurve};
 use crate::differential::SurfaceDerivs;
@@ -148,7 +148,7 @@ impl NurbsSurface {
     /// Point at `(u, v)`.
     #[inline]
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
-        self.derivs(u, v).point
+        self.derivs1(u, v).point
     }
 
     /// Point and all partial derivatives up to second order at `(u, v)`,
@@ -157,21 +157,33 @@ impl NurbsSurface {
     /// nothing.
     #[inline]
     pub fn derivs(&self, u: f64, v: f64) -> SurfaceDerivs {
+        self.derivs_dispatch::<true>(u, v)
+    }
+
+    /// Point and first partial derivatives only (the second-derivative
+    /// fields are zero): for Newton steps that need no curvature.
+    #[inline]
+    pub fn derivs1(&self, u: f64, v: f64) -> SurfaceDerivs {
+        self.derivs_dispatch::<false>(u, v)
+    }
+
+    #[inline]
+    fn derivs_dispatch<const SECOND: bool>(&self, u: f64, v: f64) -> SurfaceDerivs {
         let order = self.degree_u.max(self.degree_v) + 1;
         if order <= CUBIC_ORDER {
-            self.derivs_in::<CUBIC_ORDER>(u, v)
+            self.derivs_in::<CUBIC_ORDER, SECOND>(u, v)
         } else if order <= SMALL_ORDER {
-            self.derivs_in::<SMALL_ORDER>(u, v)
+            self.derivs_in::<SMALL_ORDER, SECOND>(u, v)
         } else {
-            self.derivs_in::<MAX_ORDER>(u, v)
+            self.derivs_in::<MAX_ORDER, SECOND>(u, v)
         }
     }
 
     #[inline]
-    fn derivs_in<const N: usize>(&self, u: f64, v: f64) -> SurfaceDerivs {
+    fn derivs_in<const N: usize, const SECOND: bool>(&self, u: f64, v: f64) -> SurfaceDerivs {
         let (p, q) = (self.degree_u, self.degree_v);
-        let bu = basis_derivs::<N>(&self.knots_u, p, self.n_u, u);
-        let bv = basis_derivs::<N>(&self.knots_v, q, self.n_v, v);
+        let bu = basis_derivs_upto::<N, SECOND>(&self.knots_u, p, self.n_u, u);
+        let bv = basis_derivs_upto::<N, SECOND>(&self.knots_v, q, self.n_v, v);
         let (u0, v0) = (bu.span - p, bv.span - q);
         let mut a = [DVec4::ZERO; 6]; // 00, 10, 01, 20, 11, 02
         for l in 0..=q {
@@ -180,17 +192,25 @@ impl NurbsSurface {
             for (k, pw) in row.iter().enumerate() {
                 t0 += bu.values[0][k] * *pw;
                 t1 += bu.values[1][k] * *pw;
-                t2 += bu.values[2][k] * *pw;
+                if SECOND {
+                    t2 += bu.values[2][k] * *pw;
+                }
             }
             let (n0, n1, n2) = (bv.values[0][l], bv.values[1][l], bv.values[2][l]);
             a[0] += n0 * t0;
             a[1] += n0 * t1;
             a[2] += n1 * t0;
-            a[3] += n0 * t2;
-            a[4] += n1 * t1;
-            a[5] += n2 * t0;
+            if SECOND {
+                a[3] += n0 * t2;
+                a[4] += n1 * t1;
+                a[5] += n2 * t0;
+            }
         }
-        SurfaceDerivs::from_homogeneous(&a)
+        let mut d = SurfaceDerivs::from_homogeneous(&a);
+        if !SECOND {
+            (d.suu, d.suv, d.svv) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+        }
+        d
     }
 
     /// Distinct knots of `u` (dir 0) or `v` (dir 1) inside the domain, ends

@@ -123,6 +123,18 @@ proptest! {
     }
 
     #[test]
+    fn first_order_evaluation_agrees(case in surface_case()) {
+        for &(u, v) in &case.uv {
+            let (a, b) = (case.surface.derivs(u, v), case.surface.derivs1(u, v));
+            prop_assert_eq!(a.point, b.point);
+            prop_assert_eq!(a.su, b.su);
+            prop_assert_eq!(a.sv, b.sv);
+            prop_assert_eq!(b.suu, DVec3::ZERO);
+            prop_assert_eq!(case.surface.point(u, v), a.point);
+        }
+    }
+
+    #[test]
     fn basis_is_a_partition_of_unity(case in surface_case()) {
         let (ku, _) = case.surface.knots();
         let (p, _) = case.surface.degree();

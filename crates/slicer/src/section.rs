@@ -822,7 +822,7 @@ impl<'m> Sectioner<'m> {
         let (mut u, mut v) = (from.uv.x, from.uv.y);
         let mut p = from.xyz;
         for _ in 0..NEWTON_ITERATIONS {
-            let d = s.derivs(u, v);
+            let d = s.derivs1(u, v);
             let n = d.su.cross(d.sv);
             let Some(t) = DVec2::new(-n.y, n.x).try_normalize() else {
                 break;
@@ -1036,7 +1036,7 @@ impl<'m> Sectioner<'m> {
     ) -> Option<(f64, f64, DVec3)> {
         let [(u0, u1), (v0, v1)] = s.domain();
         for _ in 0..NEWTON_ITERATIONS {
-            let d = s.derivs(u, v);
+            let d = s.derivs1(u, v);
             let f = d.point.z - h;
             if f.abs() <= self.z_eps * 1e-3 {
                 return Some((u, v, d.point));
@@ -1092,7 +1092,7 @@ impl<'m> Sectioner<'m> {
 
     /// Horizontal unit tangent of the section at a point, along `dir`.
     fn tangent(&self, p: &SectionPoint, dir: DVec2) -> Option<DVec2> {
-        let d = self.model.faces[p.face].surface.derivs(p.uv.x, p.uv.y);
+        let d = self.model.faces[p.face].surface.derivs1(p.uv.x, p.uv.y);
         let n = d.su.cross(d.sv);
         let t = DVec2::new(-n.y, n.x).try_normalize()?;
         Some(if t.dot(dir) < 0.0 { -t } else { t })
@@ -1196,7 +1196,7 @@ fn root_on_iso(
     let mut t = a + (b - a) * fa / (fa - fb);
     for _ in 0..NEWTON_ITERATIONS {
         let (u, v) = at(t);
-        let d = s.derivs(u, v);
+        let d = s.derivs1(u, v);
         let f = d.point.z - h;
         if f.abs() <= z_eps * 1e-3 {
             return t;
