@@ -9,7 +9,7 @@ use serde::Serialize;
 use trusurf_geometry::Model;
 use trusurf_slicer::contour::{analyse_loop, resample, DEFAULT_CREASE_ANGLE};
 use trusurf_slicer::measures::{cusp_height, in_plane_difference};
-use trusurf_slicer::plan::AUTO_MAX_ALPHA;
+use trusurf_slicer::plan::AUTO_MAX_ALPHA_DEG;
 use trusurf_slicer::{
     Edges, Inflection, Measure, Plan, PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb,
 };
@@ -88,7 +88,7 @@ pub struct SliceArgs {
     #[arg(long, value_enum, default_value = "auto")]
     measure: MeasureArg,
     /// Largest slope (degrees from the layer plane) judged in plane by `auto`.
-    #[arg(long, value_name = "DEG", default_value_t = AUTO_MAX_ALPHA.to_degrees())]
+    #[arg(long, value_name = "DEG", default_value_t = AUTO_MAX_ALPHA_DEG)]
     auto_alpha: f64,
     /// Sheet thicknesses available (mm), e.g. 0.2,0.5,1,2,5,10.
     #[arg(

@@ -31,8 +31,10 @@ pub enum Measure {
     },
 }
 
-/// Default `auto` threshold: in plane up to 60 degrees of slope.
-pub const AUTO_MAX_ALPHA: f64 = 60.0 * std::f64::consts::PI / 180.0;
+/// Default `auto` threshold in degrees: in plane up to 60 degrees.
+pub const AUTO_MAX_ALPHA_DEG: f64 = 60.0;
+/// Default `auto` threshold in radians.
+pub const AUTO_MAX_ALPHA: f64 = AUTO_MAX_ALPHA_DEG * std::f64::consts::PI / 180.0;
 
 /// The paper's procedures for layers that contain an inflection.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
