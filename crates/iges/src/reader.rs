@@ -19,7 +19,7 @@ pub const MAX_POINTER_DEPTH: usize = 64;
 
 /// Valid IGES curves trusurf does not read yet: a face trimmed by one is
 /// used without that loop, with a warning.
-const UNSUPPORTED_CURVES: &[u32] = &[104, 130];
+const UNSUPPORTED_CURVES: &[u32] = &[130];
 /// Valid IGES surfaces trusurf does not read yet: a face on one is skipped
 /// with a warning.
 const UNSUPPORTED_SURFACES: &[u32] = &[114, 140];
@@ -451,6 +451,7 @@ impl<'a> Reader<'a> {
                     .map(|w| NurbsCurve::line(w[0], w[1]))
                     .collect()
             }
+            104 => vec![conic_arc(&p)?],
             110 => vec![NurbsCurve::line(p.point(1)?, p.point(4)?)],
             112 => self.parametric_spline(&p)?,
             126 => vec![self.bspline_curve(&p)?],
@@ -1173,4 +1174,100 @@ fn oriented(mut chain: Vec<NurbsCurve>, forward: bool) -> Vec<NurbsCurve> {
         }
     }
     chain
+}
+
+/// IGES 104 conic arc `A x^2 + B xy + C y^2 + D x + E y + F = 0` at
+/// `z = ZT` from the start to the terminate point, as exact NURBS: an
+/// ellipse as the affine image of a circle arc (counter-clockwise), a
+/// parabola or hyperbola as one rational quadratic (the tangents at the
+/// ends meet at the middle control point; the weight puts the curve through
+/// the conic's point on the line from the chord's middle to it).
+fn conic_arc(p: &Params<'_>) -> Result<NurbsCurve, IgesError> {
+    use trusurf_geometry::glam::DVec2;
+    let k: Vec<f64> = (1..=6).map(|i| p.real(i)).collect::<Result<_, _>>()?;
+    let (a, b, c, d, e, f) = (k[0], k[1], k[2], k[3], k[4], k[5]);
+    let zt = p.real(7)?;
+    let (p0, p2) = (
+        DVec2::new(p.real(8)?, p.real(9)?),
+        DVec2::new(p.real(10)?, p.real(11)?),
+    );
+    let q = |x: DVec2| a * x.x * x.x + b * x.x * x.y + c * x.y * x.y + d * x.x + e * x.y + f;
+    let grad = |x: DVec2| DVec2::new(2.0 * a * x.x + b * x.y + d, b * x.x + 2.0 * c * x.y + e);
+    let bad = |msg: &str| p.err(1, format!("conic arc: {msg}"));
+    let at = |v: DVec2| DVec3::new(v.x, v.y, zt);
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        // Ellipse: centre, principal axes, semi-axes.
+        let det = 4.0 * a * c - b * b;
+        let centre = DVec2::new((b * e - 2.0 * c * d) / det, (b * d - 2.0 * a * e) / det);
+        let fc = q(centre);
+        let half = 0.5 * (a - c);
+        let r = half.hypot(0.5 * b);
+        let (l1, l2) = (0.5 * (a + c) + r, 0.5 * (a + c) - r);
+        let theta = 0.5 * b.atan2(a - c);
+        let e1 = DVec2::new(theta.cos(), theta.sin());
+        let e2 = DVec2::new(-e1.y, e1.x);
+        if !(-fc / l1 > 0.0 && -fc / l2 > 0.0) {
+            return Err(bad("an ellipse with no real points"));
+        }
+        let (r1, r2) = ((-fc / l1).sqrt(), (-fc / l2).sqrt());
+        let angle = |pt: DVec2| {
+            let w = pt - centre;
+            (w.dot(e2) / r2).atan2(w.dot(e1) / r1)
+        };
+        let (t0, mut t1) = (angle(p0), angle(p2));
+        if (p2 - p0).length() <= 1e-12 * (1.0 + p0.length()) {
+            t1 = t0 + std::f64::consts::TAU;
+        } else if t1 <= t0 {
+            t1 += std::f64::consts::TAU;
+        }
+        let (x_axis, y_axis) = ((e1 * r1).extend(0.0), (e2 * r2).extend(0.0));
+        return NurbsCurve::arc(at(centre), x_axis, y_axis, 1.0, t0, t1)
+            .map_err(|g| bad(&g.to_string()));
+    }
+    // Parabola or hyperbola: one rational quadratic between the ends.
+    let (g0, g2) = (grad(p0), grad(p2));
+    let (d0, d2) = (DVec2::new(-g0.y, g0.x), DVec2::new(-g2.y, g2.x));
+    let den = d0.perp_dot(d2);
+    if den.abs() <= 1e-14 * d0.length() * d2.length() {
+        return Err(bad(
+            "the end tangents are parallel (the arc is too long for one piece)",
+        ));
+    }
+    let s = (p2 - p0).perp_dot(d2) / den;
+    let p1 = p0 + s * d0;
+    let m = 0.5 * (p0 + p2);
+    // Q(m + s (p1 - m)) = 0 for s in (0, 1).
+    let dir = p1 - m;
+    let qa = a * dir.x * dir.x + b * dir.x * dir.y + c * dir.y * dir.y;
+    let qb = grad(m).dot(dir);
+    let qc = q(m);
+    let roots: Vec<f64> = if qa.abs() <= 1e-300 {
+        vec![-qc / qb]
+    } else {
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc < 0.0 {
+            return Err(bad("no conic point between the chord and the tangents"));
+        }
+        vec![
+            (-qb + disc.sqrt()) / (2.0 * qa),
+            (-qb - disc.sqrt()) / (2.0 * qa),
+        ]
+    };
+    let sh = roots
+        .into_iter()
+        .filter(|r| *r > 0.0 && *r < 1.0)
+        .fold(f64::NAN, |x, r| if x.is_nan() { r } else { x.min(r) });
+    if !sh.is_finite() {
+        return Err(bad("no conic point between the chord and the tangents"));
+    }
+    let w = sh / (1.0 - sh);
+    NurbsCurve::new(
+        2,
+        vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0],
+        &[at(p0), at(p1), at(p2)],
+        &[1.0, w, 1.0],
+        None,
+    )
+    .map_err(|g| bad(&g.to_string()))
 }

@@ -306,15 +306,19 @@ fn copious_data_boundary_and_parametric_spline_generatrix() {
 fn unsupported_entities_skip_their_face_with_a_warning() {
     let mut f = File::default();
     let sq = square(&mut f, 10.0, 1);
-    // A conic arc (104) as a hole: valid IGES, not read yet.
-    let conic = f.add(
-        104,
-        1,
-        &p(&[1.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 1.0, 0.0]),
+    // An offset curve (130) as a hole: valid IGES, not read yet.
+    let base = f.add(110, 0, &p(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0]), 0, 1);
+    let offset = f.add(
+        130,
+        0,
+        &cat(&[
+            ptrs(&[base, 1, 0, 0, 0]),
+            p(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]),
+        ]),
         0,
         1,
     );
-    let hole = f.add(142, 0, &ptrs(&[0, sq, 0, conic, 2]), 0, 1);
+    let hole = f.add(142, 0, &ptrs(&[0, sq, 0, offset, 2]), 0, 1);
     f.add(144, 0, &ptrs(&[sq, 0, 1, 0, hole]), 0, 0);
     square(&mut f, 5.0, 0);
     let m = f.read(2, "MM");
@@ -324,7 +328,7 @@ fn unsupported_entities_skip_their_face_with_a_warning() {
         "the second square is read, the first face is skipped"
     );
     assert!(
-        m.info.warnings.iter().any(|w| w.contains("conic")),
+        m.info.warnings.iter().any(|w| w.contains("offset curve")),
         "{:?}",
         m.info.warnings
     );
@@ -344,5 +348,61 @@ fn units_by_name_and_other_flags() {
         let m = f.read(flag, name);
         assert_eq!(m.info.scale_to_mm, mm, "{flag} {name}");
         assert!((m.bbox().max.x - mm).abs() < 1e-12 * mm.max(1.0));
+    }
+}
+
+#[test]
+fn conic_arcs_are_exact() {
+    // (A, B, C, D, E, F, start, end): an ellipse quarter, a rotated
+    // ellipse arc, a parabola and a hyperbola arc; each extruded by a 122.
+    let s2 = 2f64.sqrt();
+    let cases: [([f64; 6], [f64; 2], [f64; 2]); 4] = [
+        ([0.25, 0.0, 1.0, 0.0, 0.0, -1.0], [2.0, 0.0], [0.0, 1.0]),
+        (
+            [2.0, 1.0, 2.0, 0.0, 0.0, -3.0],
+            [1.5f64.sqrt(), 0.0],
+            [-(1.5f64.sqrt()), 0.0],
+        ),
+        ([1.0, 0.0, 0.0, 0.0, -1.0, 0.0], [-1.0, 1.0], [2.0, 4.0]),
+        (
+            [1.0, 0.0, -1.0, 0.0, 0.0, -1.0],
+            [s2, -1.0],
+            [5f64.sqrt(), 2.0],
+        ),
+    ];
+    for (k, (q, a, b)) in cases.iter().enumerate() {
+        let mut f = File::default();
+        let params = cat(&[p(q), p(&[3.0]), p(a), p(b)]);
+        let conic = f.add(104, 1 + k as i64 % 3, &params, 0, 1);
+        f.add(
+            122,
+            0,
+            &cat(&[ptrs(&[conic]), p(&[a[0], a[1], 13.0])]),
+            0,
+            0,
+        );
+        let m = f.read(2, "MM");
+        let s = &m.faces[0].surface;
+        let [(u0, u1), (v0, _)] = s.domain();
+        let implicit = |x: f64, y: f64| {
+            q[0] * x * x + q[1] * x * y + q[2] * y * y + q[3] * x + q[4] * y + q[5]
+        };
+        for i in 0..=40 {
+            let pt = s.point(u0 + (u1 - u0) * i as f64 / 40.0, v0);
+            assert!(
+                implicit(pt.x, pt.y).abs() < 1e-12,
+                "case {k}: {pt} is off the conic"
+            );
+            assert!((pt.z - 3.0).abs() < 1e-12);
+        }
+        let (start, end) = (s.point(u0, v0), s.point(u1, v0));
+        assert!(
+            (start.truncate() - DVec3::new(a[0], a[1], 0.0).truncate()).length() < 1e-12,
+            "case {k} start {start}"
+        );
+        assert!(
+            (end.truncate() - DVec3::new(b[0], b[1], 0.0).truncate()).length() < 1e-12,
+            "case {k} end {end}"
+        );
     }
 }
