@@ -7,11 +7,12 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 use trusurf_geometry::Model;
-use trusurf_slicer::contour::{analyse_loop, resample, DEFAULT_CREASE_ANGLE};
+use trusurf_slicer::contour::{analyse_loop, DEFAULT_CREASE_ANGLE};
 use trusurf_slicer::measures::{cusp_height, in_plane_difference};
 use trusurf_slicer::plan::AUTO_MAX_ALPHA_DEG;
 use trusurf_slicer::{
-    Edges, Inflection, Measure, Plan, PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb,
+    ContourPoints, Edges, Inflection, Measure, Plan, PlanSettings, Planner, SectionOptions,
+    Sectioner, ThicknessDb,
 };
 
 use crate::commands::{BboxJson, ModelArgs, OrientArgs};
@@ -114,6 +115,13 @@ pub struct SliceArgs {
     /// Write the plan as JSON to this file, or `-` for stdout.
     #[arg(long, value_name = "PATH|-")]
     json: Option<PathBuf>,
+    /// Judge each layer at this many points per loop (default: every exact
+    /// point the tracer finds; junctions and creases are always kept).
+    #[arg(long, value_name = "N", conflicts_with = "spacing")]
+    points: Option<usize>,
+    /// Judge each layer at one point every MM along its loops.
+    #[arg(long, value_name = "MM")]
+    spacing: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -195,8 +203,8 @@ pub fn section(a: &SectionArgs) -> Result<()> {
         .iter()
         .map(|l| {
             let samples = analyse.then(|| {
-                let g = analyse_loop(&model, l, DEFAULT_CREASE_ANGLE);
-                resample(&g, a.points, a.spacing)
+                let l = s.resample_loop(l, a.points, a.spacing);
+                analyse_loop(&model, &l, DEFAULT_CREASE_ANGLE)
                     .iter()
                     .map(|p| {
                         let (top, bottom) = p.kappa.map_or((f64::NAN, f64::NAN), |k| {
@@ -347,6 +355,13 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         EdgesArg::Square => Edges::Square,
     };
     settings.uniform = a.uniform;
+    settings.points = match (a.points, a.spacing) {
+        (Some(0), _) => bail!("--points must be at least 1"),
+        (Some(n), _) => Some(ContourPoints::PerLoop(n)),
+        (None, Some(mm)) if !(mm > 0.0) => bail!("--spacing must be a positive number of mm"),
+        (None, Some(mm)) => Some(ContourPoints::Spacing(mm)),
+        (None, None) => None,
+    };
     let model = oriented_model(&a.model, &a.orient)?;
     let s = Sectioner::new(&model, SectionOptions::default());
     let planner = Planner::new(&s, settings.clone())?;

@@ -197,6 +197,24 @@ fn slice_the_built_in_sample_writes_a_plan() {
         z = l["z_top"].as_f64().unwrap();
     }
     assert!((z - 200.0).abs() < 1e-9);
+    // The user's number of contour points judges every layer.
+    let pj = ok_json(&[
+        "slice",
+        "--sample",
+        "case-study",
+        "--tol",
+        "0.05",
+        "--points",
+        "24",
+        "--json",
+        "-",
+    ]);
+    assert!(pj["layers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|l| l["points"].as_u64().unwrap() >= 24));
+    assert_eq!(pj["settings"]["points"]["per_loop"], 24);
     // JSON to stdout.
     let j = ok_json(&[
         "slice",
@@ -270,6 +288,8 @@ fn slice_and_section_reject_bad_settings() {
             "--chord-tol",
             "1e-9",
         ],
+        vec!["slice", "--sample", "case-study", "--points", "0"],
+        vec!["slice", "--sample", "case-study", "--spacing", "-1"],
         vec!["section", "--sample", "case-study", "--z", "250"],
         vec!["section", "--sample", "case-study", "--z", "-1"],
     ] {

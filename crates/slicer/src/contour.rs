@@ -5,7 +5,7 @@
 
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
-use trusurf_geometry::numeric::{POLE_NUDGE, SAME_POINT, VERTICAL_NORMAL};
+use trusurf_geometry::numeric::{POLE_NUDGE, VERTICAL_NORMAL};
 use trusurf_geometry::{steepest_ascent, Model};
 
 use crate::section::{loop_contains, SectionLoop, SectionPoint, Sectioner};
@@ -150,42 +150,6 @@ pub fn curvature_at_height(model: &Model, g: &PointGeometry, z: f64) -> Option<f
         (u, v) = (nu, nv);
     }
     None
-}
-
-/// Points spaced along a loop: `count` points evenly by arc length, or
-/// one every `spacing` mm; junctions and creases are always kept.
-pub fn resample(
-    points: &[PointGeometry],
-    count: Option<usize>,
-    spacing: Option<f64>,
-) -> Vec<PointGeometry> {
-    let n = points.len();
-    if n == 0 {
-        return Vec::new();
-    }
-    let mut cum = Vec::with_capacity(n + 1);
-    cum.push(0.0);
-    for k in 0..n {
-        let a = points[k].at.xyz;
-        let b = points[(k + 1) % n].at.xyz;
-        cum.push(cum[k] + (b - a).length());
-    }
-    let total = cum[n];
-    let step = match (count, spacing) {
-        (Some(c), _) if c > 0 => total / c as f64,
-        (_, Some(s)) if s > 0.0 => s,
-        _ => return points.to_vec(),
-    };
-    let mut out = Vec::new();
-    let mut next = 0.0;
-    for k in 0..n {
-        let keep = points[k].at.junction || points[k].crease;
-        if keep || cum[k] * (1.0 + SAME_POINT) + SAME_POINT >= next {
-            out.push(points[k]);
-            next = cum[k] + step;
-        }
-    }
-    out
 }
 
 /// Heights per face at which [`face_sides`] looks at the loops.

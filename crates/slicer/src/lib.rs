@@ -9,7 +9,8 @@ pub mod section;
 pub mod stock;
 
 pub use plan::{
-    Edges, Inflection, Layer, LimitedBy, Measure, Plan, PlanError, PlanSettings, Planner,
+    ContourPoints, Edges, Inflection, Layer, LimitedBy, Measure, Plan, PlanError, PlanSettings,
+    Planner,
 };
 pub use section::{Section, SectionLoop, SectionOptions, SectionPoint, Sectioner};
 pub use stock::{Sheet, StockError, ThicknessDb};

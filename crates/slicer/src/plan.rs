@@ -77,6 +77,20 @@ pub struct PlanSettings {
     pub uniform: Option<f64>,
     /// Angle (radians) above which a junction is a crease.
     pub crease_angle: f64,
+    /// Which contour points judge a layer: `None` for every exact point
+    /// the tracer finds (its sampling grid's crossings), else the paper's
+    /// user-chosen number per loop or spacing (junctions and creases kept).
+    pub points: Option<ContourPoints>,
+}
+
+/// The user's choice of contour points.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContourPoints {
+    /// This many points per loop, evenly by length.
+    PerLoop(usize),
+    /// One point every this many mm.
+    Spacing(f64),
 }
 
 impl PlanSettings {
@@ -92,6 +106,7 @@ impl PlanSettings {
             edges: Edges::Sloped,
             uniform: None,
             crease_angle: DEFAULT_CREASE_ANGLE,
+            points: None,
         }
     }
 }
@@ -405,7 +420,12 @@ impl<'s, 'm> Planner<'s, 'm> {
         let model = self.sectioner.model();
         let mut points = Vec::new();
         for l in &sec.loops {
-            points.extend(analyse_loop(model, l, self.settings.crease_angle));
+            let l = match self.settings.points {
+                None => l.clone(),
+                Some(ContourPoints::PerLoop(n)) => self.sectioner.resample_loop(l, Some(n), None),
+                Some(ContourPoints::Spacing(mm)) => self.sectioner.resample_loop(l, None, Some(mm)),
+            };
+            points.extend(analyse_loop(model, &l, self.settings.crease_angle));
         }
         Ok(Contour {
             points,
@@ -498,7 +518,9 @@ impl<'s, 'm> Planner<'s, 'm> {
         // Screening: any one point over the tolerance rejects the layer
         // (its error is the maximum over the points), before any chaining.
         let zm = z0 + 0.5 * t;
-        if screen {
+        // Screening looks at every grid crossing, so it applies only when
+        // those are the points that judge the layer.
+        if screen && self.settings.points.is_none() {
             let over = self.screen(zm, &|d, face| {
                 let n = d.natural_normal()? * self.sides[face];
                 let c = trusurf_geometry::steepest_ascent(n)?;
@@ -567,10 +589,11 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
     }
 
+    /// The layer `[z0, z1]` (heights as given, so layers stack exactly).
     fn layer(
         &self,
         z0: f64,
-        t: f64,
+        z1: f64,
         sheet: Option<String>,
         limited_by: LimitedBy,
         j: &Judged,
@@ -578,8 +601,8 @@ impl<'s, 'm> Planner<'s, 'm> {
         Layer {
             index: 0,
             z_bottom: z0,
-            z_top: z0 + t,
-            thickness: t,
+            z_top: z1,
+            thickness: z1 - z0,
             sheet,
             predicted_error: j.error.is_finite().then_some(j.error),
             actual_error: None,
@@ -596,7 +619,7 @@ impl<'s, 'm> Planner<'s, 'm> {
     /// A stock layer `[z, z1]` from sheet `i`.
     fn stock_layer(&self, z: f64, z1: f64, i: usize, lim: LimitedBy, j: &Judged) -> Layer {
         let sheet = &self.settings.stock.sheets()[i];
-        let mut l = self.layer(z, z1 - z, Some(sheet.name.clone()), lim, j);
+        let mut l = self.layer(z, z1, Some(sheet.name.clone()), lim, j);
         l.thickness = sheet.thickness;
         l
     }
@@ -725,7 +748,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                     from.as_ref().map_or(String::new(), |f| format!(", cut from {f}")),
                     fmt_err(j.error)
                 ));
-                out.push(self.layer(z0, t, from, LimitedBy::Custom, &j));
+                out.push(self.layer(z0, b, from, LimitedBy::Custom, &j));
                 break;
             }
             let mut chosen: Option<(usize, Judged)> = None;
@@ -818,8 +841,9 @@ impl<'s, 'm> Planner<'s, 'm> {
                 } else {
                     LimitedBy::Uniform
                 };
-                layers.push(self.layer(z, t, None, lim, &j));
-                z += t;
+                let z1 = if t < u { zmax } else { z + t };
+                layers.push(self.layer(z, z1, None, lim, &j));
+                z = z1;
                 progress((z - zmin) / (zmax - zmin));
             }
         } else {

@@ -862,6 +862,75 @@ impl<'m> Sectioner<'m> {
             || (v1 - p.uv.y).abs() <= ev
     }
 
+    /// The loop with points spaced along it: `count` per loop evenly by
+    /// length, or one every `spacing` mm, each moved onto the exact section
+    /// curve; junctions (where faces meet, so every crease) are kept.
+    pub fn resample_loop(
+        &self,
+        l: &SectionLoop,
+        count: Option<usize>,
+        spacing: Option<f64>,
+    ) -> SectionLoop {
+        let n = l.points.len();
+        let mut cum = Vec::with_capacity(n + 1);
+        cum.push(0.0);
+        for k in 0..n {
+            cum.push(cum[k] + (l.points[(k + 1) % n].xyz - l.points[k].xyz).length());
+        }
+        let total = cum[n];
+        let step = match (count, spacing) {
+            (Some(c), _) if c > 0 => total / c as f64,
+            (_, Some(s)) if s > 0.0 && s.is_finite() => s,
+            _ => return l.clone(),
+        };
+        let mut points = Vec::new();
+        let mut k = 0;
+        let mut target = 0.0;
+        while target < total - SAME_POINT * (1.0 + total) {
+            // Keep the junctions passed on the way.
+            while cum[k + 1] <= target {
+                k += 1;
+                if l.points[k % n].junction {
+                    points.push(l.points[k % n]);
+                }
+            }
+            let (a, b) = (l.points[k], l.points[(k + 1) % n]);
+            let f = (target - cum[k]) / (cum[k + 1] - cum[k]).max(f64::MIN_POSITIVE);
+            let q = a.xyz.truncate().lerp(b.xyz.truncate(), f);
+            let p = if f <= SAME_POINT {
+                a
+            } else {
+                let from = if a.junction {
+                    SectionPoint {
+                        face: b.face,
+                        uv: b.uv,
+                        ..a
+                    }
+                } else {
+                    a
+                };
+                self.nearest_on_section(&from, q)
+            };
+            if points.last().is_none_or(|x: &SectionPoint| {
+                (x.xyz - p.xyz).length() > SAME_POINT * (1.0 + total)
+            }) {
+                points.push(p);
+            }
+            target += step;
+        }
+        for j in (k + 1)..n {
+            if l.points[j].junction {
+                points.push(l.points[j]);
+            }
+        }
+        SectionLoop {
+            points,
+            outer: l.outer,
+            length: l.length,
+            area: l.area,
+        }
+    }
+
     /// The exact section at height `h`.
     pub fn section(&self, h: f64) -> Section {
         self.section_with(h, true)

@@ -496,3 +496,41 @@ fn encodings_of_one_part_plan_alike_in_any_orientation() {
         }
     }
 }
+
+#[test]
+fn user_chosen_contour_points_are_exact_and_judge_the_layers() {
+    use trusurf_slicer::ContourPoints;
+    let m = sphere(50.0);
+    let s = Sectioner::new(&m, SectionOptions::default());
+    let sec = s.section(70.0);
+    let r = (50.0f64 * 50.0 - 20.0 * 20.0).sqrt();
+    for (count, spacing, want) in [
+        (Some(12), None, 12),
+        (
+            None,
+            Some(5.0),
+            (std::f64::consts::TAU * r / 5.0).ceil() as usize,
+        ),
+    ] {
+        let l = s.resample_loop(&sec.loops[0], count, spacing);
+        assert_eq!(l.points.len(), want);
+        for p in &l.points {
+            assert!(
+                (p.xyz.truncate().length() - r).abs() < 1e-9,
+                "resampled points lie on the exact section"
+            );
+        }
+    }
+    let mut st = PlanSettings::new(0.05, ThicknessDb::default_db());
+    st.points = Some(ContourPoints::PerLoop(16));
+    let p = plan(&m, st);
+    check_cover(&p, 0.0, 100.0);
+    assert!(
+        p.layers.iter().all(|l| l.points == 16),
+        "{:?}",
+        p.layers.iter().map(|l| l.points).collect::<Vec<_>>()
+    );
+    // The sphere is symmetric: 16 points judge it as well as all of them.
+    let q = plan(&m, PlanSettings::new(0.05, ThicknessDb::default_db()));
+    assert_eq!(p.layers.len(), q.layers.len());
+}
