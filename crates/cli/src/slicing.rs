@@ -39,7 +39,7 @@ pub struct SectionArgs {
     #[arg(long, value_name = "N", conflicts_with = "spacing")]
     points: Option<usize>,
     /// Analyse one point every MM along each loop.
-    #[arg(long, value_name = "MM")]
+    #[arg(long, value_name = "MM", allow_hyphen_values = true)]
     spacing: Option<f64>,
     /// Layer thickness for the per-point errors (mm).
     #[arg(long, value_name = "MM", default_value_t = 1.0)]
@@ -120,7 +120,7 @@ pub struct SliceArgs {
     #[arg(long, value_name = "N", conflicts_with = "spacing")]
     points: Option<usize>,
     /// Judge each layer at one point every MM along its loops.
-    #[arg(long, value_name = "MM")]
+    #[arg(long, value_name = "MM", allow_hyphen_values = true)]
     spacing: Option<f64>,
 }
 
@@ -173,6 +173,12 @@ pub fn section(a: &SectionArgs) -> Result<()> {
     }
     if !(a.thickness > 0.0) {
         bail!("--thickness must be a positive number of mm");
+    }
+    if a.points == Some(0) {
+        bail!("--points must be at least 1");
+    }
+    if a.spacing.is_some_and(|mm| !(mm > 0.0)) {
+        bail!("--spacing must be a positive number of mm");
     }
     let model = oriented_model(&a.model, &a.orient)?;
     let opts = SectionOptions {
