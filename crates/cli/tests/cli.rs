@@ -268,49 +268,33 @@ fn section_prints_loops_as_json() {
 
 #[test]
 fn slice_and_section_reject_bad_settings() {
-    for args in [
-        vec!["slice", "--sample", "case-study", "--tol", "0"],
-        vec!["slice", "--sample", "case-study", "--tol", "-1"],
-        vec!["slice", "--sample", "case-study", "--tol", "NaN"],
-        vec!["slice", "--sample", "case-study", "--thicknesses", ""],
-        vec!["slice", "--sample", "case-study", "--thicknesses", "1,-2"],
-        vec!["slice", "--sample", "case-study", "--thicknesses", "1,x"],
-        vec!["slice", "--sample", "case-study", "--uniform", "0"],
-        vec!["slice", "--sample", "case-study", "--uniform", "0.0000001"],
-        vec!["slice", "--sample", "case-study", "--thicknesses", "0.0001"],
-        vec!["slice", "--sample", "case-study", "--auto-alpha", "100"],
-        vec![
-            "section",
-            "--sample",
-            "case-study",
-            "--z",
-            "100",
-            "--chord-tol",
-            "1e-9",
-        ],
-        vec!["slice", "--sample", "case-study", "--points", "0"],
-        vec!["slice", "--sample", "case-study", "--spacing", "-1"],
-        vec![
-            "section",
-            "--sample",
-            "case-study",
-            "--z",
-            "100",
-            "--spacing",
-            "-1",
-        ],
-        vec![
-            "section",
-            "--sample",
-            "case-study",
-            "--z",
-            "100",
-            "--points",
-            "0",
-        ],
-        vec!["section", "--sample", "case-study", "--z", "250"],
-        vec!["section", "--sample", "case-study", "--z", "-1"],
-    ] {
+    let bad = [
+        "slice --tol 0",
+        "slice --tol -1",
+        "slice --tol NaN",
+        "slice --thicknesses 1,-2",
+        "slice --thicknesses 1,x",
+        "slice --uniform 0",
+        "slice --uniform 0.0000001",
+        "slice --thicknesses 0.0001",
+        "slice --auto-alpha 100",
+        "slice --points 0",
+        "slice --spacing -1",
+        "section --z 100 --chord-tol 1e-9",
+        "section --z 100 --spacing -1",
+        "section --z 100 --points 0",
+        "section --z 250",
+        "section --z -1",
+    ];
+    let runs = bad
+        .iter()
+        .map(|line| {
+            let mut args: Vec<&str> = line.split_whitespace().collect();
+            args.splice(1..1, ["--sample", "case-study"]);
+            args
+        })
+        .chain([vec!["slice", "--sample", "case-study", "--thicknesses", ""]]);
+    for args in runs {
         let out = trusurf(&args);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{args:?} succeeded");

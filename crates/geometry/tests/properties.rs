@@ -93,10 +93,7 @@ fn close(a: DVec3, b: DVec3, scale: f64, tol: f64) -> bool {
 
 /// 96 cases, or `PROPTEST_CASES`.
 fn cases() -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(96)
+    trusurf_testkit::env_count("PROPTEST_CASES", 96) as u32
 }
 
 proptest! {

@@ -47,10 +47,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
 }
 
 fn cases() -> u32 {
-    std::env::var("TRUSURF_FUZZ_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(300)
+    trusurf_testkit::env_count("TRUSURF_FUZZ_CASES", 300) as u32
 }
 
 proptest! {

@@ -84,6 +84,23 @@ fn check_cover(p: &Plan, bottom: f64, top: f64) {
     }
 }
 
+/// Every join is a layer boundary and no layer straddles one.
+fn check_joins(p: &Plan, joins: &[f64], what: &str) {
+    for &join in joins {
+        assert!(
+            p.boundaries.iter().any(|b| (b - join).abs() < 1e-9),
+            "{what}: {join} is a boundary"
+        );
+        for l in &p.layers {
+            assert!(
+                !(l.z_bottom < join - 1e-9 && l.z_top > join + 1e-9),
+                "{what}: layer {} straddles {join}",
+                l.index
+            );
+        }
+    }
+}
+
 #[test]
 fn sphere_equator_cusp_is_closed_form() {
     let r = 50.0;
@@ -146,19 +163,7 @@ fn case_study_layers_cover_the_part_and_respect_the_joins() {
             st.inflection = inflection;
             let p = plan(&m, st);
             check_cover(&p, 0.0, 200.0);
-            for join in [60.0, 150.0] {
-                assert!(
-                    p.boundaries.iter().any(|b| (b - join).abs() < 1e-9),
-                    "{join} is a boundary"
-                );
-                for l in &p.layers {
-                    assert!(
-                        !(l.z_bottom < join - 1e-9 && l.z_top > join + 1e-9),
-                        "layer {} straddles {join}",
-                        l.index
-                    );
-                }
-            }
+            check_joins(&p, &[60.0, 150.0], "sample");
             for l in &p.layers {
                 let allowed = if l.inflection && inflection == Inflection::Halve {
                     tol / 2.0
@@ -346,14 +351,7 @@ fn reference_case_study_part_plans_like_the_sample() {
         for tol in [0.1, 0.01] {
             let p = plan(&m, PlanSettings::new(tol, ThicknessDb::default_db()));
             check_cover(&p, 0.0, 200.0);
-            for join in [60.0, 150.0] {
-                assert!(
-                    p.layers
-                        .iter()
-                        .all(|l| !(l.z_bottom < join - 1e-9 && l.z_top > join + 1e-9)),
-                    "{file}: a layer straddles {join}"
-                );
-            }
+            check_joins(&p, &[60.0, 150.0], file);
             let q = plan(&sample, PlanSettings::new(tol, ThicknessDb::default_db()));
             assert_eq!(p.layers.len(), q.layers.len(), "{file} at {tol}");
             for (a, b) in p.layers.iter().zip(&q.layers) {
@@ -391,10 +389,7 @@ fn mutated_models_never_panic_the_slicer() {
     ];
     let mut rng = Mutator::new(0x7275_7375_7266);
     let mut planned = 0;
-    let cases: usize = std::env::var("TRUSURF_FUZZ_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(48);
+    let cases = trusurf_testkit::env_count("TRUSURF_FUZZ_CASES", 48);
     for case in 0..cases {
         let name = files[case % files.len()];
         let mut data = std::fs::read(dir.join(name)).unwrap();

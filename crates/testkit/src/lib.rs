@@ -105,6 +105,15 @@ pub fn iges_files(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
+/// A test's case count: the environment variable `var` when set to a
+/// number, else `default`.
+pub fn env_count(var: &str, default: usize) -> usize {
+    std::env::var(var)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
 /// A JSON array of three numbers.
 pub fn vec3(v: &Value) -> [f64; 3] {
     let a = v.as_array().expect("array of 3");
