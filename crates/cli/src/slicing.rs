@@ -380,7 +380,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let bbox = model.bbox();
+    let bbox = s.bbox();
     let j = PlanJson {
         settings: &settings,
         model: ModelJson {

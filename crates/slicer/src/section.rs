@@ -17,7 +17,7 @@
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 use trusurf_geometry::numeric::{CONVERGED_STEP, POLE_NUDGE, SAME_POINT, VERTICAL_NORMAL};
-use trusurf_geometry::{BoundaryCurve, Face, Model, NurbsSurface};
+use trusurf_geometry::{Aabb, BoundaryCurve, Face, Model, NurbsSurface};
 
 /// Settings of the section tracer.
 #[derive(Clone, Copy, Debug)]
@@ -178,6 +178,8 @@ pub struct Sectioner<'m> {
     z_eps: f64,
     /// Lowest and highest z of the model.
     z_range: (f64, f64),
+    /// Tight bounding box of the model.
+    bbox: Aabb,
     /// Distance (mm) within which a point counts as on a trimming edge.
     on_boundary: f64,
 }
@@ -321,6 +323,7 @@ impl<'m> Sectioner<'m> {
             options,
             z_eps: HEIGHT_RESIDUAL * size * 1e3,
             z_range,
+            bbox: bb,
             on_boundary: (ON_BOUNDARY_RESOLUTIONS * model.info.resolution_mm)
                 .max(1e-9 * size)
                 .min(1e-4),
@@ -330,6 +333,11 @@ impl<'m> Sectioner<'m> {
     /// The model being sectioned.
     pub fn model(&self) -> &'m Model {
         self.model
+    }
+
+    /// Tight bounding box of the model (found once, when prepared).
+    pub fn bbox(&self) -> Aabb {
+        self.bbox
     }
 
     /// Lowest and highest z of the model.
