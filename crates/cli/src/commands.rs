@@ -40,9 +40,28 @@ pub(crate) struct ModelArgs {
     /// Use a built-in sample instead of a file (`case-study`).
     #[arg(long, value_name = "NAME")]
     sample: Option<String>,
+    /// Units of the file's coordinates, replacing its header's (a unit
+    /// name: mm, cm, m, in, ft, ...; or a number of mm per unit).
+    #[arg(long, value_name = "UNIT")]
+    units: Option<String>,
 }
 
 impl ModelArgs {
+    /// How to read the file.
+    pub(crate) fn read_options(&self) -> Result<trusurf_iges::ReadOptions> {
+        let units_mm = match &self.units {
+            None => None,
+            Some(u) => Some(
+                trusurf_iges::unit_mm_from_name(u)
+                    .or_else(|| u.trim().parse::<f64>().ok().filter(|x| *x > 0.0 && x.is_finite()))
+                    .with_context(|| {
+                        format!("--units {u:?}: not a unit name (mm, cm, m, in, ft, ...) nor a positive number of mm")
+                    })?,
+            ),
+        };
+        Ok(trusurf_iges::ReadOptions { units_mm })
+    }
+
     pub(crate) fn source(&self) -> ModelSource {
         match (&self.model, &self.sample) {
             (_, Some(s)) => ModelSource::Sample(s.clone()),
@@ -163,6 +182,16 @@ struct SurfaceJson {
     rational: bool,
     trimmed: bool,
     holes: usize,
+    /// Per trimming loop (outer first): which form of the file's curves
+    /// is used and how far apart the two forms were.
+    trim_loops: Vec<TrimLoopJson>,
+}
+
+#[derive(Serialize)]
+struct TrimLoopJson {
+    source: &'static str,
+    deviation_mm: Option<f64>,
+    model_on_surface: Option<bool>,
 }
 
 #[derive(Serialize)]
@@ -213,6 +242,17 @@ fn info_json(model: &Model, orientation: BuildOrientation) -> InfoJson {
                     rational: f.surface.is_rational(),
                     trimmed: f.is_trimmed(),
                     holes: f.holes.len(),
+                    trim_loops: f
+                        .outer
+                        .iter()
+                        .chain(&f.holes)
+                        .filter_map(|l| l.check)
+                        .map(|c| TrimLoopJson {
+                            source: c.source.name(),
+                            deviation_mm: c.deviation,
+                            model_on_surface: c.model_on_surface,
+                        })
+                        .collect(),
                 }
             })
             .collect(),
@@ -221,7 +261,7 @@ fn info_json(model: &Model, orientation: BuildOrientation) -> InfoJson {
 }
 
 fn info(a: &InfoArgs) -> Result<()> {
-    let model = files::load(&a.model.source())?;
+    let model = files::load(&a.model.source(), &a.model.read_options()?)?;
     let j = info_json(&model, a.orient.orientation()?);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&j)?);
@@ -290,7 +330,7 @@ fn info(a: &InfoArgs) -> Result<()> {
 }
 
 fn write_sample(a: &SampleArgs) -> Result<()> {
-    let model = files::load(&ModelSource::Sample(a.name.clone()))?;
+    let model = files::load(&ModelSource::Sample(a.name.clone()), &Default::default())?;
     let name = a
         .output
         .file_name()

@@ -16,7 +16,7 @@ pub enum ModelSource {
 }
 
 /// Loads a model.
-pub fn load(source: &ModelSource) -> Result<Model> {
+pub fn load(source: &ModelSource, options: &trusurf_iges::ReadOptions) -> Result<Model> {
     match source {
         ModelSource::Sample(name) => match sample::by_name(name) {
             Some(m) => Ok(m?),
@@ -35,7 +35,7 @@ pub fn load(source: &ModelSource) -> Result<Model> {
                     "{}: STEP input is not supported yet; export IGES",
                     path.display()
                 ),
-                _ => Ok(trusurf_iges::read_file(path)?),
+                _ => Ok(trusurf_iges::read_file_with(path, options)?),
             }
         }
     }

@@ -162,7 +162,7 @@ fn finite(x: f64) -> Option<f64> {
 }
 
 fn oriented_model(model: &ModelArgs, orient: &OrientArgs) -> Result<Model> {
-    let m = files::load(&model.source())?;
+    let m = files::load(&model.source(), &model.read_options()?)?;
     Ok(m.oriented(orient.orientation()?))
 }
 

@@ -5,6 +5,7 @@
 use glam::{DVec2, DVec3};
 
 use crate::project::{closest_point_with, refine, ProjectOptions, SeedGrid};
+use crate::trim_check::{check_trim_loop, TrimCheck, TrimPreference, TrimSource};
 use crate::{NurbsCurve, NurbsSurface};
 
 /// A closed trimming loop: its curves in the surface's `(u, v)` space
@@ -20,6 +21,8 @@ pub struct TrimLoop {
     /// vertex (and the closing step) is not an edge, since a file's curves
     /// need not run head to tail.
     breaks: Vec<usize>,
+    /// How the file's two forms of the loop compared, when checked.
+    pub check: Option<TrimCheck>,
 }
 
 /// Where a face came from in its file.
@@ -113,6 +116,30 @@ impl TrimLoop {
             model,
             polygon,
             breaks,
+            check: None,
+        }
+    }
+
+    /// Builds a loop from the file's forms after checking that they agree
+    /// ([`check_trim_loop`]): the form not to be trusted is dropped, and the
+    /// outcome is kept in [`TrimLoop::check`].
+    pub fn checked(
+        surface: &NurbsSurface,
+        uv: Vec<NurbsCurve>,
+        model: Vec<NurbsCurve>,
+        preference: TrimPreference,
+        tolerance: f64,
+    ) -> Self {
+        let check = check_trim_loop(surface, &uv, &model, preference, tolerance);
+        let (uv, model) = match check.source {
+            TrimSource::Both => (uv, model),
+            TrimSource::Parameter if !uv.is_empty() => (uv, Vec::new()),
+            TrimSource::Model if !model.is_empty() => (Vec::new(), model),
+            _ => (uv, model),
+        };
+        Self {
+            check: Some(check),
+            ..Self::new(surface, uv, model)
         }
     }
 
@@ -124,6 +151,7 @@ impl TrimLoop {
             model: self.model.iter().map(|c| c.transformed(m)).collect(),
             polygon: self.polygon.clone(),
             breaks: self.breaks.clone(),
+            check: self.check,
         }
     }
 
@@ -153,6 +181,10 @@ impl TrimLoop {
         count
     }
 }
+
+/// Fraction of a parameter range by which a point on the domain's edge is
+/// moved inside before the even-odd test (see [`Face::contains_uv`]).
+pub const DOMAIN_EDGE_NUDGE: f64 = 1e-9;
 
 /// Relative length of a partial derivative below which its direction is
 /// collapsed (a pole).
@@ -241,8 +273,25 @@ impl Face {
     }
 
     /// True when `(u, v)` lies on the real part of the face.
+    ///
+    /// A point on an edge of the parameter domain is tested a hair inside
+    /// the domain ([`DOMAIN_EDGE_NUDGE`] of its range): exporters often run
+    /// a trimming curve along the surface's own edge, where the even-odd
+    /// test of a point on the polygon itself could go either way, and the
+    /// real part of the face next to such an edge is what decides.
     pub fn contains_uv(&self, u: f64, v: f64) -> bool {
-        let q = DVec2::new(u, v);
+        let nudged = |x: f64, (a, b): (f64, f64)| {
+            let e = DOMAIN_EDGE_NUDGE * (b - a);
+            if x <= a + e {
+                a + e
+            } else if x >= b - e {
+                b - e
+            } else {
+                x
+            }
+        };
+        let [du, dv] = self.surface.domain();
+        let q = DVec2::new(nudged(u, du), nudged(v, dv));
         let mut count = 0;
         if let Some(o) = &self.outer {
             count += o.crossings(q);

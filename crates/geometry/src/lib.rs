@@ -28,6 +28,7 @@ pub mod numeric;
 pub mod project;
 pub mod sample;
 pub mod surface;
+pub mod trim_check;
 
 pub use analytic::{AnalyticSurface, Frame};
 pub use bbox::{face_bbox, Aabb, BboxOptions};
@@ -39,6 +40,7 @@ pub use face::{BoundaryCurve, Face, FaceOrigin, TrimLoop};
 pub use model::{BuildOrientation, Model, ModelInfo};
 pub use project::{closest_point, ProjectOptions, Projection, SeedGrid};
 pub use surface::{NurbsSurface, SurfaceSpec};
+pub use trim_check::{check_trim_loop, TrimCheck, TrimPreference, TrimSource};
 
 pub use glam;
 

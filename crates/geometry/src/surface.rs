@@ -136,6 +136,15 @@ impl NurbsSurface {
         [along_u, along_v]
     }
 
+    /// Box of the control points (contains the surface: convex hull).
+    pub fn control_bbox(&self) -> crate::Aabb {
+        let mut b = crate::Aabb::EMPTY;
+        for c in &self.control {
+            b.include(c.truncate() / c.w);
+        }
+        b
+    }
+
     /// Clamps `(u, v)` into the domain.
     #[inline]
     pub fn clamp_uv(&self, u: f64, v: f64) -> (f64, f64) {

@@ -101,7 +101,17 @@ fn delimiters(b: &[u8]) -> (u8, u8, usize) {
 }
 
 /// Parses the Global section.
-pub(crate) fn parse(records: &[Record<'_>], ctx: &Ctx<'_>) -> Result<Global, IgesError> {
+/// Millimetres per unit where a file names no unit: the inch, IGES's
+/// default.
+pub const DEFAULT_UNIT_MM: f64 = 25.4;
+
+/// Parses the Global section; `units_override` (mm per file unit) replaces
+/// the file's own units.
+pub(crate) fn parse(
+    records: &[Record<'_>],
+    ctx: &Ctx<'_>,
+    units_override: Option<f64>,
+) -> Result<Global, IgesError> {
     let mut j = Joined::new();
     for r in records {
         j.push(r.line, r.data, DATA_COLUMNS);
@@ -147,9 +157,9 @@ pub(crate) fn parse(records: &[Record<'_>], ctx: &Ctx<'_>) -> Result<Global, Ige
             "model space scale {model_scale}: coordinates divided by it"
         ));
     }
-    let units_flag = match get(14) {
-        None => 1,
-        Some(t) if t.text.is_empty() => 1,
+    let flag_token = get(14).filter(|t| !t.text.is_empty());
+    let units_flag = match flag_token {
+        None => 0,
         Some(t) => parse_int(&t.text).ok_or_else(|| {
             ctx.err(
                 t.line,
@@ -163,16 +173,22 @@ pub(crate) fn parse(records: &[Record<'_>], ctx: &Ctx<'_>) -> Result<Global, Ige
         .unwrap_or_default();
     let by_flag = unit_mm_from_flag(units_flag);
     let by_name = unit_mm_from_name(&units_name);
-    let unit_mm = match (units_flag, by_flag, by_name) {
-        (3, _, Some(mm)) => mm,
-        (3, _, None) => {
+    let unit_mm = match (units_override, units_flag, by_flag, by_name) {
+        (Some(mm), ..) => {
+            warnings.push(format!(
+                "units set by the user: {mm} mm per file unit (the file says flag {units_flag}, name {units_name:?})"
+            ));
+            mm
+        }
+        (None, 3, _, Some(mm)) => mm,
+        (None, 3, _, None) => {
             return Err(ctx.err(
                 line(15),
                 None,
-                format!("units flag 3 with an unknown units name {units_name:?}"),
+                format!("units flag 3 with an unknown units name {units_name:?} (give --units)"),
             ))
         }
-        (_, Some(mm), name) => {
+        (None, _, Some(mm), name) => {
             if name.is_some_and(|n| n != mm) {
                 warnings.push(format!(
                     "units flag {units_flag} and units name {units_name:?} disagree: the flag is used"
@@ -180,18 +196,23 @@ pub(crate) fn parse(records: &[Record<'_>], ctx: &Ctx<'_>) -> Result<Global, Ige
             }
             mm
         }
-        (_, None, Some(mm)) => {
+        (None, _, None, Some(mm)) => {
             warnings.push(format!(
                 "unknown units flag {units_flag}: units taken from the name {units_name:?}"
             ));
             mm
         }
-        (_, None, None) => {
-            return Err(ctx.err(
-                line(14),
-                None,
-                format!("unknown units flag {units_flag} and name {units_name:?}"),
-            ))
+        (None, _, None, None) => {
+            // IGES's default unit is the inch; OpenCASCADE reads such
+            // files the same way.
+            warnings.push(format!(
+                "{} and no units name: read in inches, the IGES default (give --units to override)",
+                match flag_token {
+                    None => "no units flag".to_string(),
+                    Some(_) => format!("units flag {units_flag}"),
+                }
+            ));
+            DEFAULT_UNIT_MM
         }
     };
     let resolution = real(19, 0.0)?.abs();

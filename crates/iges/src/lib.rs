@@ -18,12 +18,24 @@ use std::path::Path;
 
 pub use directory::DirEntry;
 pub use error::{EntityRef, IgesError};
-pub use global::{unit_mm_from_flag, unit_mm_from_name, Global};
+pub use global::{unit_mm_from_flag, unit_mm_from_name, Global, DEFAULT_UNIT_MM};
 pub use params::{parse_int, parse_real};
 use trusurf_geometry::{Model, ModelInfo};
 
+/// How to read a file, where its own header is not to be trusted.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ReadOptions {
+    /// Millimetres per file unit, replacing the Global section's units.
+    pub units_mm: Option<f64>,
+}
+
 /// Reads an IGES file from disk.
 pub fn read_file(path: &Path) -> Result<Model, IgesError> {
+    read_file_with(path, &ReadOptions::default())
+}
+
+/// Reads an IGES file from disk with options.
+pub fn read_file_with(path: &Path, options: &ReadOptions) -> Result<Model, IgesError> {
     let name = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| IgesError {
         file: name.clone(),
@@ -32,14 +44,32 @@ pub fn read_file(path: &Path) -> Result<Model, IgesError> {
         message: format!("cannot read the file: {e}"),
         unsupported: false,
     })?;
-    read_bytes(&bytes, &name)
+    read_bytes_with(&bytes, &name, options)
 }
 
 /// Reads IGES data held in memory; `name` labels errors and the model.
 pub fn read_bytes(bytes: &[u8], name: &str) -> Result<Model, IgesError> {
+    read_bytes_with(bytes, name, &ReadOptions::default())
+}
+
+/// Reads IGES data held in memory with options.
+pub fn read_bytes_with(
+    bytes: &[u8],
+    name: &str,
+    options: &ReadOptions,
+) -> Result<Model, IgesError> {
     let ctx = error::Ctx { file: name };
+    if let Some(mm) = options.units_mm {
+        if !(mm > 0.0 && mm.is_finite()) {
+            return Err(ctx.err(
+                0,
+                None,
+                format!("units of {mm} mm per file unit: not a positive number"),
+            ));
+        }
+    }
     let sections = records::split(bytes, &ctx)?;
-    let global = global::parse(&sections.global, &ctx)?;
+    let global = global::parse(&sections.global, &ctx, options.units_mm)?;
     let dir = directory::parse(&sections.directory, &ctx)?;
     if dir.is_empty() {
         return Err(ctx.err(0, None, "the directory section is empty: no entities"));
@@ -64,7 +94,8 @@ pub fn read_bytes(bytes: &[u8], name: &str) -> Result<Model, IgesError> {
             ),
         ));
     }
-    let mut warnings = r.warnings.clone();
+    let mut warnings = sections.warnings.clone();
+    warnings.extend(r.warnings.iter().cloned());
     if !sections.terminated {
         warnings.push("no terminate (T) record: the file may be truncated".into());
     }

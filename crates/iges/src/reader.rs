@@ -1,10 +1,11 @@
 //! From directory entries and parameter data to exact NURBS faces.
 
-use std::collections::{BTreeMap, HashSet};
+use std::collections::{BTreeMap, BTreeSet, HashSet};
 
 use trusurf_geometry::glam::{DAffine3, DMat3, DVec3};
 use trusurf_geometry::{
     AnalyticSurface, Face, FaceOrigin, Frame, NurbsCurve, NurbsSurface, SurfaceSpec, TrimLoop,
+    TrimPreference,
 };
 
 use crate::directory::DirEntry;
@@ -145,6 +146,25 @@ enum Base {
     Unbounded(AnalyticSurface),
 }
 
+/// The curves of one trimming loop as the file gives them.
+struct LoopCurves {
+    uv: Vec<NurbsCurve>,
+    model: Vec<NurbsCurve>,
+    preference: TrimPreference,
+}
+
+impl LoopCurves {
+    fn is_given(&self) -> bool {
+        !self.uv.is_empty() || !self.model.is_empty()
+    }
+}
+
+/// Largest distance between the two forms of a trimming loop at which they
+/// agree, in resolutions of the file...
+pub const TRIM_AGREEMENT_RESOLUTIONS: f64 = 10.0;
+/// ... and at least this fraction of the surface's size.
+pub const TRIM_AGREEMENT_RELATIVE: f64 = 1e-6;
+
 pub(crate) struct Reader<'a> {
     ctx: Ctx<'a>,
     global: Global,
@@ -152,6 +172,9 @@ pub(crate) struct Reader<'a> {
     plines: Vec<Record<'a>>,
     to_mm: f64,
     pub warnings: Vec<String>,
+    /// Entities whose directory entry claims more parameter lines than
+    /// their parameter data has (the data ends at its record delimiter).
+    overlong_param_counts: std::cell::RefCell<BTreeSet<usize>>,
 }
 
 fn type_name(t: u32) -> &'static str {
@@ -209,11 +232,19 @@ impl<'a> Reader<'a> {
             plines,
             to_mm,
             warnings,
+            overlong_param_counts: Default::default(),
         }
     }
 
     pub fn to_mm(&self) -> f64 {
         self.to_mm
+    }
+
+    /// Agreement tolerance (mm) of the two forms of a loop on `surface`.
+    fn trim_agreement(&self, surface: &NurbsSurface) -> f64 {
+        let size = surface.control_bbox().size().length();
+        (TRIM_AGREEMENT_RESOLUTIONS * self.global.resolution * self.to_mm)
+            .max(TRIM_AGREEMENT_RELATIVE * size)
     }
 
     pub fn entity_counts(&self) -> BTreeMap<u32, usize> {
@@ -262,6 +293,12 @@ impl<'a> Reader<'a> {
                 .trim()
                 .to_string();
             if !back.is_empty() && back.parse::<usize>().ok() != Some(d.de) {
+                // A directory entry that counts too many lines: the data
+                // already ended at its record delimiter.
+                if j.bytes.contains(&self.global.record_delim) {
+                    self.overlong_param_counts.borrow_mut().insert(d.de);
+                    break;
+                }
                 return Err(ctx.err(
                     r.line,
                     eref,
@@ -771,10 +808,11 @@ impl<'a> Reader<'a> {
         d: &'a DirEntry,
         from: &DirEntry,
         native: bool,
-    ) -> Result<(Vec<NurbsCurve>, Vec<NurbsCurve>), IgesError> {
+    ) -> Result<LoopCurves, IgesError> {
         self.expect_type(d, from, &[142], "a curve on a parametric surface (142)")?;
         let p = self.params(d)?;
         let (bptr, cptr) = (p.ptr(3)?, p.ptr(4)?);
+        let preference = TrimPreference::from_flag(p.int_or(5, 0)?);
         let uv = if bptr != 0 && native {
             self.curve(self.entry(bptr, d)?, Space::Param, 0)?
         } else {
@@ -785,7 +823,11 @@ impl<'a> Reader<'a> {
         } else {
             Vec::new()
         };
-        Ok((uv, model))
+        Ok(LoopCurves {
+            uv,
+            model,
+            preference,
+        })
     }
 
     /// Turns a base and its trimming curves into a face.
@@ -793,8 +835,8 @@ impl<'a> Reader<'a> {
         &mut self,
         d: &'a DirEntry,
         base: Base,
-        outer: Option<(Vec<NurbsCurve>, Vec<NurbsCurve>)>,
-        holes: Vec<(Vec<NurbsCurve>, Vec<NurbsCurve>)>,
+        outer: Option<LoopCurves>,
+        holes: Vec<LoopCurves>,
         surface_de: &DirEntry,
     ) -> Result<Option<Face>, IgesError> {
         let origin = FaceOrigin {
@@ -806,7 +848,7 @@ impl<'a> Reader<'a> {
         let surface = match base {
             Base::Native(s) | Base::Converted(s) => s,
             Base::Unbounded(a) => {
-                let Some((_, model)) = outer.as_ref().filter(|(_, m)| !m.is_empty()) else {
+                let Some(model) = outer.as_ref().map(|l| &l.model).filter(|m| !m.is_empty()) else {
                     self.warnings.push(format!(
                         "DE {} ({}): an unbounded {} with no model-space boundary: skipped",
                         d.de,
@@ -817,21 +859,20 @@ impl<'a> Reader<'a> {
                 };
                 let pts: Vec<DVec3> = model
                     .iter()
-                    .chain(holes.iter().flat_map(|h| &h.1))
+                    .chain(holes.iter().flat_map(|h| &h.model))
                     .flat_map(|c| c.sample(BOUNDARY_SAMPLES_PER_SPAN).into_iter().map(|x| x.1))
                     .collect();
                 a.patch_covering(&pts)
                     .map_err(|e| self.ctx.err(d.line, Some(d.entity_ref()), e.to_string()))?
             }
         };
+        let tolerance = self.trim_agreement(&surface);
         let mk =
-            |(uv, model): (Vec<NurbsCurve>, Vec<NurbsCurve>)| TrimLoop::new(&surface, uv, model);
-        let outer = outer
-            .filter(|(uv, m)| !uv.is_empty() || !m.is_empty())
-            .map(mk);
+            |l: LoopCurves| TrimLoop::checked(&surface, l.uv, l.model, l.preference, tolerance);
+        let outer = outer.filter(LoopCurves::is_given).map(mk);
         let holes = holes
             .into_iter()
-            .filter(|(uv, m)| !uv.is_empty() || !m.is_empty())
+            .filter(LoopCurves::is_given)
             .map(mk)
             .collect();
         Ok(Some(Face {
@@ -893,13 +934,10 @@ impl<'a> Reader<'a> {
         &mut self,
         d: &DirEntry,
         native: bool,
-        outer: &Option<(Vec<NurbsCurve>, Vec<NurbsCurve>)>,
-        holes: &[(Vec<NurbsCurve>, Vec<NurbsCurve>)],
+        outer: &Option<LoopCurves>,
+        holes: &[LoopCurves],
     ) {
-        let empty = outer
-            .iter()
-            .chain(holes)
-            .any(|(uv, m)| uv.is_empty() && m.is_empty());
+        let empty = outer.iter().chain(holes).any(|l| !l.is_given());
         if empty && !native {
             self.warnings.push(format!(
                 "DE {}: a trimming loop given only in the parameter space of a converted analytic surface was ignored",
@@ -922,6 +960,7 @@ impl<'a> Reader<'a> {
             let bd = self.entry(p.ptr(4 + k)?, d)?;
             self.expect_type(bd, d, &[141], "a boundary (141)")?;
             let bp = self.params(bd)?;
+            let preference = TrimPreference::from_flag(bp.int_or(2, 0)?);
             let nc = bp.count(4, 3)?;
             let (mut uv, mut model) = (Vec::new(), Vec::new());
             let mut i = 5;
@@ -942,7 +981,11 @@ impl<'a> Reader<'a> {
                 }
                 i += 3 + kk;
             }
-            loops.push((uv, model));
+            loops.push(LoopCurves {
+                uv,
+                model,
+                preference,
+            });
         }
         let mut it = loops.into_iter();
         let outer = it.next();
@@ -1018,7 +1061,11 @@ impl<'a> Reader<'a> {
                 }
                 i += 5 + 2 * kk;
             }
-            loops.push((uv, model));
+            loops.push(LoopCurves {
+                uv,
+                model,
+                preference: TrimPreference::Unspecified,
+            });
         }
         let (outer, holes) = if outer_flag && !loops.is_empty() {
             let mut it = loops.into_iter();
@@ -1055,6 +1102,16 @@ impl<'a> Reader<'a> {
             }
             143 => {
                 let r = self.bounded_surface(d);
+                out.extend(self.supported(d, r)?.flatten());
+            }
+            510 => {
+                // A B-rep face that no shell holds (some exporters write
+                // faces alone): a face all the same.
+                self.warnings.push(format!(
+                    "B-rep face DE {} (510) belongs to no shell (186/514): read as a face",
+                    d.de
+                ));
+                let r = self.brep_face(d);
                 out.extend(self.supported(d, r)?.flatten());
             }
             186 => {
@@ -1115,8 +1172,16 @@ impl<'a> Reader<'a> {
         let mut seen = HashSet::new();
         let mut skipped = BTreeMap::new();
         let dir = self.dir;
-        // Surfaces used by faces are not faces of their own.
+        // Surfaces used by faces are not faces of their own, and faces
+        // held by a shell are read through their solid.
         let mut consumed = HashSet::new();
+        let mut shell_faces = HashSet::new();
+        for d in dir.iter().filter(|d| d.entity_type == 514) {
+            if let Ok(p) = self.params(d) {
+                let n = p.count(1, 2).unwrap_or(0);
+                shell_faces.extend((0..n).filter_map(|k| p.ptr(2 + 2 * k).ok()));
+            }
+        }
         for d in dir {
             if matches!(d.entity_type, 144 | 143 | 510 | 142 | 141) {
                 if let Ok(p) = self.params(d) {
@@ -1133,7 +1198,7 @@ impl<'a> Reader<'a> {
             }
         }
         for d in dir.iter().filter(|d| d.subordinate == 0) {
-            if consumed.contains(&d.de) {
+            if consumed.contains(&d.de) || shell_faces.contains(&d.de) {
                 continue;
             }
             self.collect(d, 0, &mut seen, &mut out, &mut skipped)?;
@@ -1143,6 +1208,7 @@ impl<'a> Reader<'a> {
                 .iter()
                 .filter(|d| {
                     matches!(d.entity_type, 144 | 143 | 186)
+                        || (d.entity_type == 510 && !shell_faces.contains(&d.de))
                         || (matches!(d.entity_type, 128) && !consumed.contains(&d.de))
                 })
                 .collect();
@@ -1154,6 +1220,15 @@ impl<'a> Reader<'a> {
                 }
             }
         }
+        let overlong = self.overlong_param_counts.borrow();
+        if let Some(first) = overlong.first() {
+            self.warnings.push(format!(
+                "{} directory entr{} (first DE {first}) count more parameter lines than the entity has: read up to its record delimiter",
+                overlong.len(),
+                if overlong.len() == 1 { "y" } else { "ies" }
+            ));
+        }
+        drop(overlong);
         for (t, n) in skipped {
             self.warnings.push(format!(
                 "skipped {n} independent {} entit{} of type {t}: not part of a surface",

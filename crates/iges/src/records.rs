@@ -3,8 +3,9 @@
 //!
 //! Tolerated: CRLF, CR-only and LF line ends, lines shorter than 80
 //! columns (trailing spaces stripped; the section letter is then found
-//! before the trailing sequence number), and a trailing 0x1A (DOS end of
-//! file).
+//! before the trailing sequence number), a trailing 0x1A (DOS end of
+//! file), and files written with no line breaks at all (the records run on
+//! one line: split at every 80 columns, with a warning).
 
 use crate::error::{Ctx, IgesError};
 
@@ -35,6 +36,46 @@ pub struct Sections<'a> {
     pub parameter: Vec<Record<'a>>,
     /// Whether a terminate record was seen.
     pub terminated: bool,
+    /// What was tolerated on the way.
+    pub warnings: Vec<String>,
+}
+
+/// Columns of one record.
+pub const RECORD_COLUMNS: usize = 80;
+
+/// True when a line holds several 80-column records run together (a file
+/// written without line breaks): every 80th column from 73 on holds a
+/// section letter followed by a 7-column sequence number.
+fn runs_records_together(line: &[u8]) -> bool {
+    if line.len() < 2 * RECORD_COLUMNS {
+        return false;
+    }
+    line.chunks(RECORD_COLUMNS).all(|rec| {
+        rec.len() <= DATA_COLUMNS
+            || (b"SGDPT".contains(&rec[DATA_COLUMNS])
+                && rec[DATA_COLUMNS + 1..]
+                    .iter()
+                    .all(|c| c.is_ascii_digit() || *c == b' '))
+    }) && line.len() > DATA_COLUMNS
+}
+
+/// Splits bytes into lines on `\r\n`, `\n` or `\r`; a line holding several
+/// records run together is split into its 80-column records.
+fn records<'a>(bytes: &'a [u8], warnings: &mut Vec<String>) -> Vec<&'a [u8]> {
+    let mut out = Vec::new();
+    for line in lines(bytes) {
+        if runs_records_together(line) {
+            if warnings.is_empty() {
+                warnings.push(format!(
+                    "records are not separated by line breaks: split every {RECORD_COLUMNS} columns"
+                ));
+            }
+            out.extend(line.chunks(RECORD_COLUMNS));
+        } else {
+            out.push(line);
+        }
+    }
+    out
 }
 
 /// Splits bytes into lines on `\r\n`, `\n` or `\r`.
@@ -97,7 +138,10 @@ pub(crate) fn split<'a>(bytes: &'a [u8], ctx: &Ctx<'_>) -> Result<Sections<'a>, 
     let mut s = Sections::default();
     let order = b"SGDPT";
     let mut last = 0usize;
-    for (idx, raw) in lines(bytes).enumerate() {
+    let mut warnings = Vec::new();
+    let recs = records(bytes, &mut warnings);
+    s.warnings = warnings;
+    for (idx, raw) in recs.into_iter().enumerate() {
         let line_no = idx + 1;
         if raw.iter().all(|&b| b == b' ' || b == 0x1A) {
             continue;

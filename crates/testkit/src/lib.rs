@@ -68,6 +68,32 @@ pub fn references(dir: &Path) -> Vec<(String, Value)> {
     out
 }
 
+/// The corpus of files real CAD systems exported (`real/occt/`), as
+/// (path of the IGES file, its reference), sorted by name.
+pub fn real_corpus(dir: &Path) -> Vec<(PathBuf, Value)> {
+    let folder = dir.join("real/occt");
+    if !folder.is_dir() {
+        return Vec::new();
+    }
+    references(&folder)
+        .into_iter()
+        .map(|(_, r)| {
+            let name = r["name"].as_str().expect("name").to_string();
+            (folder.join(name), r)
+        })
+        .collect()
+}
+
+/// A reference's number that may be written as text (`".01D0"`), as IGES
+/// writes it.
+pub fn number_text(v: &Value) -> Option<f64> {
+    match v {
+        Value::Number(n) => n.as_f64(),
+        Value::String(s) => s.trim().replace(['D', 'd'], "E").parse().ok(),
+        _ => None,
+    }
+}
+
 /// Every IGES file a reference describes, as (file name, its reference).
 pub fn referenced_iges(dir: &Path) -> Vec<(String, Value)> {
     let mut out = Vec::new();

@@ -1,0 +1,342 @@
+//! Which form of a trimming loop to trust.
+//!
+//! IGES gives a trimming curve in the surface's parameter space, in model
+//! space, or both. Real exporters write pairs that disagree: a model-space
+//! curve that is the parameter square copied into model space, parameter
+//! curves in another range than the surface's, or two forms that differ by
+//! more than the file's resolution. The check here measures how far apart
+//! the two forms are (the two-sided distance between the surface mapped
+//! along the parameter curves and the model-space curves) and chooses:
+//!
+//! - they agree (within the agreement tolerance): both are kept, unless the
+//!   file prefers the parameter-space form (then only it is used);
+//! - they disagree and the model-space curves lie on the surface: the
+//!   model-space form is used (projected for the inside test), since it is
+//!   also what the neighbouring faces share;
+//! - they disagree by a small part of the loop's size ([`TRIM_GROSS_RELATIVE`])
+//!   and the model-space curves are off the surface: both are kept (the
+//!   model-space curves are the edges the neighbouring faces share, off
+//!   the surface by the exporter's sewing gap; the parameter-space curves
+//!   decide what is inside);
+//! - they disagree grossly and the model-space curves are off the surface
+//!   (a parameter square copied into model space): the parameter-space form
+//!   is used.
+
+use glam::DVec3;
+
+use crate::numeric::golden_section_min;
+use crate::project::{closest_point_with, refine, ProjectOptions, SeedGrid};
+use crate::{NurbsCurve, NurbsSurface};
+
+/// Samples per polynomial piece when two forms of a loop are compared.
+pub const TRIM_CHECK_SAMPLES_PER_SPAN: usize = 12;
+/// Disagreement, as a fraction of the loop's size, beyond which model-space
+/// curves off the surface are not the face's edges at all.
+pub const TRIM_GROSS_RELATIVE: f64 = 1e-2;
+/// Golden-section steps refining one nearest distance.
+const TRIM_CHECK_REFINE_STEPS: usize = 50;
+
+/// The file's preference flag of a 142 curve on a surface (or a 141
+/// boundary).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TrimPreference {
+    /// Unspecified (0).
+    #[default]
+    Unspecified,
+    /// The model-space curve is preferred (1).
+    Model,
+    /// The parameter-space curve is preferred (2).
+    Parameter,
+    /// Both are equally good (3).
+    Equal,
+}
+
+impl TrimPreference {
+    /// From the IGES flag value.
+    pub fn from_flag(flag: i64) -> Self {
+        match flag {
+            1 => Self::Model,
+            2 => Self::Parameter,
+            3 => Self::Equal,
+            _ => Self::Unspecified,
+        }
+    }
+}
+
+/// Which form of a loop a face uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrimSource {
+    /// Both forms, which agree.
+    Both,
+    /// Only the parameter-space curves (given alone, or chosen).
+    Parameter,
+    /// Only the model-space curves (given alone, or chosen).
+    Model,
+}
+
+impl TrimSource {
+    /// A short name for reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Both => "both",
+            Self::Parameter => "parameter",
+            Self::Model => "model",
+        }
+    }
+}
+
+/// The outcome of the check of one loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrimCheck {
+    /// The form used.
+    pub source: TrimSource,
+    /// Two-sided distance (mm) between the two forms, when both were given.
+    pub deviation: Option<f64>,
+    /// Whether the model-space curves lie on the surface (within the
+    /// tolerance), when it was tested (the forms disagreed).
+    pub model_on_surface: Option<bool>,
+    /// The file's preference.
+    pub preference: TrimPreference,
+}
+
+/// Points `(t, xyz, curve index)` along curves.
+fn samples(
+    curves: &[NurbsCurve],
+    map: &impl Fn(&NurbsCurve, f64) -> DVec3,
+) -> Vec<(f64, DVec3, usize)> {
+    let mut out = Vec::new();
+    for (k, c) in curves.iter().enumerate() {
+        for (t, _) in c.sample(TRIM_CHECK_SAMPLES_PER_SPAN) {
+            out.push((t, map(c, t), k));
+        }
+    }
+    out
+}
+
+/// Largest distance from the points `from` to the curves `to` (sampled as
+/// `to_pts`), each nearest distance refined on the curve.
+fn one_sided(
+    from: &[(f64, DVec3, usize)],
+    to: &[NurbsCurve],
+    to_pts: &[(f64, DVec3, usize)],
+    map: &impl Fn(&NurbsCurve, f64) -> DVec3,
+) -> f64 {
+    let mut worst: f64 = 0.0;
+    for &(_, p, _) in from {
+        let mut best = (f64::INFINITY, 0usize);
+        for (i, q) in to_pts.iter().enumerate() {
+            let d = (q.1 - p).length_squared();
+            if d < best.0 {
+                best = (d, i);
+            }
+        }
+        let i = best.1;
+        let Some(&(t, _, k)) = to_pts.get(i) else {
+            return f64::INFINITY;
+        };
+        let c = &to[k];
+        let lo = to_pts
+            .get(i.wrapping_sub(1))
+            .filter(|x| x.2 == k)
+            .map_or(t, |x| x.0);
+        let hi = to_pts.get(i + 1).filter(|x| x.2 == k).map_or(t, |x| x.0);
+        let d = if hi > lo {
+            golden_section_min(
+                |s| (map(c, s) - p).length(),
+                lo,
+                hi,
+                TRIM_CHECK_REFINE_STEPS,
+            )
+            .1
+        } else {
+            best.0.sqrt()
+        };
+        worst = worst.max(d.min(best.0.sqrt()));
+    }
+    worst
+}
+
+/// Compares the two forms of a loop on `surface` and chooses one (see the
+/// module documentation). `tolerance` (mm) is the largest distance at which
+/// they agree.
+pub fn check_trim_loop(
+    surface: &NurbsSurface,
+    uv: &[NurbsCurve],
+    model: &[NurbsCurve],
+    preference: TrimPreference,
+    tolerance: f64,
+) -> TrimCheck {
+    let only = |source| TrimCheck {
+        source,
+        deviation: None,
+        model_on_surface: None,
+        preference,
+    };
+    match (uv.is_empty(), model.is_empty()) {
+        (true, true) | (false, true) => return only(TrimSource::Parameter),
+        (true, false) => return only(TrimSource::Model),
+        _ => {}
+    }
+    let on_surface = |c: &NurbsCurve, t: f64| {
+        let q = c.point(t);
+        let (u, v) = surface.clamp_uv(q.x, q.y);
+        surface.point(u, v)
+    };
+    let in_model = |c: &NurbsCurve, t: f64| c.point(t);
+    let a = samples(uv, &on_surface);
+    let b = samples(model, &in_model);
+    let deviation = one_sided(&a, model, &b, &in_model).max(one_sided(&b, uv, &a, &on_surface));
+    if deviation <= tolerance {
+        let source = if preference == TrimPreference::Parameter {
+            TrimSource::Parameter
+        } else {
+            TrimSource::Both
+        };
+        return TrimCheck {
+            source,
+            deviation: Some(deviation),
+            model_on_surface: None,
+            preference,
+        };
+    }
+    // Do the model-space curves lie on the surface? Each sample is
+    // projected from the nearest parameter-curve point first (cheap), and
+    // globally when that does not find the surface near.
+    let opts = ProjectOptions::default();
+    let grid = SeedGrid::new(surface, &opts);
+    let model_on_surface = b.iter().all(|&(_, p, _)| {
+        let seed = a
+            .iter()
+            .min_by(|x, y| {
+                (x.1 - p)
+                    .length_squared()
+                    .total_cmp(&(y.1 - p).length_squared())
+            })
+            .map(|&(t, _, k)| uv[k].point(t));
+        let local = seed.map(|q| {
+            let (u, v) = surface.clamp_uv(q.x, q.y);
+            refine(surface, p, u, v, &opts).distance
+        });
+        local.is_some_and(|d| d <= tolerance)
+            || closest_point_with(surface, &grid, p, &opts).distance <= tolerance
+    });
+    let mut size = crate::Aabb::EMPTY;
+    for &(_, p, _) in &b {
+        size.include(p);
+    }
+    let source = if model_on_surface {
+        TrimSource::Model
+    } else if deviation <= TRIM_GROSS_RELATIVE * size.size().length() {
+        TrimSource::Both
+    } else {
+        TrimSource::Parameter
+    };
+    TrimCheck {
+        source,
+        deviation: Some(deviation),
+        model_on_surface: Some(model_on_surface),
+        preference,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 100 x 100 mm plane patch over (u, v) in [0, 1]^2, at z = 5.
+    fn plane() -> NurbsSurface {
+        NurbsSurface::planar_patch(
+            DVec3::new(0.0, 0.0, 5.0),
+            DVec3::X * 100.0,
+            DVec3::Y * 100.0,
+        )
+    }
+
+    fn square(lo: f64, hi: f64, z: f64, scale: f64) -> Vec<NurbsCurve> {
+        let c = [(lo, lo), (hi, lo), (hi, hi), (lo, hi)];
+        (0..4)
+            .map(|i| {
+                let (a, b) = (c[i], c[(i + 1) % 4]);
+                NurbsCurve::line(
+                    DVec3::new(a.0 * scale, a.1 * scale, z),
+                    DVec3::new(b.0 * scale, b.1 * scale, z),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn agreeing_forms_are_both_kept() {
+        let s = plane();
+        let c = check_trim_loop(
+            &s,
+            &square(0.25, 0.75, 0.0, 1.0),
+            &square(0.25, 0.75, 5.0, 100.0),
+            TrimPreference::Unspecified,
+            1e-6,
+        );
+        assert_eq!(c.source, TrimSource::Both);
+        assert!(c.deviation.unwrap() < 1e-9);
+        let p = check_trim_loop(
+            &s,
+            &square(0.25, 0.75, 0.0, 1.0),
+            &square(0.25, 0.75, 5.0, 100.0),
+            TrimPreference::Parameter,
+            1e-6,
+        );
+        assert_eq!(p.source, TrimSource::Parameter);
+    }
+
+    #[test]
+    fn a_parameter_square_copied_into_model_space_is_not_trusted() {
+        // The model-space "curve" is the unit parameter square at z = 0:
+        // off the surface and nothing like the real loop.
+        let s = plane();
+        let c = check_trim_loop(
+            &s,
+            &square(0.25, 0.75, 0.0, 1.0),
+            &square(0.25, 0.75, 0.0, 1.0),
+            TrimPreference::Model,
+            1e-6,
+        );
+        assert_eq!(c.source, TrimSource::Parameter);
+        assert_eq!(c.model_on_surface, Some(false));
+        // The far corner (75, 75, 5) against the tiny square's (0.75, 0.75, 0).
+        let far = (2.0 * 74.25_f64 * 74.25 + 25.0).sqrt();
+        assert!(
+            (c.deviation.unwrap() - far).abs() < 1e-6,
+            "{:?}",
+            c.deviation
+        );
+    }
+
+    #[test]
+    fn parameter_curves_in_another_range_give_way_to_the_model_curves() {
+        // Parameter curves written in a [0, 100] range on a [0, 1] surface.
+        let s = plane();
+        let c = check_trim_loop(
+            &s,
+            &square(25.0, 75.0, 0.0, 1.0),
+            &square(0.25, 0.75, 5.0, 100.0),
+            TrimPreference::Unspecified,
+            1e-6,
+        );
+        assert_eq!(c.source, TrimSource::Model);
+        assert_eq!(c.model_on_surface, Some(true));
+    }
+
+    #[test]
+    fn a_small_sewing_gap_keeps_both() {
+        // Model edges 0.01 mm above the surface (an exporter's sewing gap).
+        let s = plane();
+        let c = check_trim_loop(
+            &s,
+            &square(0.25, 0.75, 0.0, 1.0),
+            &square(0.25, 0.75, 5.01, 100.0),
+            TrimPreference::Unspecified,
+            1e-6,
+        );
+        assert_eq!(c.source, TrimSource::Both);
+        assert!((c.deviation.unwrap() - 0.01).abs() < 1e-9);
+    }
+}
