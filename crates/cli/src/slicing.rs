@@ -155,6 +155,32 @@ struct SectionJson {
     z: f64,
     loops: Vec<LoopJson>,
     open_ends: Vec<[f64; 4]>,
+    open_pieces: Vec<OpenPieceJson>,
+    open_length: f64,
+}
+
+/// A piece of a section that does not close.
+#[derive(Serialize)]
+pub(crate) struct OpenPieceJson {
+    points: Vec<[f64; 2]>,
+    length: f64,
+    /// Distance from its ends to the nearest other free end (null: none).
+    gap: Option<f64>,
+    start: [f64; 2],
+    end: [f64; 2],
+}
+
+impl From<&trusurf_slicer::OpenPiece> for OpenPieceJson {
+    fn from(p: &trusurf_slicer::OpenPiece) -> Self {
+        let xy = |q: &trusurf_slicer::SectionPoint| [q.xyz.x, q.xyz.y];
+        Self {
+            points: p.points.iter().map(xy).collect(),
+            length: p.length,
+            gap: finite(p.gap),
+            start: p.points.first().map_or([f64::NAN; 2], xy),
+            end: p.points.last().map_or([f64::NAN; 2], xy),
+        }
+    }
 }
 
 fn finite(x: f64) -> Option<f64> {
@@ -194,10 +220,13 @@ pub fn section(a: &SectionArgs) -> Result<()> {
         );
     }
     let sec = s.section(a.z);
-    for e in &sec.open_ends {
+    for p in &sec.open_pieces {
+        let (Some(p0), Some(p1)) = (p.points.first(), p.points.last()) else {
+            continue;
+        };
         eprintln!(
-            "trusurf: warning: z = {}: a loop could not be closed at ({:.6}, {:.6}): gap {:.3e} mm",
-            a.z, e.at.x, e.at.y, e.gap
+            "trusurf: warning: z = {}: an open piece {:.6} mm long from ({:.6}, {:.6}) to ({:.6}, {:.6}): gap {:.3e} mm",
+            a.z, p.length, p0.xyz.x, p0.xyz.y, p1.xyz.x, p1.xyz.y, p.gap
         );
     }
     if sec.loops.is_empty() {
@@ -252,6 +281,8 @@ pub fn section(a: &SectionArgs) -> Result<()> {
             .iter()
             .map(|e| [e.at.x, e.at.y, e.at.z, e.gap])
             .collect(),
+        open_pieces: sec.open_pieces.iter().map(OpenPieceJson::from).collect(),
+        open_length: sec.open_length(),
     };
     if a.json {
         println!("{}", serde_json::to_string(&j)?);

@@ -130,10 +130,24 @@ impl TrimLoop {
         preference: TrimPreference,
         tolerance: f64,
     ) -> Self {
-        let check = check_trim_loop(surface, &uv, &model, preference, tolerance);
+        let mut check = check_trim_loop(surface, &uv, &model, preference, tolerance);
         let (uv, model) = match check.source {
             TrimSource::Both => (uv, model),
             TrimSource::Parameter if !uv.is_empty() => (uv, Vec::new()),
+            TrimSource::Model if !model.is_empty() && !check.uv_leaves_domain => {
+                // Model-space curves projected onto the surface lose which
+                // side of a seam an edge runs on (a seam edge used up and
+                // down collapses): keep the projection only where it
+                // encloses as much as the parameter-space loop does.
+                let projected = Self::new(surface, Vec::new(), model.clone());
+                let given = Self::new(surface, uv.clone(), Vec::new());
+                if projected.area().abs() >= PROJECTED_AREA_SHARE * given.area().abs() {
+                    (Vec::new(), model)
+                } else {
+                    check.source = TrimSource::Both;
+                    (uv, model)
+                }
+            }
             TrimSource::Model if !model.is_empty() => (Vec::new(), model),
             _ => (uv, model),
         };
@@ -141,6 +155,15 @@ impl TrimLoop {
             check: Some(check),
             ..Self::new(surface, uv, model)
         }
+    }
+
+    /// Signed area of the parameter-space polygon (shoelace, over its
+    /// edges).
+    pub fn area(&self) -> f64 {
+        let n = self.polygon.len();
+        (0..n)
+            .map(|i| 0.5 * self.polygon[i].perp_dot(self.polygon[(i + 1) % n]))
+            .sum()
     }
 
     /// The loop with its model-space curves mapped by `m` (the
@@ -181,6 +204,10 @@ impl TrimLoop {
         count
     }
 }
+
+/// Least share of the parameter-space loop's area that the projection of
+/// the model-space loop must enclose to replace it.
+pub const PROJECTED_AREA_SHARE: f64 = 0.5;
 
 /// Fraction of a parameter range by which a point on the domain's edge is
 /// moved inside before the even-odd test (see [`Face::contains_uv`]).
@@ -378,7 +405,7 @@ impl BoundaryCurve<'_> {
             Self::Model(c) => c.point(t),
             Self::OnSurface(s, c) => {
                 let q = c.point(t);
-                let (u, v) = s.clamp_uv(q.x, q.y);
+                let (u, v) = s.wrap_uv(q.x, q.y);
                 s.point(u, v)
             }
         }

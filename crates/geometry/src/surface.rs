@@ -145,6 +145,29 @@ impl NurbsSurface {
         b
     }
 
+    /// `(u, v)` brought into the domain: a parameter of a closed direction
+    /// is taken modulo its period (a trimming curve may run past the end of
+    /// a periodic range), the others are clamped.
+    pub fn wrap_uv(&self, u: f64, v: f64) -> (f64, f64) {
+        let [(u0, u1), (v0, v1)] = self.domain;
+        if (u0..=u1).contains(&u) && (v0..=v1).contains(&v) {
+            return (u, v);
+        }
+        let closed = self.closed_directions();
+        let wrap = |x: f64, (a, b): (f64, f64), closed: bool| {
+            let period = b - a;
+            if closed && period > 0.0 && (x < a || x > b) {
+                (a + (x - a).rem_euclid(period)).clamp(a, b)
+            } else {
+                x.clamp(a, b)
+            }
+        };
+        (
+            wrap(u, self.domain[0], closed[0]),
+            wrap(v, self.domain[1], closed[1]),
+        )
+    }
+
     /// Clamps `(u, v)` into the domain.
     #[inline]
     pub fn clamp_uv(&self, u: f64, v: f64) -> (f64, f64) {

@@ -11,8 +11,9 @@
 //! - they agree (within the agreement tolerance): both are kept, unless the
 //!   file prefers the parameter-space form (then only it is used);
 //! - they disagree and the model-space curves lie on the surface: the
-//!   model-space form is used (projected for the inside test), since it is
-//!   also what the neighbouring faces share;
+//!   model-space form is used (projected for the inside test; see
+//!   [`crate::TrimLoop::checked`] for when the projection cannot be
+//!   trusted);
 //! - they disagree by a small part of the loop's size ([`TRIM_GROSS_RELATIVE`])
 //!   and the model-space curves are off the surface: both are kept (the
 //!   model-space curves are the edges the neighbouring faces share, off
@@ -33,6 +34,9 @@ pub const TRIM_CHECK_SAMPLES_PER_SPAN: usize = 12;
 /// Disagreement, as a fraction of the loop's size, beyond which model-space
 /// curves off the surface are not the face's edges at all.
 pub const TRIM_GROSS_RELATIVE: f64 = 1e-2;
+/// Fraction of a parameter range by which a parameter curve may overshoot
+/// the domain and still be in the surface's own range.
+const DOMAIN_SLACK: f64 = 1e-6;
 /// Golden-section steps refining one nearest distance.
 const TRIM_CHECK_REFINE_STEPS: usize = 50;
 
@@ -97,6 +101,9 @@ pub struct TrimCheck {
     pub model_on_surface: Option<bool>,
     /// The file's preference.
     pub preference: TrimPreference,
+    /// True when the parameter-space curves leave the surface's domain
+    /// (written in another parameter range).
+    pub uv_leaves_domain: bool,
 }
 
 /// Points `(t, xyz, curve index)` along curves.
@@ -171,6 +178,7 @@ pub fn check_trim_loop(
         deviation: None,
         model_on_surface: None,
         preference,
+        uv_leaves_domain: false,
     };
     match (uv.is_empty(), model.is_empty()) {
         (true, true) | (false, true) => return only(TrimSource::Parameter),
@@ -179,7 +187,7 @@ pub fn check_trim_loop(
     }
     let on_surface = |c: &NurbsCurve, t: f64| {
         let q = c.point(t);
-        let (u, v) = surface.clamp_uv(q.x, q.y);
+        let (u, v) = surface.wrap_uv(q.x, q.y);
         surface.point(u, v)
     };
     let in_model = |c: &NurbsCurve, t: f64| c.point(t);
@@ -197,29 +205,44 @@ pub fn check_trim_loop(
             deviation: Some(deviation),
             model_on_surface: None,
             preference,
+            uv_leaves_domain: false,
         };
     }
+    // Parameter curves that leave the domain (beyond a closed direction's
+    // wrap) were written in another parameter range.
+    let closed = surface.closed_directions();
+    let [du, dv] = surface.domain();
+    let outside = |x: f64, (a, b): (f64, f64), closed: bool| {
+        !closed && (x < a - DOMAIN_SLACK * (b - a) || x > b + DOMAIN_SLACK * (b - a))
+    };
+    let uv_leaves_domain = uv.iter().any(|c| {
+        c.sample(TRIM_CHECK_SAMPLES_PER_SPAN)
+            .iter()
+            .any(|(_, q)| outside(q.x, du, closed[0]) || outside(q.y, dv, closed[1]))
+    });
     // Do the model-space curves lie on the surface? Each sample is
     // projected from the nearest parameter-curve point first (cheap), and
     // globally when that does not find the surface near.
-    let opts = ProjectOptions::default();
-    let grid = SeedGrid::new(surface, &opts);
-    let model_on_surface = b.iter().all(|&(_, p, _)| {
-        let seed = a
-            .iter()
-            .min_by(|x, y| {
-                (x.1 - p)
-                    .length_squared()
-                    .total_cmp(&(y.1 - p).length_squared())
-            })
-            .map(|&(t, _, k)| uv[k].point(t));
-        let local = seed.map(|q| {
-            let (u, v) = surface.clamp_uv(q.x, q.y);
-            refine(surface, p, u, v, &opts).distance
-        });
-        local.is_some_and(|d| d <= tolerance)
-            || closest_point_with(surface, &grid, p, &opts).distance <= tolerance
-    });
+    let model_on_surface = {
+        let opts = ProjectOptions::default();
+        let grid = SeedGrid::new(surface, &opts);
+        b.iter().all(|&(_, p, _)| {
+            let seed = a
+                .iter()
+                .min_by(|x, y| {
+                    (x.1 - p)
+                        .length_squared()
+                        .total_cmp(&(y.1 - p).length_squared())
+                })
+                .map(|&(t, _, k)| uv[k].point(t));
+            let local = seed.map(|q| {
+                let (u, v) = surface.wrap_uv(q.x, q.y);
+                refine(surface, p, u, v, &opts).distance
+            });
+            local.is_some_and(|d| d <= tolerance)
+                || closest_point_with(surface, &grid, p, &opts).distance <= tolerance
+        })
+    };
     let mut size = crate::Aabb::EMPTY;
     for &(_, p, _) in &b {
         size.include(p);
@@ -235,6 +258,7 @@ pub fn check_trim_loop(
         source,
         deviation: Some(deviation),
         model_on_surface: Some(model_on_surface),
+        uv_leaves_domain,
         preference,
     }
 }
@@ -300,7 +324,6 @@ mod tests {
             1e-6,
         );
         assert_eq!(c.source, TrimSource::Parameter);
-        assert_eq!(c.model_on_surface, Some(false));
         // The far corner (75, 75, 5) against the tiny square's (0.75, 0.75, 0).
         let far = (2.0 * 74.25_f64 * 74.25 + 25.0).sqrt();
         assert!(

@@ -12,5 +12,7 @@ pub use plan::{
     ContourPoints, Edges, Inflection, Layer, LimitedBy, Measure, Plan, PlanError, PlanSettings,
     Planner,
 };
-pub use section::{Section, SectionLoop, SectionOptions, SectionPoint, Sectioner};
+pub use section::{
+    OpenEnd, OpenPiece, Section, SectionLoop, SectionOptions, SectionPoint, Sectioner,
+};
 pub use stock::{Sheet, StockError, ThicknessDb};

@@ -125,6 +125,21 @@ pub struct OpenEnd {
     pub gap: f64,
 }
 
+/// A piece of a section that could not be closed into a loop (an open
+/// sheet, a gap between faces wider than the join tolerance, a face that
+/// is missing).
+#[derive(Clone, Debug)]
+pub struct OpenPiece {
+    /// The points in order, refined like a loop's (chords within the chord
+    /// tolerance of the curve).
+    pub points: Vec<SectionPoint>,
+    /// Curve length (arc-corrected like a loop's, without a closing chord).
+    pub length: f64,
+    /// Distance from its ends to the nearest other free end (infinite when
+    /// none).
+    pub gap: f64,
+}
+
 /// A plane section.
 #[derive(Clone, Debug)]
 pub struct Section {
@@ -134,6 +149,8 @@ pub struct Section {
     pub loops: Vec<SectionLoop>,
     /// Ends of pieces that could not be closed into a loop.
     pub open_ends: Vec<OpenEnd>,
+    /// The pieces that could not be closed into a loop.
+    pub open_pieces: Vec<OpenPiece>,
 }
 
 impl Section {
@@ -144,6 +161,10 @@ impl Section {
     /// Outer areas minus hole areas.
     pub fn net_area(&self) -> f64 {
         self.loops.iter().map(|l| l.area).sum()
+    }
+    /// Sum of the open pieces' lengths.
+    pub fn open_length(&self) -> f64 {
+        self.open_pieces.iter().map(|p| p.length).sum()
     }
 }
 
@@ -1010,6 +1031,7 @@ impl<'m> Sectioner<'m> {
             })
         };
         let mut open_ends = Vec::new();
+        let mut open_pieces = Vec::new();
         // A piece running only along its face's edge, that closes into no
         // loop, is where the plane touches the part along that edge (a
         // tangential contact), not a gap.
@@ -1026,16 +1048,53 @@ impl<'m> Sectioner<'m> {
                 at: piece[0].xyz,
                 gap,
             });
+            let mut points = self.refined(piece, h_eff, refine, false);
+            for p in &mut points {
+                p.xyz.z = h;
+            }
+            let (length, _) = self.measure(&points, false);
+            open_pieces.push(OpenPiece {
+                points,
+                length,
+                gap,
+            });
         }
         Section {
             z: h,
             loops,
             open_ends,
+            open_pieces,
         }
     }
 
     /// Refines a closed point list by chord tolerance and measures it.
     fn finish_loop(&self, pts: Vec<SectionPoint>, h: f64, refine: bool) -> Option<SectionLoop> {
+        let merged = self.refined(pts, h, refine, true);
+        if merged.len() < 3 {
+            return None;
+        }
+        let (length, area) = self.measure(&merged, true);
+        if !(length > 0.0) {
+            return None;
+        }
+        Some(SectionLoop {
+            points: merged,
+            outer: true,
+            length,
+            area,
+        })
+    }
+
+    /// Merges coincident neighbours of a point list (closed: the last
+    /// point joins the first) and, with `refine`, inserts points until
+    /// every chord is within the chord tolerance of the curve.
+    fn refined(
+        &self,
+        pts: Vec<SectionPoint>,
+        h: f64,
+        refine: bool,
+        closed: bool,
+    ) -> Vec<SectionPoint> {
         // Merge coincident neighbours (junctions of two faces, seams),
         // keeping the other side's parameters.
         // Only the ends that chaining joined (flagged as junctions) are
@@ -1059,7 +1118,7 @@ impl<'m> Sectioner<'m> {
             }
             merged.push(p);
         }
-        if merged.len() > 1 && same(&merged[0], &merged[merged.len() - 1]) {
+        if closed && merged.len() > 1 && same(&merged[0], &merged[merged.len() - 1]) {
             let last = merged.pop().unwrap_or(merged[0]);
             if last.face != merged[0].face || (last.uv - merged[0].uv).length() > 0.0 {
                 merged[0].alt = Some((last.face, last.uv));
@@ -1067,10 +1126,15 @@ impl<'m> Sectioner<'m> {
             merged[0].junction = last.face != merged[0].face;
         }
         let n = merged.len();
+        let segments = if closed { n } else { n.saturating_sub(1) };
         let mut refined = Vec::with_capacity(n * 2);
         for k in 0..n {
-            let (a, b) = (merged[k], merged[(k + 1) % n]);
+            let a = merged[k];
             refined.push(a);
+            if k >= segments {
+                continue;
+            }
+            let b = merged[(k + 1) % n];
             if let Some(f) = segment_face(&a, &b).filter(|_| refine) {
                 let ua = a.uv_on(f, b.uv_on(f, a.uv).unwrap_or(a.uv)).unwrap_or(a.uv);
                 let ub = b.uv_on(f, ua).unwrap_or(b.uv);
@@ -1087,20 +1151,7 @@ impl<'m> Sectioner<'m> {
                 self.refine_chord(&a2, &b2, h, 0, &mut refined);
             }
         }
-        let merged = refined;
-        if merged.len() < 3 {
-            return None;
-        }
-        let (length, area) = self.measure(&merged);
-        if !(length > 0.0) {
-            return None;
-        }
-        Some(SectionLoop {
-            points: merged,
-            outer: true,
-            length,
-            area,
-        })
+        refined
     }
 
     /// Newton's method from `(u, v)` onto `z = h` along the height gradient.
@@ -1175,15 +1226,17 @@ impl<'m> Sectioner<'m> {
         Some(if t.dot(dir) < 0.0 { -t } else { t })
     }
 
-    /// Arc-corrected length and signed area (positive counter-clockwise).
-    fn measure(&self, pts: &[SectionPoint]) -> (f64, f64) {
+    /// Arc-corrected length and signed area (positive counter-clockwise) of
+    /// a closed point list, or the length of an open one.
+    fn measure(&self, pts: &[SectionPoint], closed: bool) -> (f64, f64) {
         let n = pts.len();
+        let segments = if closed { n } else { n.saturating_sub(1) };
         let (mut length, mut area) = (0.0, 0.0);
         // Each point's tangent on its own face, evaluated once (its sign is
         // fixed per segment below).
         let own: Vec<Option<DVec2>> = pts.iter().map(|p| self.tangent(p, DVec2::X)).collect();
         let along = |t: Option<DVec2>, dir: DVec2| t.map(|t| if t.dot(dir) < 0.0 { -t } else { t });
-        for k in 0..n {
+        for k in 0..segments {
             let (a, b) = (&pts[k], &pts[(k + 1) % n]);
             let (pa, pb) = (a.xyz.truncate(), b.xyz.truncate());
             let c = pb - pa;

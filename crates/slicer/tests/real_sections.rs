@@ -1,0 +1,215 @@
+//! Sections of files real CAD systems exported (`real/occt/` of the
+//! fixtures) against OpenCASCADE's sections and the corpus's independent
+//! verdicts:
+//! - a closed section (away from planes through horizontal faces and those
+//!   a verdict skips): the same loop count, total length and net area
+//!   within 1e-5 relative (length only where the area is unverified), no
+//!   open pieces;
+//! - an open section (an open sheet, or a model OCCT could not close): the
+//!   loops' and open pieces' total length within 1e-4 relative of the
+//!   independent length where the verdict gives one, else of OCCT's.
+//!
+//! Cases that still fail are listed with the reason; the test fails when
+//! one of them starts to pass, so the list stays true (`tests/README.md`).
+
+use trusurf_slicer::{SectionOptions, Sectioner};
+use trusurf_testkit::{fixtures_or_skip, real_corpus};
+
+/// Closed sections: total length and net area, relative.
+const CLOSED_REL: f64 = 1e-5;
+/// Open sections: total length, relative.
+const OPEN_REL: f64 = 1e-4;
+
+/// (file, section index, why) of the cases that still fail.
+const NOT_YET: &[(&str, usize, &str)] = &[
+    (
+        "BIGES.igs",
+        0,
+        "OCCT leaves 200 mm open where two loops close: to be proved",
+    ),
+    (
+        "BIGES.igs",
+        1,
+        "OCCT leaves 200 mm open where two loops close: to be proved",
+    ),
+    (
+        "OCC8842_cone_Ideas.igs",
+        3,
+        "z = 0 through the apex region: length 7e-5 long",
+    ),
+    ("PRO19800.igs", 0, "half cone over its seam: 0.7% long"),
+    ("PRO19800.igs", 1, "half cone over its seam: 0.7% long"),
+    ("PRO19800.igs", 2, "half cone over its seam: 0.9% long"),
+    ("PRO19800.igs", 4, "half cone over its seam: pieces missing"),
+    ("PRO19800.igs", 5, "half cone over its seam: pieces missing"),
+    ("PRO19800.igs", 6, "half cone over its seam: pieces missing"),
+    ("PRO20359-L15.igs", 0, "2e-4 rel: trimming"),
+    ("PRO20359-L15.igs", 2, "2e-4 rel: trimming"),
+    ("PRO20359-L15.igs", 5, "1.5e-4 rel: trimming"),
+    ("PRO20359-L15.igs", 6, "2.8e-4 rel: trimming"),
+    ("PRO20359-L5.igs", 3, "a piece missing (7.5%)"),
+    ("PRO20359-L5.igs", 4, "a piece missing (16%)"),
+    ("PRO20359-L5.igs", 6, "a piece missing (0.3%)"),
+    ("PRO20360-T1.igs", 1, "a piece missing (14%)"),
+    ("PRO20360-T1.igs", 5, "a piece missing (1.7%)"),
+    ("PRO20360-T1.igs", 6, "18% long: trimming"),
+    ("PRO20360-T4.igs", 1, "a piece missing (9%)"),
+    ("PRO20360-T4.igs", 4, "1e-4 rel short"),
+    (
+        "bug22566_test_Bad.igs",
+        1,
+        "SolidWorks half faces: 3.4e-5 long",
+    ),
+    (
+        "bug22566_test_Bad.igs",
+        2,
+        "SolidWorks half faces: 3.4e-5 long",
+    ),
+    (
+        "bug22566_test_Bad.igs",
+        3,
+        "z = 0 on the half faces' shared edges",
+    ),
+    (
+        "bug22566_test_Bad.igs",
+        4,
+        "open pieces where the mirror height closes",
+    ),
+    (
+        "bug22566_test_Bad.igs",
+        5,
+        "open pieces where the mirror height closes",
+    ),
+    (
+        "bug22869_Spring.igs",
+        3,
+        "OCCT 0.05% long (no independent length here)",
+    ),
+    (
+        "bug22869_Spring.igs",
+        4,
+        "OCCT 0.05% long (no independent length here)",
+    ),
+    (
+        "bug22869_Spring.igs",
+        5,
+        "OCCT 0.05% long (no independent length here)",
+    ),
+    (
+        "bug22869_Spring.igs",
+        6,
+        "OCCT 0.05% long (no independent length here)",
+    ),
+    (
+        "bug25837_S.igs",
+        0,
+        "a lone planar face: the piece is missed",
+    ),
+    (
+        "bug25837_S.igs",
+        1,
+        "a lone planar face: the piece is missed",
+    ),
+    (
+        "bug25837_S.igs",
+        2,
+        "a lone planar face: the piece is missed",
+    ),
+    (
+        "bug25837_S.igs",
+        3,
+        "a lone planar face: the piece is missed",
+    ),
+    (
+        "bug25837_S.igs",
+        4,
+        "a lone planar face: the piece is missed",
+    ),
+    (
+        "bug25837_S.igs",
+        6,
+        "a lone planar face: the piece is missed",
+    ),
+    ("occ22470.igs", 6, "net area 1.1e-5 off"),
+    ("CTS17806-38038.igs", 0, "a single face: no piece found"),
+    ("CTS17806-38038.igs", 1, "a single face: no piece found"),
+    ("CTS17806-38038.igs", 2, "a single face: no piece found"),
+    ("CTS17806-38038.igs", 3, "a single face: no piece found"),
+    ("CTS17806-38038.igs", 4, "a single face: no piece found"),
+    ("CTS17806-38038.igs", 5, "a single face: no piece found"),
+    ("CTS17806-38038.igs", 6, "a single face: no piece found"),
+];
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
+}
+
+#[test]
+fn real_sections_match_the_references() {
+    let Some(dir) = fixtures_or_skip("real_sections_match_the_references") else {
+        return;
+    };
+    let mut failures = Vec::new();
+    let mut checked = 0;
+    for (path, r) in real_corpus(&dir) {
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let Ok(model) = trusurf_iges::read_file(&path) else {
+            continue; // the reader's own test says which files do not read
+        };
+        let s = Sectioner::new(&model, SectionOptions::default());
+        let Some(sections) = r["sections"].as_array() else {
+            continue;
+        };
+        for (k, want) in sections.iter().enumerate() {
+            if want["verdict_skip"].as_bool() == Some(true)
+                || want["plane_contains_horizontal_face"].as_bool() == Some(true)
+            {
+                continue;
+            }
+            let z = want["z"].as_f64().unwrap();
+            let sec = s.section(z);
+            let length = sec.total_length();
+            let problem = if want["closed"].as_bool() == Some(true) {
+                let n = want["n_loops"].as_u64().unwrap() as usize;
+                let l_ref = want["chained_length"].as_f64().unwrap();
+                let a_ref = want["net_area"].as_f64().unwrap();
+                let area_checked = want["area_unverified"].as_bool() != Some(true);
+                if sec.loops.len() != n {
+                    Some(format!("{} loops, reference {n}", sec.loops.len()))
+                } else if !sec.open_pieces.is_empty() {
+                    Some(format!("{} open pieces", sec.open_pieces.len()))
+                } else if rel(length, l_ref) > CLOSED_REL {
+                    Some(format!("length {length} against {l_ref}"))
+                } else if area_checked && rel(sec.net_area(), a_ref) > CLOSED_REL {
+                    Some(format!("net area {} against {a_ref}", sec.net_area()))
+                } else {
+                    None
+                }
+            } else {
+                let l_ref = want["independent_total_length"]
+                    .as_f64()
+                    .unwrap_or_else(|| want["occt_total_length"].as_f64().unwrap());
+                let total = length + sec.open_length();
+                (rel(total, l_ref) > OPEN_REL).then(|| {
+                    format!(
+                        "total length {total} ({} loops, {} open pieces) against {l_ref}",
+                        sec.loops.len(),
+                        sec.open_pieces.len()
+                    )
+                })
+            };
+            checked += 1;
+            let known = NOT_YET.iter().find(|c| c.0 == name && c.1 == k);
+            match (problem, known) {
+                (Some(p), None) => failures.push(format!("{name} section {k} (z = {z}): {p}")),
+                (None, Some(c)) => failures.push(format!(
+                    "{name} section {k} (z = {z}) now matches: take it off NOT_YET ({})",
+                    c.2
+                )),
+                _ => {}
+            }
+        }
+    }
+    assert!(checked >= 150, "only {checked} sections checked");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
