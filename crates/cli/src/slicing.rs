@@ -122,6 +122,10 @@ pub struct SliceArgs {
     /// Judge each layer at one point every MM along its loops.
     #[arg(long, value_name = "MM", allow_hyphen_values = true)]
     spacing: Option<f64>,
+    /// Fail (exit code 1, after writing the plan) when some layer's contour
+    /// leaves pieces that do not close into loops.
+    #[arg(long)]
+    strict: bool,
 }
 
 #[derive(Serialize)]
@@ -425,7 +429,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     match &a.json {
         Some(p) if p.as_os_str() == "-" => {
             println!("{text}");
-            return Ok(());
+            return strictness(&plan, a.strict);
         }
         Some(p) => files::write_atomic(p, text.as_bytes())?,
         None => {}
@@ -436,6 +440,15 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     }
     if let Some(p) = &a.json {
         eprintln!("wrote {}", p.display());
+    }
+    strictness(&plan, a.strict)
+}
+
+/// With `--strict`, open pieces anywhere are an error.
+fn strictness(plan: &Plan, strict: bool) -> Result<()> {
+    let n = plan.summary.heights_with_open_pieces;
+    if strict && n > 0 {
+        bail!("--strict: {n} layer(s) have contour pieces that do not close into loops (see open_pieces in the plan)");
     }
     Ok(())
 }

@@ -170,6 +170,23 @@ pub struct Layer {
     /// Largest gap (mm) of a contour piece at mid-height that could not be
     /// closed into a loop, if any.
     pub open_gap: Option<f64>,
+    /// The contour pieces at mid-height that could not be closed into a
+    /// loop (left out of the layer).
+    pub open_pieces: Vec<OpenPieceAt>,
+}
+
+/// Where a contour piece that does not close lies.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OpenPieceAt {
+    /// First point `[x, y, z]` (mm).
+    pub start: [f64; 3],
+    /// Last point `[x, y, z]` (mm).
+    pub end: [f64; 3],
+    /// Length along the curve (mm).
+    pub length: f64,
+    /// Distance to the nearest other free end (mm); `None` when there is
+    /// none.
+    pub gap: Option<f64>,
 }
 
 /// Totals of a plan.
@@ -185,6 +202,8 @@ pub struct Summary {
     pub build_height: f64,
     /// Layers that need a sheet made to measure.
     pub custom_layers: usize,
+    /// Layers whose mid-height contour left pieces that do not close.
+    pub heights_with_open_pieces: usize,
 }
 
 /// A complete plan.
@@ -275,6 +294,8 @@ struct Judged {
     creases: usize,
     /// Largest gap of a piece that could not be closed into a loop.
     open_gap: Option<f64>,
+    /// The pieces that could not be closed.
+    open: Vec<OpenPieceAt>,
 }
 
 impl Judged {
@@ -288,6 +309,7 @@ impl Judged {
             points: 0,
             creases: 0,
             open_gap: None,
+            open: Vec::new(),
         }
     }
 }
@@ -297,6 +319,7 @@ struct Contour {
     points: Vec<PointGeometry>,
     loops: usize,
     open_gap: Option<f64>,
+    open: Vec<OpenPieceAt>,
 }
 
 /// Heights of horizontal edges (joins, horizontal faces) of the model and
@@ -408,13 +431,24 @@ impl<'s, 'm> Planner<'s, 'm> {
         let sec = self.sectioner.section_with(z, false);
         let open_gap = (!sec.open_ends.is_empty())
             .then(|| sec.open_ends.iter().map(|e| e.gap).fold(0.0, f64::max));
-        if sec.loops.is_empty() {
+        let open: Vec<OpenPieceAt> = sec
+            .open_pieces
+            .iter()
+            .filter_map(|p| {
+                Some(OpenPieceAt {
+                    start: p.points.first()?.xyz.to_array(),
+                    end: p.points.last()?.xyz.to_array(),
+                    length: p.length,
+                    gap: p.gap.is_finite().then_some(p.gap),
+                })
+            })
+            .collect();
+        // Pieces that do not close leave the layer to the loops that do; a
+        // height where nothing closes is planned on nothing (reported).
+        if sec.loops.is_empty() && open.is_empty() {
             return Err(PlanError::NoContour {
                 z,
-                detail: match open_gap {
-                    None => "nothing cut".into(),
-                    Some(g) => format!("{} open ends, largest gap {g:.3e} mm", sec.open_ends.len()),
-                },
+                detail: "nothing cut".into(),
             });
         }
         let model = self.sectioner.model();
@@ -431,6 +465,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             points,
             loops: sec.loops.len(),
             open_gap,
+            open,
         })
     }
 
@@ -445,6 +480,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                     points: Vec::new(),
                     loops: 0,
                     open_gap: None,
+                    open: Vec::new(),
                 })
             }
             r => r,
@@ -494,8 +530,12 @@ impl<'s, 'm> Planner<'s, 'm> {
             let mut error: f64 = 0.0;
             let (mut loops, mut points) = (0, 0);
             let mut open_gap: Option<f64> = None;
-            for z in levels {
+            let mut open = Vec::new();
+            for (k, z) in levels.into_iter().enumerate() {
                 let c = self.contour_near_ends(z)?;
+                if k == 1 {
+                    open = c.open.clone();
+                }
                 loops = loops.max(c.loops);
                 points += c.points.len();
                 open_gap = match (open_gap, c.open_gap) {
@@ -513,6 +553,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                 points,
                 creases: 0,
                 open_gap,
+                open,
             });
         }
         // Screening: any one point over the tolerance rejects the layer
@@ -534,6 +575,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             points: pts,
             loops,
             open_gap,
+            open,
         } = self.contour(zm)?;
         let creases = pts.iter().filter(|p| p.crease).count();
         // Curvatures at the bottom and top, for the inflection test.
@@ -577,6 +619,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             points: pts.len(),
             creases,
             open_gap,
+            open,
         })
     }
 
@@ -613,6 +656,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             points: j.points,
             creases: j.creases,
             open_gap: j.open_gap,
+            open_pieces: j.open.clone(),
         }
     }
 
@@ -858,9 +902,19 @@ impl<'s, 'm> Planner<'s, 'm> {
             if let Some(g) = l.open_gap {
                 let zm = 0.5 * (l.z_bottom + l.z_top);
                 warnings.push(format!(
-                    "layer {k}: at z {zm:.4} mm a contour piece could not be closed into a loop (gap {g:.3e} mm); it was left out"
+                    "layer {k}: at z {zm:.4} mm {} contour piece(s) could not be closed into a loop (largest gap {g:.3e} mm); left out",
+                    l.open_pieces.len().max(1)
                 ));
             }
+        }
+        if !layers.is_empty() && layers.iter().all(|l| l.loops == 0) {
+            let gap = layers.iter().filter_map(|l| l.open_gap).fold(0.0, f64::max);
+            return Err(PlanError::NoContour {
+                z: 0.5 * (zmin + zmax),
+                detail: format!(
+                    "no height closes into a loop: an open model (largest gap between piece ends {gap:.3e} mm)"
+                ),
+            });
         }
         let over = layers.iter().filter(|l| !l.within_tolerance).count();
         if over > 0 {
@@ -881,6 +935,10 @@ impl<'s, 'm> Planner<'s, 'm> {
             custom_layers: layers
                 .iter()
                 .filter(|l| l.limited_by == LimitedBy::Custom)
+                .count(),
+            heights_with_open_pieces: layers
+                .iter()
+                .filter(|l| !l.open_pieces.is_empty() || l.open_gap.is_some())
                 .count(),
         };
         Ok(Plan {

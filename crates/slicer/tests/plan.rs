@@ -306,7 +306,51 @@ fn bad_settings_and_open_models_are_clear_errors() {
         .plan(&mut |_| {})
         .unwrap_err();
     assert!(matches!(e, PlanError::NoContour { .. }), "{e}");
-    assert!(e.to_string().contains("open ends"), "{e}");
+    assert!(e.to_string().contains("open model"), "{e}");
+    assert!(e.to_string().contains("1.000e1 mm"), "{e}");
+}
+
+/// A closed part with a stray open sheet beside it: the plan is made on the
+/// loops that close, and every layer the sheet crosses reports its piece.
+#[test]
+fn open_pieces_do_not_stop_a_plan() {
+    let mut m = sample::case_study().unwrap();
+    // A wall 10 mm wide from z = 0 to 10, away from the part.
+    m.faces.push(Face::untrimmed(
+        NurbsSurface::planar_patch(
+            DVec3::new(200.0, 0.0, 0.0),
+            DVec3::X * 10.0,
+            DVec3::Z * 10.0,
+        ),
+        FaceOrigin::default(),
+    ));
+    let s = Sectioner::new(&m, SectionOptions::default());
+    let plan = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db()))
+        .unwrap()
+        .plan(&mut |_| {})
+        .unwrap();
+    let with_open: Vec<_> = plan
+        .layers
+        .iter()
+        .filter(|l| !l.open_pieces.is_empty())
+        .collect();
+    assert!(!with_open.is_empty());
+    assert_eq!(plan.summary.heights_with_open_pieces, with_open.len());
+    for l in &plan.layers {
+        let mid = 0.5 * (l.z_bottom + l.z_top);
+        // Exactly the layers whose mid-height cuts the wall report it.
+        assert_eq!(
+            !l.open_pieces.is_empty(),
+            mid < 10.0,
+            "layer {} at {mid}",
+            l.index
+        );
+        assert!(l.loops >= 1, "layer {}", l.index);
+        for p in &l.open_pieces {
+            assert!((p.length - 10.0).abs() < 1e-9, "{p:?}");
+            assert!((p.start[0] - 200.0).abs().min((p.end[0] - 200.0).abs()) < 1e-9);
+        }
+    }
 }
 
 #[test]
