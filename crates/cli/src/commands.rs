@@ -205,11 +205,45 @@ struct InfoJson {
     build_direction: [f64; 3],
     bbox: BboxJson,
     surface_list: Vec<SurfaceJson>,
+    gaps: GapsJson,
     warnings: Vec<String>,
+}
+
+/// The gaps measured between the faces.
+#[derive(Serialize)]
+struct GapsJson {
+    /// Boundary curves with a neighbour within `search_radius_mm`.
+    edges: usize,
+    /// Boundary curves with none (the border of an open sheet).
+    free_edges: usize,
+    search_radius_mm: f64,
+    largest_mm: Option<f64>,
+    /// `[x, y, z]` of the widest gap.
+    largest_at: Option<[f64; 3]>,
+    /// Face index and DE number of the face of the widest gap.
+    largest_face: Option<usize>,
+    largest_face_de: Option<usize>,
+    p50_mm: Option<f64>,
+    p90_mm: Option<f64>,
+    p99_mm: Option<f64>,
+    /// Edges by decade of gap: up to `upto_mm`.
+    histogram: Vec<HistogramJson>,
+    /// The join tolerance a section uses by default (mm).
+    join_tolerance_mm: f64,
+    /// The file's stated resolution (mm).
+    resolution_mm: f64,
+}
+
+#[derive(Serialize)]
+struct HistogramJson {
+    upto_mm: f64,
+    edges: usize,
 }
 
 fn info_json(model: &Model, orientation: BuildOrientation) -> InfoJson {
     let oriented = model.oriented(orientation);
+    let (options, gaps) = trusurf_slicer::SectionOptions::for_model(&oriented);
+    let largest = gaps.largest();
     InfoJson {
         source: model.info.source.clone(),
         units: model.info.units.clone(),
@@ -256,6 +290,25 @@ fn info_json(model: &Model, orientation: BuildOrientation) -> InfoJson {
                 }
             })
             .collect(),
+        gaps: GapsJson {
+            edges: gaps.edges.len(),
+            free_edges: gaps.free_edges,
+            search_radius_mm: gaps.search_radius,
+            largest_mm: largest.map(|g| g.gap),
+            largest_at: largest.map(|g| g.at.to_array()),
+            largest_face: largest.map(|g| g.face),
+            largest_face_de: largest.map(|g| model.faces[g.face].origin.de),
+            p50_mm: gaps.quantile(0.5),
+            p90_mm: gaps.quantile(0.9),
+            p99_mm: gaps.quantile(0.99),
+            histogram: gaps
+                .histogram()
+                .into_iter()
+                .map(|(upto_mm, edges)| HistogramJson { upto_mm, edges })
+                .collect(),
+            join_tolerance_mm: options.join_tolerance,
+            resolution_mm: model.info.resolution_mm,
+        },
         warnings: model.info.warnings.clone(),
     }
 }
@@ -276,6 +329,24 @@ fn info(a: &InfoArgs) -> Result<()> {
         .collect();
     println!("entities    {}", counts.join(", "));
     println!("surfaces    {}", j.surfaces);
+    let g = &j.gaps;
+    match g.largest_mm {
+        Some(w) => println!(
+            "gaps        {} edges met, widest {:.3e} mm (face DE {}), median {:.3e}, 90% {:.3e}; {} free edges; join tolerance {:.3e} mm (file resolution {:.3e})",
+            g.edges,
+            w,
+            g.largest_face_de.unwrap_or(0),
+            g.p50_mm.unwrap_or(0.0),
+            g.p90_mm.unwrap_or(0.0),
+            g.free_edges,
+            g.join_tolerance_mm,
+            g.resolution_mm
+        ),
+        None => println!(
+            "gaps        no edge meets another; {} free edges; join tolerance {:.3e} mm",
+            g.free_edges, g.join_tolerance_mm
+        ),
+    }
     let d = j.build_direction;
     println!(
         "build dir   model ({:.6}, {:.6}, {:.6}) is +z",

@@ -44,9 +44,36 @@ pub struct SectionArgs {
     /// Layer thickness for the per-point errors (mm).
     #[arg(long, value_name = "MM", default_value_t = 1.0)]
     thickness: f64,
-    /// Largest distance between the traced polyline and the curve (mm).
-    #[arg(long, value_name = "MM", default_value_t = SectionOptions::default().chord_tolerance)]
-    chord_tol: f64,
+    /// Largest distance between the traced polyline and the curve (mm;
+    /// default 0.001, or 1e-5 of the part's size if smaller).
+    #[arg(long, value_name = "MM")]
+    chord_tol: Option<f64>,
+    #[command(flatten)]
+    join: JoinArgs,
+}
+
+/// How loops are closed across gaps between faces.
+#[derive(Debug, Args)]
+pub(crate) struct JoinArgs {
+    /// Largest gap (mm) closed when chaining section pieces into loops
+    /// (default: twice the widest gap measured between the model's faces,
+    /// at least 0.001 mm, at most 0.05 mm or 1e-4 of the part's size).
+    #[arg(long, value_name = "MM")]
+    join_tol: Option<f64>,
+}
+
+impl JoinArgs {
+    /// The section settings for `model`.
+    pub(crate) fn options(&self, model: &Model) -> Result<SectionOptions> {
+        let (mut o, _) = SectionOptions::for_model(model);
+        if let Some(j) = self.join_tol {
+            if !(j > 0.0 && j.is_finite()) {
+                bail!("--join-tol must be a positive number of mm");
+            }
+            o.join_tolerance = j;
+        }
+        Ok(o)
+    }
 }
 
 /// Measure names on the command line.
@@ -126,6 +153,8 @@ pub struct SliceArgs {
     /// leaves pieces that do not close into loops.
     #[arg(long)]
     strict: bool,
+    #[command(flatten)]
+    join: JoinArgs,
 }
 
 #[derive(Serialize)]
@@ -161,6 +190,11 @@ struct SectionJson {
     open_ends: Vec<[f64; 4]>,
     open_pieces: Vec<OpenPieceJson>,
     open_length: f64,
+    /// Where a loop was closed across a gap wider than the file's stated
+    /// resolution: `[x, y, z, gap]`.
+    wide_joins: Vec<[f64; 4]>,
+    join_tolerance: f64,
+    chord_tolerance: f64,
 }
 
 /// A piece of a section that does not close.
@@ -198,7 +232,7 @@ fn oriented_model(model: &ModelArgs, orient: &OrientArgs) -> Result<Model> {
 
 /// `trusurf section`.
 pub fn section(a: &SectionArgs) -> Result<()> {
-    if !(a.chord_tol >= MIN_CHORD_TOLERANCE) {
+    if a.chord_tol.is_some_and(|c| !(c >= MIN_CHORD_TOLERANCE)) {
         bail!("--chord-tol must be a number of mm of at least {MIN_CHORD_TOLERANCE}");
     }
     if !(a.thickness > 0.0) {
@@ -211,10 +245,10 @@ pub fn section(a: &SectionArgs) -> Result<()> {
         bail!("--spacing must be a positive number of mm");
     }
     let model = oriented_model(&a.model, &a.orient)?;
-    let opts = SectionOptions {
-        chord_tolerance: a.chord_tol,
-        ..SectionOptions::default()
-    };
+    let mut opts = a.join.options(&model)?;
+    if let Some(c) = a.chord_tol {
+        opts.chord_tolerance = c;
+    }
     let s = Sectioner::new(&model, opts);
     let (zmin, zmax) = s.z_range();
     if !(a.z >= zmin && a.z <= zmax) {
@@ -287,7 +321,25 @@ pub fn section(a: &SectionArgs) -> Result<()> {
             .collect(),
         open_pieces: sec.open_pieces.iter().map(OpenPieceJson::from).collect(),
         open_length: sec.open_length(),
+        wide_joins: sec
+            .wide_joins
+            .iter()
+            .map(|e| [e.at.x, e.at.y, e.at.z, e.gap])
+            .collect(),
+        join_tolerance: s.options().join_tolerance,
+        chord_tolerance: s.options().chord_tolerance,
     };
+    if let Some(w) = sec.wide_joins.iter().max_by(|a, b| a.gap.total_cmp(&b.gap)) {
+        eprintln!(
+            "trusurf: note: z = {}: {} join(s) closed across gaps wider than the file's resolution ({:.3e} mm); widest {:.3e} mm at ({:.6}, {:.6})",
+            a.z,
+            sec.wide_joins.len(),
+            model.info.resolution_mm,
+            w.gap,
+            w.at.x,
+            w.at.y
+        );
+    }
     if a.json {
         println!("{}", serde_json::to_string(&j)?);
         return Ok(());
@@ -404,7 +456,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         (None, None) => None,
     };
     let model = oriented_model(&a.model, &a.orient)?;
-    let s = Sectioner::new(&model, SectionOptions::default());
+    let s = Sectioner::new(&model, a.join.options(&model)?);
     let planner = Planner::new(&s, settings.clone())?;
     let bar = progress_bar();
     let plan = planner.plan(&mut |f| {

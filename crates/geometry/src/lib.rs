@@ -23,6 +23,7 @@ mod compat;
 pub mod curve;
 pub mod differential;
 pub mod face;
+pub mod gaps;
 pub mod model;
 pub mod numeric;
 pub mod project;
@@ -37,6 +38,7 @@ pub use differential::{
     steepest_ascent, FirstForm, PrincipalCurvatures, SecondForm, SurfaceDerivs,
 };
 pub use face::{BoundaryCurve, Face, FaceOrigin, TrimLoop};
+pub use gaps::{measure_gaps, EdgeGap, GapReport};
 pub use model::{BuildOrientation, Model, ModelInfo};
 pub use project::{closest_point, ProjectOptions, Projection, SeedGrid};
 pub use surface::{NurbsSurface, SurfaceSpec};

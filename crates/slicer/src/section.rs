@@ -17,7 +17,7 @@
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 use trusurf_geometry::numeric::{CONVERGED_STEP, POLE_NUDGE, SAME_POINT, VERTICAL_NORMAL};
-use trusurf_geometry::{Aabb, BoundaryCurve, Face, Model, NurbsSurface};
+use trusurf_geometry::{measure_gaps, Aabb, BoundaryCurve, Face, GapReport, Model, NurbsSurface};
 
 /// Settings of the section tracer.
 #[derive(Clone, Copy, Debug)]
@@ -48,6 +48,58 @@ impl Default for SectionOptions {
     }
 }
 
+/// Default chord tolerance (mm), for parts of ordinary size...
+pub const DEFAULT_CHORD_TOLERANCE: f64 = 1e-3;
+/// ... and at most this fraction of the part's size (a 0.1 mm part is
+/// traced as finely, relative to itself, as a 100 mm one).
+pub const CHORD_RELATIVE: f64 = 1e-5;
+/// Default join tolerance (mm) where the faces meet exactly...
+pub const DEFAULT_JOIN_TOLERANCE: f64 = 1e-3;
+/// ... raised to this many times the widest gap measured between faces...
+pub const JOIN_GAP_FACTOR: f64 = 2.0;
+/// ... but never above this (mm)...
+pub const JOIN_CAP: f64 = 0.05;
+/// ... nor above this fraction of the part's size.
+pub const JOIN_CAP_RELATIVE: f64 = 1e-4;
+/// Gaps are looked for up to this many join caps from each edge (beyond,
+/// an edge is free).
+pub const GAP_SEARCH_CAPS: f64 = 10.0;
+
+impl SectionOptions {
+    /// Settings for `model`: the chord tolerance scaled to its size, and
+    /// the join tolerance derived from the gaps measured between its faces
+    /// (returned too), capped at [`JOIN_CAP`] or [`JOIN_CAP_RELATIVE`] of
+    /// its size, whichever is smaller.
+    pub fn for_model(model: &Model) -> (Self, GapReport) {
+        let size = model_size(model);
+        let cap = JOIN_CAP.min(JOIN_CAP_RELATIVE * size);
+        let gaps = measure_gaps(model, GAP_SEARCH_CAPS * cap);
+        let widest = gaps.largest().map_or(0.0, |g| g.gap);
+        let floor = DEFAULT_JOIN_TOLERANCE.min(cap);
+        let options = Self {
+            chord_tolerance: DEFAULT_CHORD_TOLERANCE.min(CHORD_RELATIVE * size),
+            join_tolerance: (JOIN_GAP_FACTOR * widest).clamp(floor, cap),
+            ..Self::default()
+        };
+        (options, gaps)
+    }
+}
+
+/// The size of a model (diagonal of its control points' box, mm): the
+/// scale of its tolerances.
+pub fn model_size(model: &Model) -> f64 {
+    let b = model
+        .faces
+        .iter()
+        .map(|f| f.surface.control_bbox())
+        .fold(Aabb::EMPTY, Aabb::union);
+    if b.is_empty() {
+        1.0
+    } else {
+        b.size().length().max(f64::MIN_POSITIVE)
+    }
+}
+
 /// Newton iterations at most when refining a point onto the section.
 pub const NEWTON_ITERATIONS: usize = 50;
 /// Height residual (relative to the part size) at which a point counts as
@@ -56,6 +108,10 @@ pub const HEIGHT_RESIDUAL: f64 = 1e-13;
 /// A point within this many model resolutions (the file's own tolerance)
 /// of a trimming edge is on that edge.
 pub const ON_BOUNDARY_RESOLUTIONS: f64 = 10.0;
+/// ... but at most this (mm)...
+pub const ON_BOUNDARY_CAP: f64 = 1e-4;
+/// ... and at most this fraction of the part's size.
+pub const ON_BOUNDARY_CAP_RELATIVE: f64 = 1e-6;
 /// Relative distance (of a parameter range) within which two grid lines or
 /// two horizontal points are one.
 pub const SAME_PARAMETER: f64 = 1e-9;
@@ -151,6 +207,9 @@ pub struct Section {
     pub open_ends: Vec<OpenEnd>,
     /// The pieces that could not be closed into a loop.
     pub open_pieces: Vec<OpenPiece>,
+    /// Places where a loop was closed across a gap wider than the file's
+    /// stated resolution (within the join tolerance).
+    pub wide_joins: Vec<OpenEnd>,
 }
 
 impl Section {
@@ -347,7 +406,7 @@ impl<'m> Sectioner<'m> {
             bbox: bb,
             on_boundary: (ON_BOUNDARY_RESOLUTIONS * model.info.resolution_mm)
                 .max(1e-9 * size)
-                .min(1e-4),
+                .min(ON_BOUNDARY_CAP.min(ON_BOUNDARY_CAP_RELATIVE * model_size(model))),
         }
     }
 
@@ -1007,7 +1066,16 @@ impl<'m> Sectioner<'m> {
                 p.xyz.z = h;
             }
         }
-        let (closed, open) = chain_pieces(pieces, self.options.join_tolerance);
+        let (closed, open, joins) = chain_pieces(pieces, self.options.join_tolerance);
+        let resolution = self.model.info.resolution_mm;
+        let wide_joins: Vec<OpenEnd> = joins
+            .into_iter()
+            .filter(|j| j.gap > resolution && j.gap > SAME_POINT * (1.0 + j.at.length()))
+            .map(|mut j| {
+                j.at.z = h;
+                j
+            })
+            .collect();
         let mut loops: Vec<SectionLoop> = closed
             .into_iter()
             .filter_map(|pts| self.finish_loop(pts, h_eff, refine))
@@ -1064,6 +1132,7 @@ impl<'m> Sectioner<'m> {
             loops,
             open_ends,
             open_pieces,
+            wide_joins,
         }
     }
 
@@ -1416,7 +1485,12 @@ fn dist_point_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
 fn chain_pieces(
     pieces: Vec<Vec<SectionPoint>>,
     tol: f64,
-) -> (Vec<Vec<SectionPoint>>, Vec<(Vec<SectionPoint>, f64)>) {
+) -> (
+    Vec<Vec<SectionPoint>>,
+    Vec<(Vec<SectionPoint>, f64)>,
+    Vec<OpenEnd>,
+) {
+    let mut joins = Vec::new();
     let mut closed = Vec::new();
     let mut open: Vec<Vec<SectionPoint>> = Vec::new();
     for p in pieces {
@@ -1451,6 +1525,10 @@ fn chain_pieces(
             }
             let next = best.filter(|b| b.0 <= tol && b.0 < close_gap.max(0.0) + tol);
             if close_gap <= tol && next.is_none_or(|b| close_gap <= b.0) {
+                joins.push(OpenEnd {
+                    at: end,
+                    gap: close_gap,
+                });
                 let first = cur[0];
                 if let Some(last) = cur.last_mut() {
                     last.junction |= first.face != last.face;
@@ -1460,7 +1538,8 @@ fn chain_pieces(
                 break;
             }
             match next {
-                Some((_, k, reversed)) => {
+                Some((d, k, reversed)) => {
+                    joins.push(OpenEnd { at: end, gap: d });
                     let mut q = open.swap_remove(k);
                     if reversed {
                         q.reverse();
@@ -1472,16 +1551,30 @@ fn chain_pieces(
                     cur.extend(q);
                 }
                 None => {
-                    let gap = best
-                        .map_or(f64::INFINITY, |b| b.0)
-                        .min(close_gap.max(f64::MIN_POSITIVE));
-                    open_ends.push((cur, gap));
+                    open_ends.push((cur, f64::INFINITY));
                     break;
                 }
             }
         }
     }
-    (closed, open_ends)
+    // Each open piece's gap: from either of its ends to the nearest other
+    // free end (its own other end included).
+    let ends: Vec<(usize, DVec3)> = open_ends
+        .iter()
+        .enumerate()
+        .flat_map(|(k, (p, _))| [(k, p[0].xyz), (k, p[p.len() - 1].xyz)])
+        .collect();
+    for (k, (p, gap)) in open_ends.iter_mut().enumerate() {
+        let (a, b) = (p[0].xyz, p[p.len() - 1].xyz);
+        let mut g = (a - b).length();
+        for &(j, q) in &ends {
+            if j != k {
+                g = g.min((q - a).length()).min((q - b).length());
+            }
+        }
+        *gap = if g > 0.0 { g } else { f64::MIN_POSITIVE };
+    }
+    (closed, open_ends, joins)
 }
 
 /// Drops loops that repeat another (an unsewn model can give a loop at a

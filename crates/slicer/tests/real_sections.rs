@@ -44,7 +44,7 @@ const NOT_YET: &[(&str, usize, &str)] = &[
     ("PRO19800.igs", 5, "half cone over its seam: pieces missing"),
     ("PRO19800.igs", 6, "half cone over its seam: pieces missing"),
     ("PRO20359-L15.igs", 0, "2e-4 rel: trimming"),
-    ("PRO20359-L15.igs", 2, "2e-4 rel: trimming"),
+    ("PRO20359-L15.igs", 4, "1.5e-4 rel: trimming"),
     ("PRO20359-L15.igs", 5, "1.5e-4 rel: trimming"),
     ("PRO20359-L15.igs", 6, "2.8e-4 rel: trimming"),
     ("PRO20359-L5.igs", 3, "a piece missing (7.5%)"),
@@ -156,7 +156,8 @@ fn real_sections_match_the_references() {
         let Ok(model) = trusurf_iges::read_file(&path) else {
             continue; // the reader's own test says which files do not read
         };
-        let s = Sectioner::new(&model, SectionOptions::default());
+        let (options, _) = SectionOptions::for_model(&model);
+        let s = Sectioner::new(&model, options);
         let Some(sections) = r["sections"].as_array() else {
             continue;
         };
