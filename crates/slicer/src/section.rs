@@ -121,6 +121,14 @@ pub const DUPLICATE_LOOP: f64 = 1e-6;
 /// How many height tolerances a section that leaves open pieces (a plane
 /// through an edge or seam) is moved to close them.
 pub const PERTURB_STEPS: f64 = 10.0;
+/// A walk along the section curve between two boundary crossings takes
+/// this many steps over the distance to the nearest other crossing.
+pub const WALK_STEPS_PER_GAP: f64 = 16.0;
+/// Most steps of one walk.
+pub const WALK_MAX_STEPS: usize = 4096;
+/// A walk that leaves the face within this many steps of a boundary
+/// crossing has arrived there.
+pub const WALK_ARRIVAL_STEPS: f64 = 2.0;
 /// Deepest recursive halving of one chord.
 pub const MAX_CHORD_DEPTH: usize = 24;
 
@@ -726,7 +734,7 @@ impl<'m> Sectioner<'m> {
             });
             used[k] |= near_piece;
         }
-        self.pair_loose_ends(fi, h, &ends, &mut used, out);
+        self.pair_loose_ends(fi, h, &ends, &mut used, out, first);
     }
 
     /// Joins boundary crossings of face `fi` that no traced chain reached,
@@ -739,6 +747,7 @@ impl<'m> Sectioner<'m> {
         ends: &[DVec3],
         used: &mut [bool],
         out: &mut Vec<Vec<SectionPoint>>,
+        first: usize,
     ) {
         let face = &self.model.faces[fi];
         let s = &face.surface;
@@ -764,6 +773,68 @@ impl<'m> Sectioner<'m> {
         };
         let uvs: Vec<DVec2> = loose.iter().map(|&k| uv_of(ends[k])).collect();
         let mut taken = vec![false; loose.len()];
+        let point = |p: DVec3, uv: DVec2| SectionPoint {
+            xyz: DVec3::new(p.x, p.y, h),
+            face: fi,
+            uv,
+            junction: true,
+            alt: None,
+        };
+        // First by walking: from each loose end along the exact section
+        // curve into the face until it leaves the face again; the loose
+        // end where it leaves is its partner (a hairpin or a piece far
+        // smaller than a grid cell is followed, not guessed).
+        for a in 0..loose.len() {
+            if taken[a] {
+                continue;
+            }
+            let others: Vec<usize> = (0..loose.len()).filter(|&b| b != a && !taken[b]).collect();
+            let nearest = others
+                .iter()
+                .map(|&b| (ends[loose[b]] - ends[loose[a]]).length())
+                .fold(f64::INFINITY, f64::min);
+            if !nearest.is_finite() {
+                break;
+            }
+            let Some((walked, exit)) = self.walk_on_face(fi, h, ends[loose[a]], uvs[a], nearest)
+            else {
+                continue;
+            };
+            let step = nearest / WALK_STEPS_PER_GAP;
+            let partner = others
+                .iter()
+                .copied()
+                .map(|b| ((ends[loose[b]] - exit).length(), b))
+                .filter(|&(d, _)| d <= WALK_ARRIVAL_STEPS * step + self.options.join_tolerance)
+                .min_by(|x, y| x.0.total_cmp(&y.0));
+            // A walk along a piece the grid already traced repeats it.
+            let traced = walked.get(walked.len() / 2).is_some_and(|&(m, _)| {
+                out[first..].iter().any(|c| {
+                    c.windows(2).any(|w| {
+                        dist_point_segment(m, w[0].xyz, w[1].xyz)
+                            <= step.max(self.options.join_tolerance)
+                    })
+                })
+            });
+            if traced {
+                taken[a] = true;
+                if let Some((_, b)) = partner {
+                    taken[b] = true;
+                }
+                continue;
+            }
+            if let Some((_, b)) = partner {
+                let mut piece = vec![point(ends[loose[a]], uvs[a])];
+                piece.extend(walked.into_iter().map(|(p, uv)| SectionPoint {
+                    junction: false,
+                    ..point(p, uv)
+                }));
+                piece.push(point(ends[loose[b]], uvs[b]));
+                out.push(piece);
+                taken[a] = true;
+                taken[b] = true;
+            }
+        }
         for a in 0..loose.len() {
             if taken[a] {
                 continue;
@@ -782,13 +853,6 @@ impl<'m> Sectioner<'m> {
                 };
                 let chord = (pb - pa).length();
                 if chord > 0.0 && (q - 0.5 * (pa + pb)).length() < chord && face.contains_uv(u, v) {
-                    let point = |p: DVec3, uv: DVec2| SectionPoint {
-                        xyz: DVec3::new(p.x, p.y, h),
-                        face: fi,
-                        uv,
-                        junction: true,
-                        alt: None,
-                    };
                     out.push(vec![point(pa, uvs[a]), point(pb, uvs[b])]);
                     taken[a] = true;
                     taken[b] = true;
@@ -796,6 +860,72 @@ impl<'m> Sectioner<'m> {
                 }
             }
         }
+    }
+
+    /// Walks the exact section curve `z = h` on face `fi` from a point on
+    /// its boundary into the face, in steps of `scale / WALK_STEPS_PER_GAP`
+    /// (each a tangent step followed by Newton's method back onto the
+    /// plane), until the walk leaves the face. Returns the points inside
+    /// and the first point outside (or on the boundary); `None` when the
+    /// curve does not enter the face from there.
+    #[allow(clippy::type_complexity)]
+    fn walk_on_face(
+        &self,
+        fi: usize,
+        h: f64,
+        start: DVec3,
+        uv: DVec2,
+        scale: f64,
+    ) -> Option<(Vec<(DVec3, DVec2)>, DVec3)> {
+        let face = &self.model.faces[fi];
+        let s = &face.surface;
+        let step = scale / WALK_STEPS_PER_GAP;
+        if !(step > 0.0) {
+            return None;
+        }
+        let tol = self.on_boundary;
+        let inside = |u: f64, v: f64, p: DVec3| {
+            face.contains_uv(u, v) || self.boundary_distance(fi, p, tol) <= tol
+        };
+        let tangent = |u: f64, v: f64| {
+            let d = s.derivs1(u, v);
+            let n = d.su.cross(d.sv);
+            let t = DVec3::new(-n.y, n.x, 0.0).try_normalize()?;
+            let (du, dv) = d.tangent_to_param(t);
+            (du.is_finite() && dv.is_finite()).then_some((t, DVec2::new(du, dv)))
+        };
+        let mut cur = (start, uv);
+        // The direction that enters the face.
+        let (t0, duv) = tangent(uv.x, uv.y)?;
+        let mut dir = None;
+        for sign in [1.0, -1.0] {
+            let q = uv + sign * step * duv;
+            if let Some((u, v, p)) = self.onto_plane(s, h, q.x, q.y) {
+                if face.contains_uv(u, v) && (p - start).length() > 0.0 {
+                    dir = Some(sign * t0);
+                    break;
+                }
+            }
+        }
+        let mut dir = dir?;
+        let mut walked = Vec::new();
+        for _ in 0..WALK_MAX_STEPS {
+            let (t, duv) = tangent(cur.1.x, cur.1.y)?;
+            let sign = if t.dot(dir) < 0.0 { -1.0 } else { 1.0 };
+            dir = sign * t;
+            let q = cur.1 + sign * step * duv;
+            let (u, v, p) = self.onto_plane(s, h, q.x, q.y)?;
+            if (p - cur.0).length() > 2.0 * step {
+                return None; // jumped to another branch
+            }
+            let p = DVec3::new(p.x, p.y, h);
+            if !inside(u, v, p) {
+                return Some((walked, p));
+            }
+            walked.push((p, DVec2::new(u, v)));
+            cur = (p, DVec2::new(u, v));
+        }
+        None
     }
 
     /// Keeps the parts of a chain on the real part of a trimmed face, with

@@ -47,8 +47,6 @@ const NOT_YET: &[(&str, usize, &str)] = &[
     ("PRO20359-L15.igs", 4, "1.5e-4 rel: trimming"),
     ("PRO20359-L15.igs", 5, "1.5e-4 rel: trimming"),
     ("PRO20359-L15.igs", 6, "2.8e-4 rel: trimming"),
-    ("PRO20359-L5.igs", 3, "a piece missing (7.5%)"),
-    ("PRO20359-L5.igs", 4, "a piece missing (16%)"),
     ("PRO20359-L5.igs", 6, "a piece missing (0.3%)"),
     ("PRO20360-T1.igs", 1, "a piece missing (14%)"),
     ("PRO20360-T1.igs", 5, "a piece missing (1.7%)"),
@@ -100,44 +98,42 @@ const NOT_YET: &[(&str, usize, &str)] = &[
         6,
         "OCCT 0.05% long (no independent length here)",
     ),
-    (
-        "bug25837_S.igs",
-        0,
-        "a lone planar face: the piece is missed",
-    ),
-    (
-        "bug25837_S.igs",
-        1,
-        "a lone planar face: the piece is missed",
-    ),
-    (
-        "bug25837_S.igs",
-        2,
-        "a lone planar face: the piece is missed",
-    ),
-    (
-        "bug25837_S.igs",
-        3,
-        "a lone planar face: the piece is missed",
-    ),
-    (
-        "bug25837_S.igs",
-        4,
-        "a lone planar face: the piece is missed",
-    ),
-    (
-        "bug25837_S.igs",
-        6,
-        "a lone planar face: the piece is missed",
-    ),
     ("occ22470.igs", 6, "net area 1.1e-5 off"),
-    ("CTS17806-38038.igs", 0, "a single face: no piece found"),
-    ("CTS17806-38038.igs", 1, "a single face: no piece found"),
-    ("CTS17806-38038.igs", 2, "a single face: no piece found"),
-    ("CTS17806-38038.igs", 3, "a single face: no piece found"),
-    ("CTS17806-38038.igs", 4, "a single face: no piece found"),
-    ("CTS17806-38038.igs", 5, "a single face: no piece found"),
-    ("CTS17806-38038.igs", 6, "a single face: no piece found"),
+    (
+        "CTS17806-38038.igs",
+        0,
+        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
+    ),
+    (
+        "CTS17806-38038.igs",
+        1,
+        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
+    ),
+    (
+        "CTS17806-38038.igs",
+        2,
+        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
+    ),
+    (
+        "CTS17806-38038.igs",
+        3,
+        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
+    ),
+    (
+        "CTS17806-38038.igs",
+        4,
+        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
+    ),
+    (
+        "CTS17806-38038.igs",
+        5,
+        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
+    ),
+    (
+        "CTS17806-38038.igs",
+        6,
+        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
+    ),
 ];
 
 fn rel(a: f64, b: f64) -> f64 {
