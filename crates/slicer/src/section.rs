@@ -129,6 +129,9 @@ pub const WALK_MAX_STEPS: usize = 4096;
 /// A walk that leaves the face within this many steps of a boundary
 /// crossing has arrived there.
 pub const WALK_ARRIVAL_STEPS: f64 = 2.0;
+/// A chord's midpoint may move at most this fraction of the chord's
+/// parameter length when it is put onto the plane.
+pub const MIDPOINT_SLIDE: f64 = 0.5;
 /// Deepest recursive halving of one chord.
 pub const MAX_CHORD_DEPTH: usize = 24;
 
@@ -254,6 +257,9 @@ struct FaceGrid<'m> {
     /// Height range of the whole face grid.
     range: (f64, f64),
     trimmed: bool,
+    /// Half the period of each closed parameter direction (infinite where
+    /// the surface is not closed that way).
+    half_period: [f64; 2],
 }
 
 /// A model prepared for repeated sections.
@@ -524,7 +530,17 @@ impl<'m> Sectioner<'m> {
         } else {
             Vec::new()
         };
+        let closed = s.closed_directions();
+        let dom = s.domain();
+        let half_period = [0, 1].map(|k| {
+            if closed[k] {
+                0.5 * (dom[k].1 - dom[k].0)
+            } else {
+                f64::INFINITY
+            }
+        });
         FaceGrid {
+            half_period,
             horizontal: crit,
             boundary,
             us,
@@ -1400,9 +1416,21 @@ impl<'m> Sectioner<'m> {
         };
         let q = DVec3::new(p.x, p.y, a.xyz.z);
         let dev = dist_point_segment(q, a.xyz, b.xyz);
-        let chord = (b.xyz - a.xyz).length();
-        // A midpoint that slid away along the curve is not used.
-        if dev <= self.options.chord_tolerance || (q - 0.5 * (a.xyz + b.xyz)).length() >= chord {
+        // A midpoint that Newton's method carried away from the two ends in
+        // parameter space (onto another branch) is not used. The test is in
+        // parameter space: in model space the true midpoint of a hairpin
+        // (a fin of the surface folding back) is far from its chord.
+        // A chord across the seam of a closed surface has no meaningful
+        // midpoint in parameter space: there the model-space test decides.
+        let d = b.uv - a.uv;
+        let half = self.grids[a.face].half_period;
+        let across_seam = d.x.abs() > half[0] || d.y.abs() > half[1];
+        let slid = if across_seam {
+            (q - 0.5 * (a.xyz + b.xyz)).length() >= (b.xyz - a.xyz).length()
+        } else {
+            (DVec2::new(u, v) - m).length() > MIDPOINT_SLIDE * d.length()
+        };
+        if dev <= self.options.chord_tolerance || slid {
             return;
         }
         let mid = SectionPoint {

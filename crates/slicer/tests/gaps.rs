@@ -88,3 +88,78 @@ fn a_gap_wider_than_the_join_tolerance_stays_open() {
     }
     assert!((sec.open_length() - (PI * R + PI * (R + GAP))).abs() < 1e-6);
 }
+
+/// A sheet whose horizontal section is a hairpin: out 52 mm and back, its
+/// tip (radius under 0.01 mm) between two grid lines of the surface and
+/// the hairpin narrower than a grid cell.
+fn hairpin() -> Model {
+    // Cubic in u, linear in v (z = 100 v).
+    let xy = [(0.0, 0.0), (97.0, 0.1), (35.0, 0.4), (0.0, 1.0)];
+    let mut points = Vec::new();
+    for z in [0.0, 100.0] {
+        for &(x, y) in &xy {
+            points.push(DVec3::new(x, y, z));
+        }
+    }
+    let s = NurbsSurface::new(trusurf_geometry::SurfaceSpec {
+        degree: (3, 1),
+        count: (4, 2),
+        knots: (
+            vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0],
+            vec![0.0, 0.0, 1.0, 1.0],
+        ),
+        points,
+        weights: vec![1.0; 8],
+        domain: None,
+        periodic: [false, false],
+    })
+    .unwrap();
+    let m = Model {
+        faces: vec![Face::untrimmed(s, FaceOrigin::default())],
+        info: Default::default(),
+    };
+    let text = trusurf_iges::writer::write_model(&m, "hairpin.igs").unwrap();
+    trusurf_iges::read_bytes(text.as_bytes(), "hairpin.igs").unwrap()
+}
+
+/// The hairpin curve's length and its tip's x, independently: the cubic's
+/// polyline at a million points.
+fn hairpin_length() -> (f64, f64) {
+    let b = |t: f64, c: [f64; 4]| {
+        let s = 1.0 - t;
+        s * s * s * c[0] + 3.0 * s * s * t * c[1] + 3.0 * s * t * t * c[2] + t * t * t * c[3]
+    };
+    let n = 1_000_000;
+    let at = |k: usize| {
+        let t = k as f64 / n as f64;
+        (b(t, [0.0, 97.0, 35.0, 0.0]), b(t, [0.0, 0.1, 0.4, 1.0]))
+    };
+    let length = (0..n)
+        .map(|k| {
+            let (a, c) = (at(k), at(k + 1));
+            (c.0 - a.0).hypot(c.1 - a.1)
+        })
+        .sum();
+    let tip = (0..=n).map(|k| at(k).0).fold(f64::MIN, f64::max);
+    (length, tip)
+}
+
+#[test]
+fn a_hairpin_narrower_than_a_grid_cell_is_traced() {
+    let m = hairpin();
+    let (o, _) = SectionOptions::for_model(&m);
+    let s = Sectioner::new(&m, o);
+    let sec = s.section(50.0);
+    assert!(sec.loops.is_empty());
+    assert_eq!(sec.open_pieces.len(), 1);
+    let (want, want_tip) = hairpin_length();
+    let got = sec.open_length();
+    assert!((got - want).abs() <= 1e-6 * want, "{got} vs {want}");
+    // The tip is on the traced curve.
+    let tip = sec.open_pieces[0]
+        .points
+        .iter()
+        .map(|p| p.xyz.x)
+        .fold(f64::MIN, f64::max);
+    assert!((tip - want_tip).abs() < 1e-3, "{tip} vs {want_tip}");
+}
