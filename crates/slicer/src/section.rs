@@ -129,6 +129,11 @@ pub const WALK_MAX_STEPS: usize = 4096;
 /// A walk that leaves the face within this many steps of a boundary
 /// crossing has arrived there.
 pub const WALK_ARRIVAL_STEPS: f64 = 2.0;
+/// Largest turn (radians) of the tangent along one refined chord for which
+/// the chord's length and area are corrected by the arc through its end
+/// tangents (30 degrees: a chord within the chord tolerance of a curve
+/// turning more is at a crease or a tip tighter than that tolerance).
+pub const ARC_TRUST_ANGLE: f64 = std::f64::consts::PI / 6.0;
 /// A chord's midpoint may move at most this fraction of the chord's
 /// parameter length when it is put onto the plane.
 pub const MIDPOINT_SLIDE: f64 = 0.5;
@@ -1481,31 +1486,91 @@ impl<'m> Sectioner<'m> {
                     self.tangent(&SectionPoint { face: f, uv, ..*p }, c)
                 }
             };
-            let (ta, tb) = match segment_face(a, b) {
-                Some(f) => (on(a, own[k], f, b.uv), on(b, own[(k + 1) % n], f, a.uv)),
-                None => (None, None),
-            };
-            let phi = match (ta, tb) {
-                (Some(ta), Some(tb)) => {
-                    let cu = c / chord;
-                    let th0 = cu.perp_dot(ta).atan2(cu.dot(ta));
-                    let th1 = cu.perp_dot(tb).atan2(cu.dot(tb));
-                    // Turning angle, left positive (a circular arc has
-                    // th0 = -th1).
-                    th1 - th0
-                }
-                _ => 0.0,
-            };
-            if phi.abs() < SAME_POINT || phi.abs() > std::f64::consts::PI {
+            let Some(f) = segment_face(a, b) else {
                 length += chord;
                 continue;
-            }
-            let half = 0.5 * phi;
-            length += chord * half / half.sin();
-            let r = chord / (2.0 * half.sin());
-            area += 0.5 * r * r * (phi - phi.sin());
+            };
+            let ua = a.uv_on(f, b.uv).unwrap_or(a.uv);
+            let ub = b.uv_on(f, ua).unwrap_or(b.uv);
+            let end_a = (pa, ua, on(a, own[k], f, b.uv));
+            let end_b = (pb, ub, on(b, own[(k + 1) % n], f, a.uv));
+            let (l, extra) = self.curve_piece(f, a.xyz.z, end_a, end_b, 0);
+            length += l;
+            area += extra;
         }
         (length, area)
+    }
+
+    /// Length of the section curve between two of its points on face `f`
+    /// (position, parameters, tangent), and the signed area between the
+    /// curve and their chord: the arc through the end tangents where they
+    /// turn gently, else the curve split at its exact midpoint (Newton onto
+    /// the plane from the parameter midpoint) and measured piece by piece.
+    #[allow(clippy::type_complexity)]
+    fn curve_piece(
+        &self,
+        f: usize,
+        h: f64,
+        a: (DVec2, DVec2, Option<DVec2>),
+        b: (DVec2, DVec2, Option<DVec2>),
+        depth: usize,
+    ) -> (f64, f64) {
+        let c = b.0 - a.0;
+        let chord = c.length();
+        if chord == 0.0 {
+            return (0.0, 0.0);
+        }
+        let along = |t: Option<DVec2>| t.map(|t| if t.dot(c) < 0.0 { -t } else { t });
+        let phi = match (along(a.2), along(b.2)) {
+            (Some(ta), Some(tb)) => {
+                let cu = c / chord;
+                let th0 = cu.perp_dot(ta).atan2(cu.dot(ta));
+                let th1 = cu.perp_dot(tb).atan2(cu.dot(tb));
+                // Turning angle, left positive (a circular arc has
+                // th0 = -th1).
+                th1 - th0
+            }
+            _ => 0.0,
+        };
+        if phi.abs() < SAME_POINT {
+            return (chord, 0.0);
+        }
+        if phi.abs() <= ARC_TRUST_ANGLE {
+            let half = 0.5 * phi;
+            let r = chord / (2.0 * half.sin());
+            return (chord * half / half.sin(), 0.5 * r * r * (phi - phi.sin()));
+        }
+        // A sharp turn within one chord (a hairpin's tip, tighter than the
+        // chord tolerance): split it on the exact curve.
+        let s = &self.model.faces[f].surface;
+        let m = 0.5 * (a.1 + b.1);
+        let split = (depth < MAX_CHORD_DEPTH)
+            .then(|| self.onto_plane(s, h, m.x, m.y))
+            .flatten()
+            .filter(|&(u, v, _)| {
+                (DVec2::new(u, v) - m).length() <= MIDPOINT_SLIDE * (b.1 - a.1).length()
+            });
+        let Some((u, v, p)) = split else {
+            return (chord, 0.0);
+        };
+        let q = p.truncate();
+        let uv = DVec2::new(u, v);
+        let mid = SectionPoint {
+            xyz: p,
+            face: f,
+            uv,
+            junction: false,
+            alt: None,
+        };
+        let tm = self.tangent(&mid, c);
+        let (l0, a0) = self.curve_piece(f, h, a, (q, uv, tm), depth + 1);
+        let (l1, a1) = self.curve_piece(f, h, (q, uv, tm), b, depth + 1);
+        // The two halves' areas against their own chords, plus the triangle
+        // between the halves' chords and the whole chord.
+        (
+            l0 + l1,
+            a0 + a1 + 0.5 * (a.0.perp_dot(q) + q.perp_dot(b.0) - a.0.perp_dot(b.0)),
+        )
     }
 }
 

@@ -163,3 +163,104 @@ fn a_hairpin_narrower_than_a_grid_cell_is_traced() {
         .fold(f64::MIN, f64::max);
     assert!((tip - want_tip).abs() < 1e-3, "{tip} vs {want_tip}");
 }
+
+/// A flat 100 x 100 mm sheet with a bump 0.01 mm high (bicubic, 10 x 10
+/// control points at their Greville places, so x = 100 u and y = 100 v
+/// exactly; one interior control point raised).
+fn bump() -> (Model, NurbsSurface) {
+    let n = 10;
+    let knots: Vec<f64> = (0..n + 4)
+        .map(|k| ((k as f64 - 3.0) / (n as f64 - 3.0)).clamp(0.0, 1.0))
+        .collect();
+    let greville = |i: usize| (knots[i + 1] + knots[i + 2] + knots[i + 3]) / 3.0;
+    let mut points = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let z = if (i, j) == (5, 4) { 0.0225 } else { 0.0 };
+            points.push(DVec3::new(100.0 * greville(i), 100.0 * greville(j), z));
+        }
+    }
+    let s = NurbsSurface::new(trusurf_geometry::SurfaceSpec {
+        degree: (3, 3),
+        count: (n, n),
+        knots: (knots.clone(), knots),
+        points,
+        weights: vec![1.0; n * n],
+        domain: None,
+        periodic: [false, false],
+    })
+    .unwrap();
+    let m = Model {
+        faces: vec![Face::untrimmed(s.clone(), FaceOrigin::default())],
+        info: Default::default(),
+    };
+    let text = trusurf_iges::writer::write_model(&m, "bump.igs").unwrap();
+    (
+        trusurf_iges::read_bytes(text.as_bytes(), "bump.igs").unwrap(),
+        s,
+    )
+}
+
+#[test]
+fn a_loop_smaller_than_a_grid_cell_is_found() {
+    let (m, surface) = bump();
+    let (o, _) = SectionOptions::for_model(&m);
+    let s = Sectioner::new(&m, o);
+    let (_, top) = s.z_range();
+    assert!(top > 0.009 && top < 0.011, "bump height {top}");
+    // Just under the summit the loop is far smaller than a grid cell
+    // (100 mm / 42 cells).
+    for depth in [1e-6, 1e-4, 3e-3] {
+        let h = top - depth;
+        let sec = s.section(h);
+        assert_eq!(
+            sec.loops.len(),
+            1,
+            "depth {depth}: {:?}",
+            sec.open_pieces.len()
+        );
+        assert!(sec.open_pieces.is_empty());
+        let l = &sec.loops[0];
+        // Independently: the area where the surface is above h, counted on
+        // a fine grid of the parameter square around the summit (x = 100 u,
+        // y = 100 v exactly).
+        let (cx, cy) = {
+            let p = l.points.iter().fold(DVec3::ZERO, |a, p| a + p.xyz) / l.points.len() as f64;
+            (p.x / 100.0, p.y / 100.0)
+        };
+        let half = l
+            .points
+            .iter()
+            .map(|p| {
+                (p.xyz.x / 100.0 - cx)
+                    .abs()
+                    .max((p.xyz.y / 100.0 - cy).abs())
+            })
+            .fold(0.0, f64::max)
+            * 1.2;
+        let k = 1000;
+        let cell = 2.0 * half / k as f64;
+        let mut above = 0usize;
+        for j in 0..k {
+            for i in 0..k {
+                let u = cx - half + (i as f64 + 0.5) * cell;
+                let v = cy - half + (j as f64 + 0.5) * cell;
+                if surface.point(u, v).z > h {
+                    above += 1;
+                }
+            }
+        }
+        let area = above as f64 * (100.0 * cell).powi(2);
+        // The counting error is about a cell's width times the perimeter.
+        let err = 100.0 * cell * l.length;
+        assert!(
+            (l.area - area).abs() <= err,
+            "depth {depth}: area {} vs {area} (+-{err})",
+            l.area
+        );
+        for p in &l.points {
+            let q = surface.point(p.uv.x, p.uv.y);
+            assert!((q.z - h).abs() < 1e-12 && (q.truncate() - p.xyz.truncate()).length() < 1e-9);
+        }
+    }
+}

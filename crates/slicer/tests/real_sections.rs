@@ -166,6 +166,28 @@ fn real_sections_match_the_references() {
             let z = want["z"].as_f64().unwrap();
             let sec = s.section(z);
             let length = sec.total_length();
+            // The reported length is the curve's: never shorter than the
+            // polyline of the reported points (chords of a curve), and
+            // longer by no more than the chord tolerance allows per chord.
+            let tol = s.options().chord_tolerance;
+            let pieces = sec
+                .loops
+                .iter()
+                .map(|l| (&l.points, l.length, true))
+                .chain(sec.open_pieces.iter().map(|p| (&p.points, p.length, false)));
+            for (pts, reported, closed) in pieces {
+                let n = pts.len();
+                let segments = if closed { n } else { n - 1 };
+                let poly: f64 = (0..segments)
+                    .map(|k| (pts[(k + 1) % n].xyz - pts[k].xyz).length())
+                    .sum();
+                let excess = reported - poly;
+                if !(excess >= -1e-9 * poly && excess <= segments as f64 * tol) {
+                    failures.push(format!(
+                        "{name} section {k} (z = {z}): length {reported} against its polyline {poly}"
+                    ));
+                }
+            }
             let problem = if want["closed"].as_bool() == Some(true) {
                 let n = want["n_loops"].as_u64().unwrap() as usize;
                 let l_ref = want["chained_length"].as_f64().unwrap();
