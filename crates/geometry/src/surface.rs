@@ -29,7 +29,15 @@ pub struct NurbsSurface {
     rational: bool,
     domain: [(f64, f64); 2],
     periodic: [bool; 2],
+    /// Offset distance (mm) along the unit natural normal (IGES 140): the
+    /// surface is `base + offset * n / |n|`, `n = s_u x s_v` of the NURBS
+    /// net above; 0 for a plain NURBS surface.
+    offset: f64,
 }
+
+/// Relative step (of a parameter range) of the central differences that
+/// give the tangential part of an offset surface's second derivatives.
+pub const OFFSET_DIFFERENCE_STEP: f64 = 1e-5;
 
 /// Everything needed to build a [`NurbsSurface`].
 #[derive(Clone, Debug)]
@@ -80,7 +88,26 @@ impl NurbsSurface {
             rational,
             domain,
             periodic: spec.periodic,
+            offset: 0.0,
         })
+    }
+
+    /// The surface offset by `distance` (mm) along its unit natural normal
+    /// (IGES 140), exactly: points and first derivatives from the base's
+    /// first and second derivatives, the second fundamental form exactly
+    /// from the same (`L_o = L - d |n_u|^2`, ...), and only the tangential
+    /// part of the second derivatives by central differences of the exact
+    /// first derivatives.
+    pub fn offset_by(&self, distance: f64) -> Self {
+        let mut s = self.clone();
+        s.offset += distance;
+        s
+    }
+
+    /// The offset distance (mm) along the natural normal; 0 unless an
+    /// offset surface.
+    pub fn offset_distance(&self) -> f64 {
+        self.offset
     }
 
     /// Degrees `(p, q)` in `u` and `v`.
@@ -136,11 +163,16 @@ impl NurbsSurface {
         [along_u, along_v]
     }
 
-    /// Box of the control points (contains the surface: convex hull).
+    /// Box of the control points (contains the surface: convex hull),
+    /// grown by the offset distance for an offset surface.
     pub fn control_bbox(&self) -> crate::Aabb {
         let mut b = crate::Aabb::EMPTY;
         for c in &self.control {
             b.include(c.truncate() / c.w);
+        }
+        if !b.is_empty() {
+            b.min -= DVec3::splat(self.offset.abs());
+            b.max += DVec3::splat(self.offset.abs());
         }
         b
     }
@@ -201,6 +233,15 @@ impl NurbsSurface {
 
     #[inline]
     fn derivs_dispatch<const SECOND: bool>(&self, u: f64, v: f64) -> SurfaceDerivs {
+        if self.offset != 0.0 {
+            return self.offset_derivs::<SECOND>(u, v);
+        }
+        self.base_derivs::<SECOND>(u, v)
+    }
+
+    /// Derivatives of the NURBS net itself (the base of an offset).
+    #[inline]
+    fn base_derivs<const SECOND: bool>(&self, u: f64, v: f64) -> SurfaceDerivs {
         let order = self.degree_u.max(self.degree_v) + 1;
         if order <= CUBIC_ORDER {
             self.derivs_in::<CUBIC_ORDER, SECOND>(u, v)
@@ -209,6 +250,70 @@ impl NurbsSurface {
         } else {
             self.derivs_in::<MAX_ORDER, SECOND>(u, v)
         }
+    }
+
+    /// The unit natural normal of the base and its first derivatives at
+    /// `(u, v)`, with the base's derivatives; `None` at a pole.
+    fn base_normal(&self, u: f64, v: f64) -> Option<(SurfaceDerivs, DVec3, DVec3, DVec3)> {
+        let b = self.base_derivs::<true>(u, v);
+        let n = b.su.cross(b.sv);
+        let len = n.length();
+        if !(len > 0.0) {
+            return None;
+        }
+        let unit = n / len;
+        let nu = b.suu.cross(b.sv) + b.su.cross(b.suv);
+        let nv = b.suv.cross(b.sv) + b.su.cross(b.svv);
+        let du = (nu - unit * unit.dot(nu)) / len;
+        let dv = (nv - unit * unit.dot(nv)) / len;
+        Some((b, unit, du, dv))
+    }
+
+    fn offset_derivs<const SECOND: bool>(&self, u: f64, v: f64) -> SurfaceDerivs {
+        let d = self.offset;
+        let Some((b, n, nu, nv)) = self.base_normal(u, v) else {
+            // A pole of the base: its offset point is not defined by the
+            // normal there; the base point stands in.
+            return self.base_derivs::<SECOND>(u, v);
+        };
+        let mut out = SurfaceDerivs {
+            point: b.point + d * n,
+            su: b.su + d * nu,
+            sv: b.sv + d * nv,
+            suu: DVec3::ZERO,
+            suv: DVec3::ZERO,
+            svv: DVec3::ZERO,
+        };
+        if SECOND {
+            // Tangential parts of n_uu, n_uv, n_vv by central differences
+            // of the exact n_u, n_v; normal parts exactly (n . n_uu =
+            // -|n_u|^2, ...), so the second fundamental form is exact.
+            let [(u0, u1), (v0, v1)] = self.domain;
+            let (eu, ev) = (
+                OFFSET_DIFFERENCE_STEP * (u1 - u0),
+                OFFSET_DIFFERENCE_STEP * (v1 - v0),
+            );
+            let (ua, ub) = ((u - eu).max(u0), (u + eu).min(u1));
+            let (va, vb) = ((v - ev).max(v0), (v + ev).min(v1));
+            let at = |u: f64, v: f64| self.base_normal(u, v).map(|x| (x.2, x.3));
+            let tangential = |x: DVec3| x - n * n.dot(x);
+            if let (Some(a), Some(c), Some(e), Some(f)) =
+                (at(ua, v), at(ub, v), at(u, va), at(u, vb))
+            {
+                let nuu = tangential((c.0 - a.0) / (ub - ua)) - n * nu.length_squared();
+                let nvv = tangential((f.1 - e.1) / (vb - va)) - n * nv.length_squared();
+                let nuv = tangential(0.5 * ((f.0 - e.0) / (vb - va) + (c.1 - a.1) / (ub - ua)))
+                    - n * nu.dot(nv);
+                out.suu = b.suu + d * nuu;
+                out.suv = b.suv + d * nuv;
+                out.svv = b.svv + d * nvv;
+            } else {
+                out.suu = b.suu;
+                out.suv = b.suv;
+                out.svv = b.svv;
+            }
+        }
+        out
     }
 
     #[inline]
@@ -294,6 +399,10 @@ impl NurbsSurface {
             let p = m.transform_point3(pw.truncate() / w);
             *pw = (p * w).extend(w);
         }
+        // An offset scales with a uniform scale and turns round with a
+        // reflection (the mapped natural normal is the other way).
+        let det = m.matrix3.determinant();
+        s.offset = self.offset * det.signum() * det.abs().cbrt();
         s
     }
 
@@ -307,6 +416,8 @@ impl NurbsSurface {
             s.control[j * self.n_u..(j + 1) * self.n_u].reverse();
         }
         s.domain[0] = (a + b - self.domain[0].1, a + b - self.domain[0].0);
+        // Reversing u turns the natural normal round.
+        s.offset = -self.offset;
         s
     }
 
@@ -330,6 +441,8 @@ impl NurbsSurface {
             rational: self.rational,
             domain: [self.domain[1], self.domain[0]],
             periodic: [self.periodic[1], self.periodic[0]],
+            // Swapping u and v turns the natural normal round.
+            offset: -self.offset,
         }
     }
 
@@ -426,6 +539,7 @@ impl NurbsSurface {
             rational: false,
             domain: [(0.0, 1.0), (0.0, 1.0)],
             periodic: [false, false],
+            offset: 0.0,
         }
     }
 }

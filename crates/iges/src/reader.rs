@@ -23,7 +23,7 @@ pub const MAX_POINTER_DEPTH: usize = 64;
 const UNSUPPORTED_CURVES: &[u32] = &[130];
 /// Valid IGES surfaces trusurf does not read yet: a face on one is skipped
 /// with a warning.
-const UNSUPPORTED_SURFACES: &[u32] = &[114, 140];
+const UNSUPPORTED_SURFACES: &[u32] = &[114];
 
 /// Samples per polynomial piece of a boundary curve when an unbounded
 /// analytic surface is sized to cover it.
@@ -653,6 +653,28 @@ impl<'a> Reader<'a> {
                 ))
             }
             190..=198 => Ok(Base::Unbounded(self.analytic(d, &p)?.transformed(&own))),
+            140 => {
+                // Offset surface: the base moved along its unit natural
+                // normal by D (params 1-3, the offset indicator, only say
+                // which side D's sign already gives).
+                let dist = p.real(4)? * self.to_mm;
+                if !dist.is_finite() {
+                    return Err(p.err(4, "offset distance is not a number"));
+                }
+                let bd = self.entry(p.ptr(5)?, d)?;
+                match self.surface(bd)? {
+                    Base::Native(s) => Ok(Base::Native(s.offset_by(dist).transformed(&own))),
+                    Base::Converted(s) => Ok(Base::Converted(s.offset_by(dist).transformed(&own))),
+                    Base::Unbounded(_) => {
+                        let mut e = p.err(
+                            5,
+                            "an offset of an unbounded analytic surface is not read yet",
+                        );
+                        e.unsupported = true;
+                        Err(e)
+                    }
+                }
+            }
             t => {
                 let mut e = p.err(
                     0,

@@ -10,6 +10,9 @@ pub enum WriteError {
     /// The writer does not write trimming loops yet.
     #[error("face {0} is trimmed; the writer only writes untrimmed surfaces")]
     Trimmed(usize),
+    /// The writer does not write offset surfaces yet.
+    #[error("face {0} is an offset surface; the writer only writes B-spline surfaces")]
+    Offset(usize),
 }
 
 /// Columns of free-format data in a G line and in a P line.
@@ -213,6 +216,13 @@ pub fn surface_entity(s: &NurbsSurface) -> RawEntity {
 pub fn write_model(model: &Model, file_name: &str) -> Result<String, WriteError> {
     if let Some(i) = model.faces.iter().position(|f| f.is_trimmed()) {
         return Err(WriteError::Trimmed(i));
+    }
+    if let Some(i) = model
+        .faces
+        .iter()
+        .position(|f| f.surface.offset_distance() != 0.0)
+    {
+        return Err(WriteError::Offset(i));
     }
     let start = format!(
         "trusurf {} {}",

@@ -15,10 +15,7 @@ const BBOX_OVERSHOOT: f64 = 1e-3;
 const BBOX_SLACK_CAP: f64 = 1e-2;
 
 /// Files trusurf does not read yet, with why.
-const NOT_READ_YET: &[(&str, &str)] = &[(
-    "bug23171_tube_surf.igs",
-    "140 offset surfaces are not read yet",
-)];
+const NOT_READ_YET: &[(&str, &str)] = &[];
 
 /// Files whose box still misses the reference, with why.
 const BOX_NOT_YET: &[(&str, &str)] = &[

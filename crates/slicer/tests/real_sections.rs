@@ -23,6 +23,11 @@ const OPEN_REL: f64 = 1e-4;
 /// (file, section index, why) of the cases that still fail.
 const NOT_YET: &[(&str, usize, &str)] = &[
     (
+        "bug23171_tube_surf.igs",
+        3,
+        "z = 0 through the halves' shared straight edges: each edge taken as a loop out and back",
+    ),
+    (
         "BIGES.igs",
         0,
         "OCCT leaves 200 mm open where two loops close: to be proved",
