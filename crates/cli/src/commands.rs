@@ -317,21 +317,21 @@ fn info(a: &InfoArgs) -> Result<()> {
     let model = files::load(&a.model.source(), &a.model.read_options()?)?;
     let j = info_json(&model, a.orient.orientation()?);
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&j)?);
+        out!("{}", serde_json::to_string_pretty(&j)?);
         return Ok(());
     }
-    println!("model       {}", j.source);
-    println!("units       {} (x{} to mm)", j.units, j.scale_to_mm);
+    out!("model       {}", j.source);
+    out!("units       {} (x{} to mm)", j.units, j.scale_to_mm);
     let counts: Vec<String> = j
         .entity_counts
         .iter()
         .map(|(t, n)| format!("{t}: {n}"))
         .collect();
-    println!("entities    {}", counts.join(", "));
-    println!("surfaces    {}", j.surfaces);
+    out!("entities    {}", counts.join(", "));
+    out!("surfaces    {}", j.surfaces);
     let g = &j.gaps;
     match g.largest_mm {
-        Some(w) => println!(
+        Some(w) => out!(
             "gaps        {} edges met, widest {:.3e} mm (face DE {}), median {:.3e}, 90% {:.3e}; {} free edges; join tolerance {:.3e} mm (file resolution {:.3e})",
             g.edges,
             w,
@@ -342,32 +342,42 @@ fn info(a: &InfoArgs) -> Result<()> {
             g.join_tolerance_mm,
             g.resolution_mm
         ),
-        None => println!(
+        None => out!(
             "gaps        no edge meets another; {} free edges; join tolerance {:.3e} mm",
             g.free_edges, g.join_tolerance_mm
         ),
     }
     let d = j.build_direction;
-    println!(
+    out!(
         "build dir   model ({:.6}, {:.6}, {:.6}) is +z",
-        d[0], d[1], d[2]
+        d[0],
+        d[1],
+        d[2]
     );
     let (lo, hi) = (j.bbox.min, j.bbox.max);
     for (k, name) in ["x", "y", "z"].iter().enumerate() {
-        println!(
+        out!(
             "bbox {name}      {:>12.6} .. {:>12.6} mm   (size {:.6})",
             lo[k] + 0.0,
             hi[k] + 0.0,
             hi[k] - lo[k]
         );
     }
-    println!();
-    println!(
+    out!("");
+    out!(
         "{:>4}  {:>6} {:>6}  {:>7} {:>6}  {:>6}  {:>9}  {:>8}  {:>7}",
-        "#", "entity", "DE", "surface", "DE", "degree", "net", "rational", "trimmed"
+        "#",
+        "entity",
+        "DE",
+        "surface",
+        "DE",
+        "degree",
+        "net",
+        "rational",
+        "trimmed"
     );
     for s in &j.surface_list {
-        println!(
+        out!(
             "{:>4}  {:>6} {:>6}  {:>7} {:>6}  {:>6}  {:>9}  {:>8}  {:>7}",
             s.index,
             s.entity_type,
@@ -392,9 +402,9 @@ fn info(a: &InfoArgs) -> Result<()> {
         );
     }
     if !j.warnings.is_empty() {
-        println!();
+        out!("");
         for w in &j.warnings {
-            println!("warning: {w}");
+            out!("warning: {w}");
         }
     }
     Ok(())

@@ -341,10 +341,10 @@ pub fn section(a: &SectionArgs) -> Result<()> {
         );
     }
     if a.json {
-        println!("{}", serde_json::to_string(&j)?);
+        out!("{}", serde_json::to_string(&j)?);
         return Ok(());
     }
-    println!(
+    out!(
         "z = {} mm: {} loop(s), total length {:.6} mm, net area {:.6} mm^2",
         a.z,
         j.loops.len(),
@@ -352,7 +352,7 @@ pub fn section(a: &SectionArgs) -> Result<()> {
         sec.net_area()
     );
     for (k, l) in j.loops.iter().enumerate() {
-        println!(
+        out!(
             "  loop {k}: {:<5} length {:>14.6} mm  area {:>16.6} mm^2  {} points",
             if l.outer { "outer" } else { "hole" },
             l.length,
@@ -360,13 +360,18 @@ pub fn section(a: &SectionArgs) -> Result<()> {
             l.points.len()
         );
         if let Some(samples) = &l.samples {
-            println!(
+            out!(
                 "      {:>10} {:>10} {:>8} {:>12} {:>10} {:>10}",
-                "x", "y", "alpha", "kappa", "cusp", "inplane"
+                "x",
+                "y",
+                "alpha",
+                "kappa",
+                "cusp",
+                "inplane"
             );
             for p in samples {
                 let ip = p.inplane_top.zip(p.inplane_bottom).map(|(a, b)| a.max(b));
-                println!(
+                out!(
                     "      {:>10.4} {:>10.4} {:>8.3} {:>12} {:>10} {:>10}{}",
                     p.xyz[0],
                     p.xyz[1],
@@ -480,7 +485,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     let text = serde_json::to_string_pretty(&j)?;
     match &a.json {
         Some(p) if p.as_os_str() == "-" => {
-            println!("{text}");
+            out!("{text}");
             return strictness(&plan, a.strict);
         }
         Some(p) => files::write_atomic(p, text.as_bytes())?,
@@ -518,12 +523,19 @@ fn progress_bar() -> Option<indicatif::ProgressBar> {
 }
 
 fn print_table(plan: &Plan, tol: f64) {
-    println!(
+    out!(
         "{:>5} {:>10} {:>10} {:>9} {:>12}  {:<5} {:<15} {:>5}",
-        "layer", "z_bottom", "z_top", "t", "predicted", "infl", "limited_by", "loops"
+        "layer",
+        "z_bottom",
+        "z_top",
+        "t",
+        "predicted",
+        "infl",
+        "limited_by",
+        "loops"
     );
     for l in &plan.layers {
-        println!(
+        out!(
             "{:>5} {:>10.4} {:>10.4} {:>9.4} {:>12}  {:<5} {:<15} {:>5}{}",
             l.index,
             l.z_bottom + 0.0,
@@ -541,7 +553,7 @@ fn print_table(plan: &Plan, tol: f64) {
         );
     }
     let s = &plan.summary;
-    println!(
+    out!(
         "{} layers, build height {:.4} mm, max predicted error {} (tolerance {tol} mm), {} over tolerance",
         s.layers,
         s.build_height,

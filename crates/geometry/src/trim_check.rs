@@ -128,19 +128,32 @@ fn one_sided(
     to_pts: &[(f64, DVec3, usize)],
     map: &impl Fn(&NurbsCurve, f64) -> DVec3,
 ) -> f64 {
-    let mut worst: f64 = 0.0;
-    for &(_, p, _) in from {
-        let mut best = (f64::INFINITY, 0usize);
-        for (i, q) in to_pts.iter().enumerate() {
-            let d = (q.1 - p).length_squared();
-            if d < best.0 {
-                best = (d, i);
+    if to_pts.is_empty() {
+        return f64::INFINITY;
+    }
+    // Each point's nearest sample (an upper bound of its distance), then
+    // refinement on the curve from the farthest down: a point whose bound
+    // is already below the largest refined distance cannot raise it.
+    let mut coarse: Vec<(f64, usize, DVec3)> = from
+        .iter()
+        .map(|&(_, p, _)| {
+            let mut best = (f64::INFINITY, 0usize);
+            for (i, q) in to_pts.iter().enumerate() {
+                let d = (q.1 - p).length_squared();
+                if d < best.0 {
+                    best = (d, i);
+                }
             }
+            (best.0.sqrt(), best.1, p)
+        })
+        .collect();
+    coarse.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut worst: f64 = 0.0;
+    for (bound, i, p) in coarse {
+        if bound <= worst {
+            break;
         }
-        let i = best.1;
-        let Some(&(t, _, k)) = to_pts.get(i) else {
-            return f64::INFINITY;
-        };
+        let (t, _, k) = to_pts[i];
         let c = &to[k];
         let lo = to_pts
             .get(i.wrapping_sub(1))
@@ -156,9 +169,9 @@ fn one_sided(
             )
             .1
         } else {
-            best.0.sqrt()
+            bound
         };
-        worst = worst.max(d.min(best.0.sqrt()));
+        worst = worst.max(d.min(bound));
     }
     worst
 }

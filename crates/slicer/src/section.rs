@@ -17,7 +17,9 @@
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 use trusurf_geometry::numeric::{CONVERGED_STEP, POLE_NUDGE, SAME_POINT, VERTICAL_NORMAL};
-use trusurf_geometry::{measure_gaps, Aabb, BoundaryCurve, Face, GapReport, Model, NurbsSurface};
+use trusurf_geometry::{
+    measure_gaps, Aabb, BoundaryCurve, Face, GapReport, Model, NurbsSurface, TrimSource,
+};
 
 /// Settings of the section tracer.
 #[derive(Clone, Copy, Debug)]
@@ -121,6 +123,10 @@ pub const DUPLICATE_LOOP: f64 = 1e-6;
 /// How many height tolerances a section that leaves open pieces (a plane
 /// through an edge or seam) is moved to close them.
 pub const PERTURB_STEPS: f64 = 10.0;
+/// A chain ending on its face's own edge is carried to a crossing of the
+/// shared model-space edge up to this many times the face's measured
+/// disagreement between its two trimming forms.
+pub const TRIM_SNAP_FACTOR: f64 = 2.0;
 /// A walk along the section curve between two boundary crossings takes
 /// this many steps over the distance to the nearest other crossing.
 pub const WALK_STEPS_PER_GAP: f64 = 16.0;
@@ -265,6 +271,10 @@ struct FaceGrid<'m> {
     /// Half the period of each closed parameter direction (infinite where
     /// the surface is not closed that way).
     half_period: [f64; 2],
+    /// Largest distance (mm) between the model-space edges the face shares
+    /// and its own parameter-space edges, where the file's two forms
+    /// disagree by a sewing gap and both are kept.
+    trim_slack: f64,
 }
 
 /// A model prepared for repeated sections.
@@ -544,7 +554,16 @@ impl<'m> Sectioner<'m> {
                 f64::INFINITY
             }
         });
+        let trim_slack = f
+            .outer
+            .iter()
+            .chain(&f.holes)
+            .filter_map(|l| l.check)
+            .filter(|c| c.source == TrimSource::Both)
+            .filter_map(|c| c.deviation)
+            .fold(0.0, f64::max);
         FaceGrid {
+            trim_slack,
             half_period,
             horizontal: crit,
             boundary,
@@ -745,6 +764,40 @@ impl<'m> Sectioner<'m> {
         let first = out.len();
         for chain in chains {
             self.clip_to_face(fi, h, chain, &ends, &mut used, out);
+        }
+        // A chain that ends on the face's own edge short of the model-space
+        // edge it shares with its neighbour (a sewing gap, within the
+        // measured disagreement of the file's two trimming forms) is carried
+        // on to that edge's crossing, where the neighbour's chain ends too.
+        let slack = TRIM_SNAP_FACTOR * g.trim_slack;
+        if slack > 0.0 {
+            for c in &mut out[first..] {
+                for at_end in [false, true] {
+                    let p = if at_end { c[c.len() - 1] } else { c[0] };
+                    if p.junction {
+                        continue;
+                    }
+                    let nearest = ends
+                        .iter()
+                        .enumerate()
+                        .filter(|&(k, _)| !used[k])
+                        .map(|(k, e)| ((*e - p.xyz).length(), k))
+                        .min_by(|a, b| a.0.total_cmp(&b.0));
+                    if let Some((_, k)) = nearest.filter(|&(d, _)| d > 0.0 && d <= slack) {
+                        used[k] = true;
+                        let q = SectionPoint {
+                            xyz: DVec3::new(ends[k].x, ends[k].y, h),
+                            junction: true,
+                            ..p
+                        };
+                        if at_end {
+                            c.push(q);
+                        } else {
+                            c.insert(0, q);
+                        }
+                    }
+                }
+            }
         }
         // Boundary crossings no chain reached: the section cuts a piece of
         // the face smaller than a grid cell (a corner). Pair them.
@@ -1731,6 +1784,9 @@ fn chain_pieces(
     // piece whose start or end is nearest, until it closes.
     let mut open_ends = Vec::new();
     while let Some(mut cur) = open.pop() {
+        // An open chain is extended at its end, then (turned round) at its
+        // start, before it is left open.
+        let mut turned = false;
         loop {
             let end = cur[cur.len() - 1].xyz;
             let start = cur[0].xyz;
@@ -1772,6 +1828,10 @@ fn chain_pieces(
                     }
                     q[0].junction = true;
                     cur.extend(q);
+                }
+                None if !turned => {
+                    turned = true;
+                    cur.reverse();
                 }
                 None => {
                     open_ends.push((cur, f64::INFINITY));

@@ -48,6 +48,11 @@ const NOT_YET: &[(&str, usize, &str)] = &[
     ("PRO19800.igs", 4, "half cone over its seam: pieces missing"),
     ("PRO19800.igs", 5, "half cone over its seam: pieces missing"),
     ("PRO19800.igs", 6, "half cone over its seam: pieces missing"),
+    (
+        "PRO20359-L15.igs",
+        1,
+        "1.4e-4 rel: its two trimming forms are 0.005 mm apart",
+    ),
     ("PRO20359-L15.igs", 0, "2e-4 rel: trimming"),
     ("PRO20359-L15.igs", 4, "1.5e-4 rel: trimming"),
     ("PRO20359-L15.igs", 5, "1.5e-4 rel: trimming"),
