@@ -1,0 +1,510 @@
+//! Exact plane sections `z = h` of a model.
+//!
+//! Every face is sampled once on a parameter grid through its knots and
+//! the critical points of its height (so a local top is a grid vertex). A
+//! section marches that grid: a crossing on a grid edge is found exactly on
+//! the iso-parameter line (safeguarded Newton), crossings are linked cell by
+//! cell into chains, chains are clipped to the real (trimmed) part of the
+//! face at the exact boundary crossings, chained across faces and seams
+//! into closed loops, and refined by Newton's method until every chord is
+//! within the chord tolerance of the true curve.
+//!
+//! One file per stage: `grid` (a face's sampling grid, its horizontal
+//! points, exact crossings on grid edges), `trace` (marching the grid into
+//! chains), `trim` (clipping to the real part of a trimmed face, sewing
+//! gaps, walking the exact curve between boundary crossings), `chain`
+//! (pieces into loops across faces, outer loops and holes), `measure`
+//! (chord refinement, length and area on the exact curve) and `resample`
+//! (points spaced along a loop).
+//!
+//! A point exactly at height `h` counts as above the plane, so a section
+//! at a height where the part has a horizontal edge or face is the limit
+//! from below, taken once (the lowest height of the part is the limit from
+//! above).
+
+mod chain;
+mod grid;
+mod measure;
+mod resample;
+mod trace;
+mod trim;
+
+pub use chain::loop_contains;
+use chain::{chain_pieces, classify, dedupe_loops, dist_point_segment};
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+use trusurf_geometry::numeric::SAME_POINT;
+use trusurf_geometry::{measure_gaps, Aabb, BoundaryCurve, GapReport, Model};
+
+/// Settings of the section tracer.
+#[derive(Clone, Copy, Debug)]
+pub struct SectionOptions {
+    /// Largest distance (mm) between a chord of the traced polyline and
+    /// the true section curve.
+    pub chord_tolerance: f64,
+    /// Grid cells per polynomial piece in each direction.
+    pub grid_per_span: usize,
+    /// Minimum grid cells in each direction of a face.
+    pub grid_min: usize,
+    /// Maximum grid cells in each direction of a face.
+    pub grid_max: usize,
+    /// Largest gap (mm) closed when chaining pieces into loops; larger gaps
+    /// are reported.
+    pub join_tolerance: f64,
+}
+
+impl Default for SectionOptions {
+    fn default() -> Self {
+        Self {
+            chord_tolerance: 1e-3,
+            grid_per_span: 6,
+            grid_min: 24,
+            grid_max: 256,
+            join_tolerance: 1e-3,
+        }
+    }
+}
+
+/// Default chord tolerance (mm), for parts of ordinary size...
+pub const DEFAULT_CHORD_TOLERANCE: f64 = 1e-3;
+/// ... and at most this fraction of the part's size (a 0.1 mm part is
+/// traced as finely, relative to itself, as a 100 mm one).
+pub const CHORD_RELATIVE: f64 = 1e-5;
+/// Default join tolerance (mm) where the faces meet exactly...
+pub const DEFAULT_JOIN_TOLERANCE: f64 = 1e-3;
+/// ... raised to this many times the widest gap measured between faces...
+pub const JOIN_GAP_FACTOR: f64 = 2.0;
+/// ... but never above this (mm)...
+pub const JOIN_CAP: f64 = 0.05;
+/// ... nor above this fraction of the part's size.
+pub const JOIN_CAP_RELATIVE: f64 = 1e-4;
+/// Gaps are looked for up to this many join caps from each edge (beyond,
+/// an edge is free).
+pub const GAP_SEARCH_CAPS: f64 = 10.0;
+
+impl SectionOptions {
+    /// Settings for `model`: the chord tolerance scaled to its size, and
+    /// the join tolerance derived from the gaps measured between its faces
+    /// (returned too), capped at [`JOIN_CAP`] or [`JOIN_CAP_RELATIVE`] of
+    /// its size, whichever is smaller.
+    pub fn for_model(model: &Model) -> (Self, GapReport) {
+        let size = model_size(model);
+        let cap = JOIN_CAP.min(JOIN_CAP_RELATIVE * size);
+        let gaps = measure_gaps(model, GAP_SEARCH_CAPS * cap);
+        let widest = gaps.largest().map_or(0.0, |g| g.gap);
+        let floor = DEFAULT_JOIN_TOLERANCE.min(cap);
+        let options = Self {
+            chord_tolerance: DEFAULT_CHORD_TOLERANCE.min(CHORD_RELATIVE * size),
+            join_tolerance: (JOIN_GAP_FACTOR * widest).clamp(floor, cap),
+            ..Self::default()
+        };
+        (options, gaps)
+    }
+}
+
+/// The size of a model (diagonal of its control points' box, mm): the
+/// scale of its tolerances.
+pub fn model_size(model: &Model) -> f64 {
+    let b = model
+        .faces
+        .iter()
+        .map(|f| f.surface.control_bbox())
+        .fold(Aabb::EMPTY, Aabb::union);
+    if b.is_empty() {
+        1.0
+    } else {
+        b.size().length().max(f64::MIN_POSITIVE)
+    }
+}
+
+/// Newton iterations at most when refining a point onto the section.
+pub const NEWTON_ITERATIONS: usize = 50;
+/// Height residual (relative to the part size) at which a point counts as
+/// on the plane.
+pub const HEIGHT_RESIDUAL: f64 = 1e-13;
+/// A point within this many model resolutions (the file's own tolerance)
+/// of a trimming edge is on that edge.
+pub const ON_BOUNDARY_RESOLUTIONS: f64 = 10.0;
+/// ... but at most this (mm)...
+pub const ON_BOUNDARY_CAP: f64 = 1e-4;
+/// ... and at most this fraction of the part's size.
+pub const ON_BOUNDARY_CAP_RELATIVE: f64 = 1e-6;
+/// Relative distance (of a parameter range) within which two grid lines or
+/// two horizontal points are one.
+pub const SAME_PARAMETER: f64 = 1e-9;
+/// Relative difference of length and of area below which two loops at one
+/// height (lying on each other) are one loop met twice.
+pub const DUPLICATE_LOOP: f64 = 1e-6;
+/// How many height tolerances a section that leaves open pieces (a plane
+/// through an edge or seam) is moved to close them.
+pub const PERTURB_STEPS: f64 = 10.0;
+/// A chain ending on its face's own edge is carried to a crossing of the
+/// shared model-space edge up to this many times the face's measured
+/// disagreement between its two trimming forms.
+pub const TRIM_SNAP_FACTOR: f64 = 2.0;
+/// A walk along the section curve between two boundary crossings takes
+/// this many steps over the distance to the nearest other crossing.
+pub const WALK_STEPS_PER_GAP: f64 = 16.0;
+/// Most steps of one walk.
+pub const WALK_MAX_STEPS: usize = 4096;
+/// A walk that leaves the face within this many steps of a boundary
+/// crossing has arrived there.
+pub const WALK_ARRIVAL_STEPS: f64 = 2.0;
+/// Largest turn (radians) of the tangent along one refined chord for which
+/// the chord's length and area are corrected by the arc through its end
+/// tangents (30 degrees: a chord within the chord tolerance of a curve
+/// turning more is at a crease or a tip tighter than that tolerance).
+pub const ARC_TRUST_ANGLE: f64 = std::f64::consts::PI / 6.0;
+/// A chord's midpoint may move at most this fraction of the chord's
+/// parameter length when it is put onto the plane.
+pub const MIDPOINT_SLIDE: f64 = 0.5;
+/// Deepest recursive halving of one chord.
+pub const MAX_CHORD_DEPTH: usize = 24;
+
+/// A point of a section, exactly on the surface at the section height.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SectionPoint {
+    /// Position (z = the section height).
+    pub xyz: DVec3,
+    /// Index of the face it lies on.
+    pub face: usize,
+    /// Parameters on that face's surface.
+    pub uv: DVec2,
+    /// True where the loop passes from one face to another.
+    pub junction: bool,
+    /// At a junction or a seam: the same point on the next face (or on
+    /// the other side of the seam), as (face, parameters).
+    pub alt: Option<(usize, DVec2)>,
+}
+
+impl SectionPoint {
+    /// Parameters of this point on face `f` nearest to `near`, if known.
+    pub fn uv_on(&self, f: usize, near: DVec2) -> Option<DVec2> {
+        let own = (self.face == f).then_some(self.uv);
+        let alt = self.alt.filter(|a| a.0 == f).map(|a| a.1);
+        match (own, alt) {
+            (Some(a), Some(b)) => Some(if (a - near).length() <= (b - near).length() {
+                a
+            } else {
+                b
+            }),
+            (a, b) => a.or(b),
+        }
+    }
+}
+
+/// One closed loop of a section.
+#[derive(Clone, Debug)]
+pub struct SectionLoop {
+    /// The points in order (the first is not repeated at the end); outer
+    /// loops run counter-clockwise seen from +z, holes clockwise.
+    pub points: Vec<SectionPoint>,
+    /// True for an outer boundary (nesting depth 0, 2, ...).
+    pub outer: bool,
+    /// Curve length (arc-corrected polyline: each chord replaced by the
+    /// circular arc that meets the exact tangents at its ends).
+    pub length: f64,
+    /// Enclosed area, positive for outer loops and negative for holes
+    /// (arc-corrected like the length).
+    pub area: f64,
+}
+
+/// A place where the tracer could not close a loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OpenEnd {
+    /// Where the open piece ends.
+    pub at: DVec3,
+    /// Distance to the nearest other free end (infinite when none).
+    pub gap: f64,
+}
+
+/// A piece of a section that could not be closed into a loop (an open
+/// sheet, a gap between faces wider than the join tolerance, a face that
+/// is missing).
+#[derive(Clone, Debug)]
+pub struct OpenPiece {
+    /// The points in order, refined like a loop's (chords within the chord
+    /// tolerance of the curve).
+    pub points: Vec<SectionPoint>,
+    /// Curve length (arc-corrected like a loop's, without a closing chord).
+    pub length: f64,
+    /// Distance from its ends to the nearest other free end (infinite when
+    /// none).
+    pub gap: f64,
+}
+
+/// A plane section.
+#[derive(Clone, Debug)]
+pub struct Section {
+    /// Height of the plane.
+    pub z: f64,
+    /// Closed loops.
+    pub loops: Vec<SectionLoop>,
+    /// Ends of pieces that could not be closed into a loop.
+    pub open_ends: Vec<OpenEnd>,
+    /// The pieces that could not be closed into a loop.
+    pub open_pieces: Vec<OpenPiece>,
+    /// Places where a loop was closed across a gap wider than the file's
+    /// stated resolution (within the join tolerance).
+    pub wide_joins: Vec<OpenEnd>,
+}
+
+impl Section {
+    /// Sum of the loop lengths.
+    pub fn total_length(&self) -> f64 {
+        self.loops.iter().map(|l| l.length).sum()
+    }
+    /// Outer areas minus hole areas.
+    pub fn net_area(&self) -> f64 {
+        self.loops.iter().map(|l| l.area).sum()
+    }
+    /// Sum of the open pieces' lengths.
+    pub fn open_length(&self) -> f64 {
+        self.open_pieces.iter().map(|p| p.length).sum()
+    }
+}
+
+/// One face prepared for sectioning.
+#[derive(Clone, Debug)]
+struct FaceGrid<'m> {
+    /// Horizontal points `(u, v, z, summit or hollow)` of the surface
+    /// (before trimming).
+    horizontal: Vec<(f64, f64, f64, bool)>,
+    /// Boundary curves of a trimmed face with samples `(t, point)`.
+    boundary: Vec<(BoundaryCurve<'m>, Vec<(f64, DVec3)>)>,
+    us: Vec<f64>,
+    vs: Vec<f64>,
+    /// Height at each grid vertex, `u` fastest.
+    z: Vec<f64>,
+    /// Each grid vertex, `u` fastest (seeds for projections).
+    xyz: Vec<DVec3>,
+    /// Lowest and highest vertex height of each row of cells.
+    row_range: Vec<(f64, f64)>,
+    /// Height range of the whole face grid.
+    range: (f64, f64),
+    trimmed: bool,
+    /// Half the period of each closed parameter direction (infinite where
+    /// the surface is not closed that way).
+    half_period: [f64; 2],
+    /// Largest distance (mm) between the model-space edges the face shares
+    /// and its own parameter-space edges, where the file's two forms
+    /// disagree by a sewing gap and both are kept.
+    trim_slack: f64,
+}
+
+/// A model prepared for repeated sections.
+#[derive(Clone, Debug)]
+pub struct Sectioner<'m> {
+    model: &'m Model,
+    grids: Vec<FaceGrid<'m>>,
+    options: SectionOptions,
+    /// Height tolerance for "on the plane".
+    z_eps: f64,
+    /// Lowest and highest z of the model.
+    z_range: (f64, f64),
+    /// Tight bounding box of the model.
+    bbox: Aabb,
+    /// Distance (mm) within which a point counts as on a trimming edge.
+    on_boundary: f64,
+}
+
+impl<'m> Sectioner<'m> {
+    /// Prepares every face of `model`.
+    pub fn new(model: &'m Model, options: SectionOptions) -> Self {
+        let mut grids = Vec::with_capacity(model.faces.len());
+        let mut zr = (f64::INFINITY, f64::NEG_INFINITY);
+        // Faces are prepared independently, in parallel.
+        grids.extend(
+            model
+                .faces
+                .par_iter()
+                .map(|f| Self::grid(f, &options))
+                .collect::<Vec<_>>(),
+        );
+        for g in &grids {
+            zr = (zr.0.min(g.range.0), zr.1.max(g.range.1));
+        }
+        let size = (zr.1 - zr.0).abs().max(1.0);
+        let bb = model.bbox();
+        let z_range = if bb.is_empty() {
+            zr
+        } else {
+            (bb.min.z, bb.max.z)
+        };
+        Self {
+            model,
+            grids,
+            options,
+            z_eps: HEIGHT_RESIDUAL * size * 1e3,
+            z_range,
+            bbox: bb,
+            on_boundary: (ON_BOUNDARY_RESOLUTIONS * model.info.resolution_mm)
+                .max(1e-9 * size)
+                .min(ON_BOUNDARY_CAP.min(ON_BOUNDARY_CAP_RELATIVE * model_size(model))),
+        }
+    }
+
+    /// The model being sectioned.
+    pub fn model(&self) -> &'m Model {
+        self.model
+    }
+
+    /// Tight bounding box of the model (found once, when prepared).
+    pub fn bbox(&self) -> Aabb {
+        self.bbox
+    }
+
+    /// Lowest and highest z of the model.
+    pub fn z_range(&self) -> (f64, f64) {
+        self.z_range
+    }
+
+    /// Heights where the real part of some face is horizontal (its summits,
+    /// hollows, saddles, flat ridges and horizontal regions), sorted.
+    pub fn horizontal_heights(&self) -> Vec<f64> {
+        let mut hs = Vec::new();
+        for (fi, g) in self.grids.iter().enumerate() {
+            let face = &self.model.faces[fi];
+            for &(u, v, z, _) in &g.horizontal {
+                let p = face.surface.point(u, v);
+                if !g.trimmed
+                    || face.contains_uv(u, v)
+                    || self.boundary_distance(fi, p, self.on_boundary) <= self.on_boundary
+                {
+                    hs.push(z);
+                }
+            }
+        }
+        hs.sort_by(f64::total_cmp);
+        hs.dedup_by(|a, b| (*a - *b).abs() <= self.z_eps);
+        hs
+    }
+
+    /// Height range of face `fi` (of its sampling grid).
+    pub fn face_z_range(&self, fi: usize) -> (f64, f64) {
+        self.grids[fi].range
+    }
+
+    /// The settings in use.
+    pub fn options(&self) -> &SectionOptions {
+        &self.options
+    }
+
+    /// The exact section at height `h`.
+    pub fn section(&self, h: f64) -> Section {
+        self.section_with(h, true)
+    }
+
+    /// The section at height `h`; with `refine` false, only the exact
+    /// crossings of the sampling grid are kept (no chord refinement): the
+    /// points are exact, the chords are not within the chord tolerance.
+    pub fn section_with(&self, h: f64, refine: bool) -> Section {
+        // The lowest height of the part is taken from above.
+        let h_eff = if (h - self.z_range.0).abs() <= self.z_eps {
+            h + 2.0 * self.z_eps
+        } else {
+            h
+        };
+        let first = self.section_at(h, h_eff, refine);
+        if first.open_ends.is_empty() {
+            return first;
+        }
+        // A plane through an edge or a seam of the model can leave pieces
+        // that do not close: look a hair below, then above (the result is
+        // reported at h; the shift is far below the model's resolution).
+        let step = PERTURB_STEPS * self.z_eps;
+        for dz in [-step, step, -10.0 * step, 10.0 * step] {
+            let s = self.section_at(h, h_eff + dz, refine);
+            if s.open_ends.is_empty() && !s.loops.is_empty() {
+                return s;
+            }
+        }
+        first
+    }
+
+    /// The section traced at `h_eff`, reported at height `h`.
+    fn section_at(&self, h: f64, h_eff: f64, refine: bool) -> Section {
+        let mut pieces = Vec::new();
+        for fi in 0..self.grids.len() {
+            let g = &self.grids[fi];
+            if g.range.1 < h_eff - self.z_eps || g.range.0 > h_eff + self.z_eps {
+                continue;
+            }
+            self.face_chains(fi, h_eff, &mut pieces);
+        }
+        for piece in &mut pieces {
+            for p in piece.iter_mut() {
+                p.xyz.z = h;
+            }
+        }
+        let (closed, open, joins) = chain_pieces(pieces, self.options.join_tolerance);
+        let resolution = self.model.info.resolution_mm;
+        let wide_joins: Vec<OpenEnd> = joins
+            .into_iter()
+            .filter(|j| j.gap > resolution && j.gap > SAME_POINT * (1.0 + j.at.length()))
+            .map(|mut j| {
+                j.at.z = h;
+                j
+            })
+            .collect();
+        let mut loops: Vec<SectionLoop> = closed
+            .into_iter()
+            .filter_map(|pts| self.finish_loop(pts, h_eff, refine))
+            .collect();
+        for l in &mut loops {
+            for p in &mut l.points {
+                p.xyz.z = h;
+            }
+        }
+        dedupe_loops(&mut loops, self.options.join_tolerance);
+        classify(&mut loops);
+        // An open piece lying on a closed loop repeats it (an unsewn model
+        // or a face padded past its edge): not an open end.
+        let tol = self.options.join_tolerance;
+        let on_loops = |p: &SectionPoint| {
+            loops.iter().any(|l| {
+                let n = l.points.len();
+                (0..n).any(|k| {
+                    dist_point_segment(p.xyz, l.points[k].xyz, l.points[(k + 1) % n].xyz) <= tol
+                })
+            })
+        };
+        let mut open_ends = Vec::new();
+        let mut open_pieces = Vec::new();
+        // A piece running only along its face's edge, that closes into no
+        // loop, is where the plane touches the part along that edge (a
+        // tangential contact), not a gap.
+        let on_edge = |p: &SectionPoint| self.on_face_edge(p);
+        for (piece, gap) in open {
+            if piece.iter().all(on_loops) || piece.iter().all(on_edge) {
+                continue;
+            }
+            open_ends.push(OpenEnd {
+                at: piece[piece.len() - 1].xyz,
+                gap,
+            });
+            open_ends.push(OpenEnd {
+                at: piece[0].xyz,
+                gap,
+            });
+            let mut points = self.refined(piece, h_eff, refine, false);
+            for p in &mut points {
+                p.xyz.z = h;
+            }
+            let (length, _) = self.measure(&points, false);
+            open_pieces.push(OpenPiece {
+                points,
+                length,
+                gap,
+            });
+        }
+        Section {
+            z: h,
+            loops,
+            open_ends,
+            open_pieces,
+            wide_joins,
+        }
+    }
+}

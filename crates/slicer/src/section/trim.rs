@@ -1,0 +1,365 @@
+//! The real part of a trimmed face: clipping chains at the exact boundary
+//! crossings, carrying chains over a sewing gap, and walking the exact
+//! section curve between crossings no grid chain reached.
+
+use glam::{DVec2, DVec3};
+use trusurf_geometry::Face;
+
+use super::chain::dist_point_segment;
+use super::*;
+
+/// Exact points where the face's boundary curves cross `z = h`.
+pub(super) fn boundary_crossings(face: &Face, h: f64, z_eps: f64) -> Vec<DVec3> {
+    let mut out = Vec::new();
+    for c in face.boundary() {
+        let samples = c.sample(BOUNDARY_SAMPLES_PER_SPAN);
+        for w in samples.windows(2) {
+            let ((ta, pa), (tb, pb)) = (w[0], w[1]);
+            let (fa, fb) = (pa.z - h, pb.z - h);
+            if (fa >= -z_eps) == (fb >= -z_eps) {
+                continue;
+            }
+            // An end on the plane (within the height tolerance) is the
+            // crossing; otherwise bisect with the same above/below rule.
+            if fa.abs() <= z_eps {
+                out.push(pa);
+                continue;
+            }
+            if fb.abs() <= z_eps {
+                out.push(pb);
+                continue;
+            }
+            let (mut lo, mut hi, mut flo) = (ta, tb, fa);
+            let mut p = pa;
+            for _ in 0..100 {
+                let t = 0.5 * (lo + hi);
+                p = c.point(t);
+                let f = p.z - h;
+                if f.abs() <= z_eps * 1e-3 || (hi - lo).abs() < f64::EPSILON * (1.0 + ta.abs()) {
+                    break;
+                }
+                if (f < 0.0) == (flo < 0.0) {
+                    lo = t;
+                    flo = f;
+                } else {
+                    hi = t;
+                }
+            }
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Samples per polynomial piece of a boundary curve.
+pub(super) const BOUNDARY_SAMPLES_PER_SPAN: usize = 16;
+impl<'m> Sectioner<'m> {
+    /// Joins boundary crossings of face `fi` that no traced chain reached,
+    /// two by two (nearest first), where the section between them runs on
+    /// the real part of the face.
+    pub(super) fn pair_loose_ends(
+        &self,
+        fi: usize,
+        h: f64,
+        ends: &[DVec3],
+        used: &mut [bool],
+        out: &mut Vec<Vec<SectionPoint>>,
+        first: usize,
+    ) {
+        let face = &self.model.faces[fi];
+        let s = &face.surface;
+        let g = &self.grids[fi];
+        let loose: Vec<usize> = (0..ends.len()).filter(|&k| !used[k]).collect();
+        if loose.len() < 2 {
+            return;
+        }
+        // Parameters of each loose end: Newton from the nearest grid vertex.
+        let uv_of = |p: DVec3| {
+            let (mut best, mut at) = (f64::INFINITY, (g.us[0], g.vs[0]));
+            for (j, &v) in g.vs.iter().enumerate() {
+                for (i, &u) in g.us.iter().enumerate() {
+                    let d = (g.xyz[j * g.us.len() + i] - p).length_squared();
+                    if d < best {
+                        best = d;
+                        at = (u, v);
+                    }
+                }
+            }
+            let pr = trusurf_geometry::project::refine(s, p, at.0, at.1, &Default::default());
+            DVec2::new(pr.u, pr.v)
+        };
+        let uvs: Vec<DVec2> = loose.iter().map(|&k| uv_of(ends[k])).collect();
+        let mut taken = vec![false; loose.len()];
+        let point = |p: DVec3, uv: DVec2| SectionPoint {
+            xyz: DVec3::new(p.x, p.y, h),
+            face: fi,
+            uv,
+            junction: true,
+            alt: None,
+        };
+        // First by walking: from each loose end along the exact section
+        // curve into the face until it leaves the face again; the loose
+        // end where it leaves is its partner (a hairpin or a piece far
+        // smaller than a grid cell is followed, not guessed).
+        for a in 0..loose.len() {
+            if taken[a] {
+                continue;
+            }
+            let others: Vec<usize> = (0..loose.len()).filter(|&b| b != a && !taken[b]).collect();
+            let nearest = others
+                .iter()
+                .map(|&b| (ends[loose[b]] - ends[loose[a]]).length())
+                .fold(f64::INFINITY, f64::min);
+            if !nearest.is_finite() {
+                break;
+            }
+            let Some((walked, exit)) = self.walk_on_face(fi, h, ends[loose[a]], uvs[a], nearest)
+            else {
+                continue;
+            };
+            let step = nearest / WALK_STEPS_PER_GAP;
+            let partner = others
+                .iter()
+                .copied()
+                .map(|b| ((ends[loose[b]] - exit).length(), b))
+                .filter(|&(d, _)| d <= WALK_ARRIVAL_STEPS * step + self.options.join_tolerance)
+                .min_by(|x, y| x.0.total_cmp(&y.0));
+            // A walk along a piece the grid already traced repeats it.
+            let traced = walked.get(walked.len() / 2).is_some_and(|&(m, _)| {
+                out[first..].iter().any(|c| {
+                    c.windows(2).any(|w| {
+                        dist_point_segment(m, w[0].xyz, w[1].xyz)
+                            <= step.max(self.options.join_tolerance)
+                    })
+                })
+            });
+            if traced {
+                taken[a] = true;
+                if let Some((_, b)) = partner {
+                    taken[b] = true;
+                }
+                continue;
+            }
+            if let Some((_, b)) = partner {
+                let mut piece = vec![point(ends[loose[a]], uvs[a])];
+                piece.extend(walked.into_iter().map(|(p, uv)| SectionPoint {
+                    junction: false,
+                    ..point(p, uv)
+                }));
+                piece.push(point(ends[loose[b]], uvs[b]));
+                out.push(piece);
+                taken[a] = true;
+                taken[b] = true;
+            }
+        }
+        for a in 0..loose.len() {
+            if taken[a] {
+                continue;
+            }
+            let mut order: Vec<usize> = (0..loose.len()).filter(|&b| b != a && !taken[b]).collect();
+            order.sort_by(|&x, &y| {
+                (ends[loose[x]] - ends[loose[a]])
+                    .length()
+                    .total_cmp(&(ends[loose[y]] - ends[loose[a]]).length())
+            });
+            for b in order {
+                let (pa, pb) = (ends[loose[a]], ends[loose[b]]);
+                let m = 0.5 * (uvs[a] + uvs[b]);
+                let Some((u, v, q)) = self.onto_plane(s, h, m.x, m.y) else {
+                    continue;
+                };
+                let chord = (pb - pa).length();
+                if chord > 0.0 && (q - 0.5 * (pa + pb)).length() < chord && face.contains_uv(u, v) {
+                    out.push(vec![point(pa, uvs[a]), point(pb, uvs[b])]);
+                    taken[a] = true;
+                    taken[b] = true;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Walks the exact section curve `z = h` on face `fi` from a point on
+    /// its boundary into the face, in steps of `scale / WALK_STEPS_PER_GAP`
+    /// (each a tangent step followed by Newton's method back onto the
+    /// plane), until the walk leaves the face. Returns the points inside
+    /// and the first point outside (or on the boundary); `None` when the
+    /// curve does not enter the face from there.
+    #[allow(clippy::type_complexity)]
+    pub(super) fn walk_on_face(
+        &self,
+        fi: usize,
+        h: f64,
+        start: DVec3,
+        uv: DVec2,
+        scale: f64,
+    ) -> Option<(Vec<(DVec3, DVec2)>, DVec3)> {
+        let face = &self.model.faces[fi];
+        let s = &face.surface;
+        let step = scale / WALK_STEPS_PER_GAP;
+        if !(step > 0.0) {
+            return None;
+        }
+        let tol = self.on_boundary;
+        let inside = |u: f64, v: f64, p: DVec3| {
+            face.contains_uv(u, v) || self.boundary_distance(fi, p, tol) <= tol
+        };
+        let tangent = |u: f64, v: f64| {
+            let d = s.derivs1(u, v);
+            let n = d.su.cross(d.sv);
+            let t = DVec3::new(-n.y, n.x, 0.0).try_normalize()?;
+            let (du, dv) = d.tangent_to_param(t);
+            (du.is_finite() && dv.is_finite()).then_some((t, DVec2::new(du, dv)))
+        };
+        let mut cur = (start, uv);
+        // The direction that enters the face.
+        let (t0, duv) = tangent(uv.x, uv.y)?;
+        let mut dir = None;
+        for sign in [1.0, -1.0] {
+            let q = uv + sign * step * duv;
+            if let Some((u, v, p)) = self.onto_plane(s, h, q.x, q.y) {
+                if face.contains_uv(u, v) && (p - start).length() > 0.0 {
+                    dir = Some(sign * t0);
+                    break;
+                }
+            }
+        }
+        let mut dir = dir?;
+        let mut walked = Vec::new();
+        for _ in 0..WALK_MAX_STEPS {
+            let (t, duv) = tangent(cur.1.x, cur.1.y)?;
+            let sign = if t.dot(dir) < 0.0 { -1.0 } else { 1.0 };
+            dir = sign * t;
+            let q = cur.1 + sign * step * duv;
+            let (u, v, p) = self.onto_plane(s, h, q.x, q.y)?;
+            if (p - cur.0).length() > 2.0 * step {
+                return None; // jumped to another branch
+            }
+            let p = DVec3::new(p.x, p.y, h);
+            if !inside(u, v, p) {
+                return Some((walked, p));
+            }
+            walked.push((p, DVec2::new(u, v)));
+            cur = (p, DVec2::new(u, v));
+        }
+        None
+    }
+
+    /// Keeps the parts of a chain on the real part of a trimmed face, with
+    /// the ends moved onto the exact boundary crossings.
+    pub(super) fn clip_to_face(
+        &self,
+        fi: usize,
+        h: f64,
+        pts: Vec<SectionPoint>,
+        ends: &[DVec3],
+        used: &mut [bool],
+        out: &mut Vec<Vec<SectionPoint>>,
+    ) {
+        let face = &self.model.faces[fi];
+        // A point on the boundary itself (a chain running along a trimming
+        // edge) counts as inside.
+        let tol = self.on_boundary;
+        let inside: Vec<bool> = pts
+            .iter()
+            .map(|p| {
+                face.contains_uv(p.uv.x, p.uv.y) || self.boundary_distance(fi, p.xyz, tol) <= tol
+            })
+            .collect();
+        if inside.iter().all(|&b| b) {
+            out.push(pts);
+            return;
+        }
+        let mut snap = |a: &SectionPoint, b: &SectionPoint| -> Option<SectionPoint> {
+            // The exact boundary crossing nearest to the segment a-b.
+            let mut best: Option<(f64, usize)> = None;
+            for (k, &e) in ends.iter().enumerate() {
+                let d = dist_point_segment(e, a.xyz, b.xyz);
+                if best.is_none_or(|x| d < x.0) {
+                    best = Some((d, k));
+                }
+            }
+            let (d, k) = best?;
+            let e = ends[k];
+            let seg = (b.xyz - a.xyz).length();
+            if d > seg.max(self.options.join_tolerance) {
+                return None;
+            }
+            used[k] = true;
+            // Its parameters: project from the inside point.
+            let pr = trusurf_geometry::project::refine(
+                &face.surface,
+                e,
+                a.uv.x,
+                a.uv.y,
+                &Default::default(),
+            );
+            Some(SectionPoint {
+                xyz: DVec3::new(e.x, e.y, h),
+                face: fi,
+                uv: DVec2::new(pr.u, pr.v),
+                junction: true,
+                alt: None,
+            })
+        };
+        let mut cur: Vec<SectionPoint> = Vec::new();
+        for k in 0..pts.len() {
+            if inside[k] {
+                if cur.is_empty() && k > 0 && !inside[k - 1] {
+                    if let Some(p) = snap(&pts[k], &pts[k - 1]) {
+                        cur.push(p);
+                    }
+                }
+                cur.push(pts[k]);
+            } else if !cur.is_empty() {
+                if let Some(p) = snap(&pts[k - 1], &pts[k]) {
+                    cur.push(p);
+                }
+                out.push(std::mem::take(&mut cur));
+            }
+        }
+        if !cur.is_empty() {
+            out.push(cur);
+        }
+    }
+
+    /// Distance from `p` to the boundary curves of trimmed face `fi`
+    /// (exact where below `limit`: refined on the nearest curve piece).
+    pub(super) fn boundary_distance(&self, fi: usize, p: DVec3, limit: f64) -> f64 {
+        let mut best = f64::INFINITY;
+        for (c, pts) in &self.grids[fi].boundary {
+            for w in pts.windows(2) {
+                let d = dist_point_segment(p, w[0].1, w[1].1);
+                // The chord may be off the curve by its sagitta: refine only
+                // the candidates that can be near enough.
+                let sag = (w[1].1 - w[0].1).length();
+                if d - sag > limit.min(best) {
+                    continue;
+                }
+                let (t, _) = trusurf_geometry::numeric::golden_section_min(
+                    |t| (c.point(t) - p).length(),
+                    w[0].0,
+                    w[1].0,
+                    60,
+                );
+                best = best.min((c.point(t) - p).length());
+            }
+        }
+        best
+    }
+
+    /// True when a section point lies on the edge of its face: on a
+    /// trimming curve of a trimmed face, on the domain boundary otherwise.
+    pub(super) fn on_face_edge(&self, p: &SectionPoint) -> bool {
+        let g = &self.grids[p.face];
+        if g.trimmed {
+            return self.boundary_distance(p.face, p.xyz, self.on_boundary) <= self.on_boundary;
+        }
+        let [(u0, u1), (v0, v1)] = self.model.faces[p.face].surface.domain();
+        let (eu, ev) = (SAME_POINT * (u1 - u0), SAME_POINT * (v1 - v0));
+        (p.uv.x - u0).abs() <= eu
+            || (u1 - p.uv.x).abs() <= eu
+            || (p.uv.y - v0).abs() <= ev
+            || (v1 - p.uv.y).abs() <= ev
+    }
+}
