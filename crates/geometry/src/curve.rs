@@ -4,7 +4,9 @@
 
 use glam::{DAffine3, DVec3, DVec4};
 
-use crate::basis::{basis_derivs, breakpoints, validate_knots, MAX_ORDER};
+use crate::basis::{
+    basis_derivs_upto, breakpoints, validate_knots, CUBIC_ORDER, MAX_ORDER, SMALL_ORDER,
+};
 use crate::GeometryError;
 
 /// A NURBS curve with homogeneous control points `(w x, w y, w z, w)`.
@@ -172,15 +174,34 @@ impl NurbsCurve {
     /// Point at `t`.
     #[inline]
     pub fn point(&self, t: f64) -> DVec3 {
-        self.derivs(t).point
+        self.eval::<false>(t).point
     }
 
     /// Point, first and second derivative at `t` (exact for rational
     /// curves: Piegl & Tiller A4.2).
     #[inline]
     pub fn derivs(&self, t: f64) -> CurveDerivs {
+        self.eval::<true>(t)
+    }
+
+    /// Point and derivatives (the second only when `SECOND`, else zero),
+    /// in basis buffers sized to the degree.
+    #[inline]
+    fn eval<const SECOND: bool>(&self, t: f64) -> CurveDerivs {
+        let order = self.degree + 1;
+        if order <= CUBIC_ORDER {
+            self.eval_in::<CUBIC_ORDER, SECOND>(t)
+        } else if order <= SMALL_ORDER {
+            self.eval_in::<SMALL_ORDER, SECOND>(t)
+        } else {
+            self.eval_in::<MAX_ORDER, SECOND>(t)
+        }
+    }
+
+    #[inline]
+    fn eval_in<const N: usize, const SECOND: bool>(&self, t: f64) -> CurveDerivs {
         let p = self.degree;
-        let b = basis_derivs::<MAX_ORDER>(&self.knots, p, self.control.len(), t);
+        let b = basis_derivs_upto::<N, SECOND>(&self.knots, p, self.control.len(), t);
         let first = b.span - p;
         let (mut a0, mut a1, mut a2) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
         for j in 0..=p {

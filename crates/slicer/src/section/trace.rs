@@ -158,7 +158,7 @@ impl<'m> Sectioner<'m> {
             out.extend(chains);
             return;
         }
-        let ends = boundary_crossings(&self.model.faces[fi], h, self.z_eps);
+        let ends = boundary_crossings(&g.boundary, h, self.z_eps);
         let mut used = vec![false; ends.len()];
         let first = out.len();
         for chain in chains {

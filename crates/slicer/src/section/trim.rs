@@ -3,16 +3,19 @@
 //! section curve between crossings no grid chain reached.
 
 use glam::{DVec2, DVec3};
-use trusurf_geometry::Face;
+use trusurf_geometry::BoundaryCurve;
 
 use super::chain::dist_point_segment;
 use super::*;
 
 /// Exact points where the face's boundary curves cross `z = h`.
-pub(super) fn boundary_crossings(face: &Face, h: f64, z_eps: f64) -> Vec<DVec3> {
+pub(super) fn boundary_crossings(
+    boundary: &[(BoundaryCurve<'_>, Vec<(f64, DVec3)>)],
+    h: f64,
+    z_eps: f64,
+) -> Vec<DVec3> {
     let mut out = Vec::new();
-    for c in face.boundary() {
-        let samples = c.sample(BOUNDARY_SAMPLES_PER_SPAN);
+    for (c, samples) in boundary {
         for w in samples.windows(2) {
             let ((ta, pa), (tb, pb)) = (w[0], w[1]);
             let (fa, fb) = (pa.z - h, pb.z - h);
