@@ -107,10 +107,11 @@ impl TrimLoop {
         // Parameter-space curves from the file are continuous already;
         // projected points may land on either side of a seam, and a point
         // projected onto a pole has an arbitrary parameter along it.
+        let mut along_poles = Vec::new();
         if uv.is_empty() {
-            polygon = spread_poles(surface, &polygon);
+            (polygon, along_poles) = spread_poles(surface, &polygon);
         }
-        unwrap_periodic(surface, &mut polygon, uv.is_empty());
+        unwrap_periodic(surface, &mut polygon, uv.is_empty(), &along_poles);
         Self {
             uv,
             model,
@@ -221,9 +222,12 @@ const POLE_DERIVATIVE_RATIO: f64 = 1e-9;
 /// collapses to a point) takes the collapsed parameter of its neighbours:
 /// it becomes two vertices, one with the previous vertex's value and one
 /// with the next's, so the polygon runs along the pole's iso-line.
-fn spread_poles(surface: &NurbsSurface, polygon: &[DVec2]) -> Vec<DVec2> {
+/// Also returns the indices of the second vertex of each such pair: the
+/// steps along a pole.
+fn spread_poles(surface: &NurbsSurface, polygon: &[DVec2]) -> (Vec<DVec2>, Vec<usize>) {
     let n = polygon.len();
     let mut out = Vec::with_capacity(n + 4);
+    let mut along = Vec::new();
     for k in 0..n {
         let q = polygon[k];
         let d = surface.derivs(q.x, q.y);
@@ -231,22 +235,33 @@ fn spread_poles(surface: &NurbsSurface, polygon: &[DVec2]) -> Vec<DVec2> {
         let (prev, next) = (polygon[(k + n - 1) % n], polygon[(k + 1) % n]);
         if d.su.length() <= POLE_DERIVATIVE_RATIO * scale {
             out.push(DVec2::new(prev.x, q.y));
+            along.push(out.len());
             out.push(DVec2::new(next.x, q.y));
         } else if d.sv.length() <= POLE_DERIVATIVE_RATIO * scale {
             out.push(DVec2::new(q.x, prev.y));
+            along.push(out.len());
             out.push(DVec2::new(q.x, next.y));
         } else {
             out.push(q);
         }
     }
-    out
+    (out, along)
 }
+
+/// How close (as a fraction of the period) to half a period a step must be
+/// to count as ambiguous in [`unwrap_periodic`].
+const HALF_PERIOD_AMBIGUITY: f64 = 0.05;
 
 /// Makes a parameter-space polygon continuous across the seams of a closed
 /// surface (a jump of more than half the period is a crossing of the seam,
 /// not a step), then shifts it by whole periods so that it sits over the
 /// parameter domain.
-fn unwrap_periodic(surface: &NurbsSurface, polygon: &mut [DVec2], unwrap: bool) {
+fn unwrap_periodic(
+    surface: &NurbsSurface,
+    polygon: &mut [DVec2],
+    unwrap: bool,
+    along_poles: &[usize],
+) {
     let closed = surface.closed_directions();
     let dom = surface.domain();
     for axis in 0..2 {
@@ -257,7 +272,10 @@ fn unwrap_periodic(surface: &NurbsSurface, polygon: &mut [DVec2], unwrap: bool) 
         let period = b - a;
         let mut shift = 0.0;
         let mut prev = polygon[0][axis];
-        for q in polygon.iter_mut().skip(1).filter(|_| unwrap) {
+        // Steps of about half a period (along a pole, where the parameter
+        // of a projected point means nothing) could go either way round.
+        let mut ambiguous = None;
+        for (k, q) in polygon.iter_mut().enumerate().skip(1).filter(|_| unwrap) {
             let raw = q[axis];
             let step = raw + shift - prev;
             if step > 0.5 * period {
@@ -266,7 +284,29 @@ fn unwrap_periodic(surface: &NurbsSurface, polygon: &mut [DVec2], unwrap: bool) 
                 shift += period;
             }
             q[axis] = raw + shift;
+            let taken = q[axis] - prev;
+            if (taken.abs() - 0.5 * period).abs() <= HALF_PERIOD_AMBIGUITY * period {
+                ambiguous = Some((k, taken.signum()));
+            }
             prev = q[axis];
+        }
+        // A loop that does not close in this direction but winds once round
+        // went the wrong way at an ambiguous step, or along a pole (where
+        // the way round is the loop's to choose): take it the other way.
+        let n = polygon.len();
+        let closure = polygon[n - 1][axis] - polygon[0][axis];
+        let winds_once = (closure.abs() - period).abs() <= HALF_PERIOD_AMBIGUITY * period;
+        if unwrap && n > 2 && winds_once {
+            let sign = closure.signum();
+            let at = along_poles
+                .last()
+                .copied()
+                .or(ambiguous.filter(|a| a.1 == sign).map(|a| a.0));
+            if let Some(k) = at.filter(|&k| k < n) {
+                for q in &mut polygon[k..] {
+                    q[axis] -= sign * period;
+                }
+            }
         }
         let (lo, hi) = polygon
             .iter()

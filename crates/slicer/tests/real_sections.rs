@@ -66,27 +66,27 @@ const NOT_YET: &[(&str, usize, &str)] = &[
     (
         "bug22566_test_Bad.igs",
         1,
-        "SolidWorks half faces: 3.4e-5 long",
+        "3.4e-5 long: our loop bridges the 0.0146 mm gap between two faces that OCCT leaves open at z = 0",
     ),
     (
         "bug22566_test_Bad.igs",
         2,
-        "SolidWorks half faces: 3.4e-5 long",
+        "3.4e-5 long: our loop bridges the 0.0146 mm gap between two faces that OCCT leaves open at z = 0",
     ),
     (
         "bug22566_test_Bad.igs",
         3,
-        "z = 0 on the half faces' shared edges",
+        "z = 0 on the half faces' shared edges: 433.4125 against the closed form 433.398 plus the bridged gap",
     ),
     (
         "bug22566_test_Bad.igs",
         4,
-        "open pieces where the mirror height closes",
+        "mirror of the height below (now closed, same length): 3.4e-5 long, the bridged gap",
     ),
     (
         "bug22566_test_Bad.igs",
         5,
-        "open pieces where the mirror height closes",
+        "mirror of the height below (now closed, same length): 3.4e-5 long, the bridged gap",
     ),
     (
         "bug22869_Spring.igs",
