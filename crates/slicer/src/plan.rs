@@ -408,6 +408,14 @@ impl<'s, 'm> Planner<'s, 'm> {
 
     /// Error of one contour point for a sloped layer of thickness `t`.
     fn point_error(&self, t: f64, alpha: f64, kappa: f64) -> f64 {
+        // A curvature within rounding of zero (a plane or a cylinder's
+        // straight direction, evaluated through a rational net) is zero: its
+        // error is 0, not a number like 1e-60.
+        let kappa = if kappa.abs() <= KAPPA_ZERO {
+            0.0
+        } else {
+            kappa
+        };
         match self.settings.measure {
             Measure::Cusp => cusp_height(t, alpha, kappa),
             Measure::Inplane => {

@@ -1,0 +1,84 @@
+//! Plans of the closed models among the files real CAD systems exported
+//! (`real/occt/` of the fixtures) at 0.1 mm: every one plans, no layer's
+//! prediction is NaN or a number astronomically small from a broken
+//! contour, and no layer leaves contour pieces that do not close, but for
+//! the models listed below with the reason (the test fails when one of
+//! them stops leaving any, so the list stays true).
+
+use trusurf_slicer::{PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb};
+use trusurf_testkit::fixtures_or_skip;
+
+/// The closed models of the corpus.
+const CLOSED: &[&str] = &[
+    "OCC8842_cone_CATIA.igs",
+    "OCC8842_cone_Ideas.igs",
+    "OCC8842_cylinder_CATIA.igs",
+    "OCC8842_cylinder_Ideas.igs",
+    "UKI60998.igs",
+    "occ22470.igs",
+    "BIGES.igs",
+    "bug22566_test_Bad.igs",
+    "bearing.iges",
+    "hammer.iges",
+];
+
+/// Models some of whose layers still leave open pieces, with why.
+const OPEN_PIECES_YET: &[(&str, &str)] = &[
+    (
+        "bearing.iges",
+        "gaps of 1.3e-4 mm between faces of a 0.12 mm part, over the join cap of 1e-4 of its size (one layer has no closed loop)",
+    ),
+    (
+        "hammer.iges",
+        "near the top of the 38 m part, faces whose edges miss by 0.4 to 130 mm (some layers there have no closed loop at all)",
+    ),
+];
+
+/// A positive prediction below this (mm) comes from a broken contour.
+const ASTRONOMICALLY_SMALL: f64 = 1e-12;
+
+#[test]
+fn closed_real_models_plan_at_0_1_mm() {
+    let Some(dir) = fixtures_or_skip("closed_real_models_plan_at_0_1_mm") else {
+        return;
+    };
+    let mut failures = Vec::new();
+    for name in CLOSED {
+        let m = trusurf_iges::read_file(&dir.join("real/occt").join(name)).unwrap();
+        let (o, _) = SectionOptions::for_model(&m);
+        let s = Sectioner::new(&m, o);
+        let plan = match Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db()))
+            .unwrap()
+            .plan(&mut |_| {})
+        {
+            Ok(p) => p,
+            Err(e) => {
+                failures.push(format!("{name}: {e}"));
+                continue;
+            }
+        };
+        assert!(!plan.layers.is_empty(), "{name}");
+        let known_open = OPEN_PIECES_YET.iter().any(|k| k.0 == *name);
+        for l in &plan.layers {
+            if let Some(e) = l.predicted_error {
+                if !(e == 0.0 || e >= ASTRONOMICALLY_SMALL) {
+                    failures.push(format!("{name} layer {}: predicted {e}", l.index));
+                }
+            }
+            // (A layer of a listed model may have only open pieces.)
+            if l.loops == 0 && !known_open {
+                failures.push(format!("{name} layer {}: no loop", l.index));
+            }
+        }
+        let open = plan.summary.heights_with_open_pieces;
+        match (open, OPEN_PIECES_YET.iter().find(|k| k.0 == *name)) {
+            (0, Some(k)) => failures.push(format!(
+                "{name}: no open pieces now: take it off OPEN_PIECES_YET ({})",
+                k.1
+            )),
+            (n, None) if n > 0 => failures.push(format!("{name}: {n} layers with open pieces")),
+            _ => {}
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
