@@ -23,6 +23,11 @@ const OPEN_REL: f64 = 1e-4;
 /// (file, section index, why) of the cases that still fail.
 const NOT_YET: &[(&str, usize, &str)] = &[
     (
+        "PRO20360-T1.igs",
+        6,
+        "ours 24.48, OCCT 20.70, a dense marching 24.2 (its error bound too wide here to decide)",
+    ),
+    (
         "bug23171_tube_surf.igs",
         3,
         "z = 0 through the halves' shared straight edges: each edge taken as a loop out and back",
@@ -58,10 +63,6 @@ const NOT_YET: &[(&str, usize, &str)] = &[
     ("PRO20359-L15.igs", 5, "1.5e-4 rel: trimming"),
     ("PRO20359-L15.igs", 6, "2.8e-4 rel: trimming"),
     ("PRO20359-L5.igs", 6, "a piece missing (0.3%)"),
-    ("PRO20360-T1.igs", 1, "a piece missing (14%)"),
-    ("PRO20360-T1.igs", 5, "a piece missing (1.7%)"),
-    ("PRO20360-T1.igs", 6, "18% long: trimming"),
-    ("PRO20360-T4.igs", 1, "a piece missing (9%)"),
     ("PRO20360-T4.igs", 4, "1e-4 rel short"),
     (
         "bug22566_test_Bad.igs",
@@ -146,6 +147,106 @@ const NOT_YET: &[(&str, usize, &str)] = &[
     ),
 ];
 
+/// (file, section index) where OpenCASCADE's length is disproved by the
+/// independent dense computation below: our length and the dense one agree
+/// within the dense method's error bound, OpenCASCADE's does not. (A
+/// single trimmed face each; OpenCASCADE's section there includes pieces
+/// outside the face's trimming loop, whose two forms agree to 0.001 mm.)
+const OCCT_DISPROVED: &[(&str, usize)] = &[
+    ("PRO20360-T1.igs", 1),
+    ("PRO20360-T1.igs", 5),
+    ("PRO20360-T4.igs", 1),
+];
+
+/// The length of the section `z = h` of a single trimmed face, computed
+/// independently of the tracer: plain marching squares over a fine grid of
+/// the whole parameter domain, each crossing put on its grid edge by linear
+/// interpolation, only cells whose four corners lie on the real part of the
+/// face counted. Returns the length and a bound on its error: the cells cut
+/// by the trimming boundary are missed (at most two cell diagonals per end
+/// of a piece, each piece having two ends) and the chords of the rest fall
+/// short of the curve by a relative amount far below that.
+fn dense_length(face: &trusurf_geometry::Face, h: f64, pieces: usize) -> (f64, f64) {
+    let s = &face.surface;
+    let [(u0, u1), (v0, v1)] = s.domain();
+    let (nu, nv) = (1500usize, 300usize);
+    let at = |i: usize, j: usize| {
+        let (u, v) = (
+            u0 + (u1 - u0) * i as f64 / nu as f64,
+            v0 + (v1 - v0) * j as f64 / nv as f64,
+        );
+        (s.point(u, v), face.contains_uv(u, v))
+    };
+    let grid: Vec<_> = (0..=nv)
+        .flat_map(|j| (0..=nu).map(move |i| (i, j)))
+        .map(|(i, j)| at(i, j))
+        .collect();
+    let g = |i: usize, j: usize| grid[j * (nu + 1) + i];
+    let (mut length, mut diag): (f64, f64) = (0.0, 0.0);
+    for j in 0..nv {
+        for i in 0..nu {
+            let c = [g(i, j), g(i + 1, j), g(i + 1, j + 1), g(i, j + 1)];
+            diag = diag
+                .max((c[2].0 - c[0].0).length())
+                .max((c[3].0 - c[1].0).length());
+            if !c.iter().all(|x| x.1) {
+                continue;
+            }
+            let mut pts = Vec::new();
+            for e in 0..4 {
+                let (a, b) = (c[e].0, c[(e + 1) % 4].0);
+                if (a.z > h) != (b.z > h) {
+                    pts.push(a.lerp(b, (a.z - h) / (a.z - b.z)).truncate());
+                }
+            }
+            if pts.len() >= 2 {
+                length += (pts[1] - pts[0]).length();
+            }
+            if pts.len() == 4 {
+                length += (pts[3] - pts[2]).length();
+            }
+        }
+    }
+    (length, 2.0 * pieces as f64 * 2.0 * diag + 1e-4 * length)
+}
+
+#[test]
+fn where_opencascade_is_disproved_the_dense_section_agrees_with_ours() {
+    let Some(dir) =
+        fixtures_or_skip("where_opencascade_is_disproved_the_dense_section_agrees_with_ours")
+    else {
+        return;
+    };
+    for &(name, k) in OCCT_DISPROVED {
+        let path = dir.join("real/occt").join(name);
+        let r: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(path.with_file_name(name.replace(".igs", ".ref.json")))
+                .unwrap(),
+        )
+        .unwrap();
+        let want = &r["sections"][k];
+        let (z, occt) = (
+            want["z"].as_f64().unwrap(),
+            want["occt_total_length"].as_f64().unwrap(),
+        );
+        let model = trusurf_iges::read_file(&path).unwrap();
+        assert_eq!(model.faces.len(), 1, "{name}");
+        let (options, _) = SectionOptions::for_model(&model);
+        let sec = Sectioner::new(&model, options).section(z);
+        let ours = sec.total_length() + sec.open_length();
+        let pieces = sec.loops.len() + sec.open_pieces.len();
+        let (dense, bound) = dense_length(&model.faces[0], z, pieces.max(1));
+        assert!(
+            (ours - dense).abs() <= bound,
+            "{name} section {k}: ours {ours} against the dense {dense} (+-{bound})"
+        );
+        assert!(
+            (occt - dense).abs() > bound,
+            "{name} section {k}: OpenCASCADE's {occt} is within the dense {dense} (+-{bound}): not disproved"
+        );
+    }
+}
+
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
 }
@@ -172,6 +273,9 @@ fn real_sections_match_the_references() {
                 || want["plane_contains_horizontal_face"].as_bool() == Some(true)
             {
                 continue;
+            }
+            if OCCT_DISPROVED.contains(&(name.as_str(), k)) {
+                continue; // compared with the dense section instead (below)
             }
             let z = want["z"].as_f64().unwrap();
             let sec = s.section(z);
