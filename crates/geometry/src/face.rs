@@ -158,6 +158,53 @@ impl TrimLoop {
         }
     }
 
+    /// The widest gap (mm) between the ends of the loop's curves, in model
+    /// space, and where: each curve end's distance to the nearest end of
+    /// another curve of the loop (its own other end for a loop of one
+    /// curve). A loop whose curves run end to end has a gap of zero.
+    pub fn largest_gap(&self, surface: &NurbsSurface) -> (f64, DVec3) {
+        let ends: Vec<(DVec3, DVec3)> = if !self.model.is_empty() {
+            self.model
+                .iter()
+                .map(|c| {
+                    let (a, b) = c.domain();
+                    (c.point(a), c.point(b))
+                })
+                .collect()
+        } else {
+            self.uv
+                .iter()
+                .map(|c| {
+                    let (a, b) = c.domain();
+                    let on = |q: DVec3| {
+                        let (u, v) = surface.wrap_uv(q.x, q.y);
+                        surface.point(u, v)
+                    };
+                    (on(c.point(a)), on(c.point(b)))
+                })
+                .collect()
+        };
+        let mut worst = (0.0, DVec3::ZERO);
+        for (k, &(a, b)) in ends.iter().enumerate() {
+            for p in [a, b] {
+                let mut best = if ends.len() == 1 {
+                    (a - b).length()
+                } else {
+                    f64::INFINITY
+                };
+                for (j, &(c, d)) in ends.iter().enumerate() {
+                    if j != k {
+                        best = best.min((p - c).length()).min((p - d).length());
+                    }
+                }
+                if best.is_finite() && best > worst.0 {
+                    worst = (best, p);
+                }
+            }
+        }
+        worst
+    }
+
     /// Signed area of the parameter-space polygon (shoelace, over its
     /// edges).
     pub fn area(&self) -> f64 {

@@ -375,4 +375,21 @@ mod tests {
         assert_eq!(c.source, TrimSource::Both);
         assert!((c.deviation.unwrap() - 0.01).abs() < 1e-9);
     }
+
+    #[test]
+    fn a_loop_that_does_not_close_shows_its_gap() {
+        let s = plane();
+        let closed = crate::TrimLoop::new(&s, Vec::new(), square(0.25, 0.75, 5.0, 100.0));
+        assert!(closed.largest_gap(&s).0 < 1e-12);
+        let mut open = square(0.25, 0.75, 5.0, 100.0);
+        // The last side stops 0.01 mm short of the first corner.
+        open[3] = NurbsCurve::line(DVec3::new(25.0, 75.0, 5.0), DVec3::new(25.0, 25.01, 5.0));
+        let l = crate::TrimLoop::new(&s, Vec::new(), open);
+        let (gap, at) = l.largest_gap(&s);
+        assert!((gap - 0.01).abs() < 1e-9, "{gap}");
+        assert!(
+            (at - DVec3::new(25.0, 25.01, 5.0)).length() < 1e-9
+                || (at - DVec3::new(25.0, 25.0, 5.0)).length() < 1e-9
+        );
+    }
 }

@@ -164,6 +164,10 @@ impl LoopCurves {
 pub const TRIM_AGREEMENT_RESOLUTIONS: f64 = 10.0;
 /// ... and at least this fraction of the surface's size.
 pub const TRIM_AGREEMENT_RELATIVE: f64 = 1e-6;
+/// A trimming loop whose curves' ends are further apart than this (mm), or
+/// than ten file resolutions, is reported as not closing (the sections'
+/// default join tolerance).
+pub const TRIM_LOOP_GAP: f64 = 1e-3;
 
 pub(crate) struct Reader<'a> {
     ctx: Ctx<'a>,
@@ -892,11 +896,26 @@ impl<'a> Reader<'a> {
         let mk =
             |l: LoopCurves| TrimLoop::checked(&surface, l.uv, l.model, l.preference, tolerance);
         let outer = outer.filter(LoopCurves::is_given).map(mk);
-        let holes = holes
+        let holes: Vec<TrimLoop> = holes
             .into_iter()
             .filter(LoopCurves::is_given)
             .map(mk)
             .collect();
+        let open_limit =
+            (TRIM_AGREEMENT_RESOLUTIONS * self.global.resolution * self.to_mm).max(TRIM_LOOP_GAP);
+        for l in outer.iter().chain(&holes) {
+            let (gap, at) = l.largest_gap(&surface);
+            if gap > open_limit {
+                self.warnings.push(format!(
+                    "DE {} ({}): a trimming loop does not close: its curves' ends are {gap:.3e} mm apart at ({:.6}, {:.6}, {:.6})",
+                    d.de,
+                    type_name(d.entity_type),
+                    at.x,
+                    at.y,
+                    at.z
+                ));
+            }
+        }
         Ok(Some(Face {
             surface,
             outer,
