@@ -19,6 +19,7 @@
 pub mod analytic;
 pub mod basis;
 pub mod bbox;
+pub mod bezier;
 mod compat;
 pub mod curve;
 pub mod differential;

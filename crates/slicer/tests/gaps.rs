@@ -264,3 +264,64 @@ fn a_loop_smaller_than_a_grid_cell_is_found() {
         }
     }
 }
+
+/// A sheet z = 10 u + 100 (v - 0.52)^2 (x = 100 u, y = 100 v): the section
+/// z = 4.6033 is the parabola u = 0.46033 - 10 (v - 0.52)^2, whose tip pokes
+/// 0.002 past the grid line u = 11/24 between v = 0.506 and 0.534: both
+/// crossings of that grid line lie on one edge of one cell, so the cell's
+/// corners show no change of side.
+fn fold() -> Model {
+    let b = [27.04, -24.96, 23.04];
+    let mut points = Vec::new();
+    for (l, y) in [0.0, 50.0, 100.0].into_iter().enumerate() {
+        for (i, x) in [0.0, 100.0].into_iter().enumerate() {
+            points.push(DVec3::new(x, y, 10.0 * i as f64 + b[l]));
+        }
+    }
+    let s = NurbsSurface::new(trusurf_geometry::SurfaceSpec {
+        degree: (1, 2),
+        count: (2, 3),
+        knots: (vec![0.0, 0.0, 1.0, 1.0], vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]),
+        points,
+        weights: vec![1.0; 6],
+        domain: None,
+        periodic: [false, false],
+    })
+    .unwrap();
+    let m = Model {
+        faces: vec![Face::untrimmed(s, FaceOrigin::default())],
+        info: Default::default(),
+    };
+    let text = trusurf_iges::writer::write_model(&m, "fold.igs").unwrap();
+    trusurf_iges::read_bytes(text.as_bytes(), "fold.igs").unwrap()
+}
+
+#[test]
+fn a_fold_inside_a_grid_cell_is_traced() {
+    let m = fold();
+    let (o, _) = SectionOptions::for_model(&m);
+    let s = Sectioner::new(&m, o);
+    let tip_x = 100.0 * (11.0 / 24.0) + 0.2;
+    let sec = s.section(0.1 * tip_x);
+    assert!(sec.loops.is_empty());
+    assert_eq!(sec.open_pieces.len(), 1, "{:?}", sec.open_pieces.len());
+    // In model space the curve is x = tip - 1000 (y / 100 - 0.52)^2 between
+    // the two points where it meets x = 0; its length in closed form: the
+    // parabola x = tip - a t^2 with t = y - 52, a = 0.1, |t| <= sqrt(tip/a).
+    let a: f64 = 0.1;
+    let t1 = (tip_x / a).sqrt();
+    let prim = |t: f64| {
+        let k = 2.0 * a * t;
+        (k * (1.0 + k * k).sqrt() + k.asinh()) / (4.0 * a)
+    };
+    let want = 2.0 * prim(t1);
+    let got = sec.open_length();
+    assert!((got - want).abs() <= 1e-6 * want, "{got} vs {want}");
+    let tip = sec.open_pieces[0]
+        .points
+        .iter()
+        .map(|p| p.xyz.x)
+        .fold(f64::MIN, f64::max);
+    // The tip is within the chord tolerance of the traced points.
+    assert!((tip - tip_x).abs() <= s.options().chord_tolerance, "{tip}");
+}

@@ -2,12 +2,105 @@
 //! critical points of its height (summits and hollows become grid
 //! vertices), and the exact crossing of a plane with a grid edge.
 
-use glam::{DVec2, DVec3};
+use glam::{DVec2, DVec3, DVec4};
 use trusurf_geometry::numeric::{CONVERGED_STEP, POLE_NUDGE, VERTICAL_NORMAL};
 use trusurf_geometry::{Face, NurbsSurface, TrimSource};
 
 use super::trim::BOUNDARY_SAMPLES_PER_SPAN;
 use super::*;
+
+/// Rounds of splitting cells that are not certified (see
+/// [`uncertified_cells`]).
+pub const CERTIFY_ROUNDS: usize = 4;
+
+/// True when the height over a cell, by its Bezier net `z[l][i]`
+/// (projected, positive weights), is monotone across the cell in `u` or in
+/// `v` (the columns', or rows', ranges separated) and along each of its
+/// four edges, or when the whole net lies within `flat` of one height:
+/// then every plane meets each edge at most once and crosses the cell in at
+/// most one piece per iso-line, so the cell's corners tell every piece.
+fn certified(net: &[DVec4], p: usize, q: usize, flat: f64) -> bool {
+    let z = |i: usize, l: usize| {
+        let c = net[l * (p + 1) + i];
+        c.z / c.w
+    };
+    let range = |it: &mut dyn Iterator<Item = f64>| {
+        it.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        })
+    };
+    let all = range(
+        &mut (0..=q)
+            .flat_map(|l| (0..=p).map(move |i| (i, l)))
+            .map(|(i, l)| z(i, l)),
+    );
+    if all.1 - all.0 <= flat {
+        return true;
+    }
+    let col = |i: usize| range(&mut (0..=q).map(|l| z(i, l)));
+    let row = |l: usize| range(&mut (0..=p).map(|i| z(i, l)));
+    let separated = |r: &dyn Fn(usize) -> (f64, f64), n: usize| {
+        (0..n).all(|k| r(k + 1).0 > r(k).1) || (0..n).all(|k| r(k + 1).1 < r(k).0)
+    };
+    let across = separated(&col, p) || separated(&row, q);
+    let monotone = |seq: Vec<f64>| {
+        seq.windows(2).all(|w| w[1] >= w[0]) || seq.windows(2).all(|w| w[1] <= w[0])
+    };
+    across
+        && monotone((0..=p).map(|i| z(i, 0)).collect())
+        && monotone((0..=p).map(|i| z(i, q)).collect())
+        && monotone((0..=q).map(|l| z(0, l)).collect())
+        && monotone((0..=q).map(|l| z(p, l)).collect())
+}
+
+/// The midlines (in `u` and in `v`) of the grid cells that are not
+/// certified and can be split: cells that hold a horizontal point (a
+/// summit, hollow or saddle, which no split certifies; summits are grid
+/// vertices already), that cross a knot or whose net is smaller than
+/// `min_size` are left as they are.
+fn uncertified_cells(
+    s: &NurbsSurface,
+    us: &[f64],
+    vs: &[f64],
+    crit: &[(f64, f64, f64, bool)],
+    min_size: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let (p, q) = s.degree();
+    let flat = CERTIFY_FLAT * s.control_bbox().size().length();
+    let (mut add_u, mut add_v) = (Vec::new(), Vec::new());
+    for j in 0..vs.len().saturating_sub(1) {
+        for i in 0..us.len().saturating_sub(1) {
+            let (cu, cv) = ((us[i], us[i + 1]), (vs[j], vs[j + 1]));
+            let holds_critical = crit
+                .iter()
+                .any(|c| c.0 >= cu.0 && c.0 <= cu.1 && c.1 >= cv.0 && c.1 <= cv.1);
+            if holds_critical {
+                continue;
+            }
+            let Some(net) = trusurf_geometry::bezier::cell_net(s, cu, cv) else {
+                continue;
+            };
+            if certified(&net, p, q, flat) {
+                continue;
+            }
+            let mut b = Aabb::EMPTY;
+            for c in &net {
+                b.include(c.truncate() / c.w);
+            }
+            if b.size().length() <= min_size {
+                continue;
+            }
+            add_u.push(0.5 * (cu.0 + cu.1));
+            add_v.push(0.5 * (cv.0 + cv.1));
+        }
+    }
+    (add_u, add_v)
+}
+
+/// A cell whose net lies within this fraction of the surface's size of one
+/// height is flat: certified (a plane at that height is the horizontal-face
+/// case, handled apart).
+pub const CERTIFY_FLAT: f64 = 1e-12;
 
 pub(super) fn merge_sorted(mut v: Vec<f64>, extra: &[f64], min_gap: f64) -> Vec<f64> {
     v.extend_from_slice(extra);
@@ -199,17 +292,27 @@ impl<'m> Sectioner<'m> {
         // not (a plane through them would meet the grid in a degenerate
         // vertex).
         let summits: Vec<_> = crit.iter().filter(|c| c.3).collect();
-        let xyz = if summits.is_empty() {
-            eval(&us, &vs)
-        } else {
+        let du = SAME_PARAMETER * (s.domain()[0].1 - s.domain()[0].0);
+        let dv = SAME_PARAMETER * (s.domain()[1].1 - s.domain()[1].0);
+        if !summits.is_empty() {
             let cu: Vec<f64> = summits.iter().map(|c| c.0).collect();
             let cv: Vec<f64> = summits.iter().map(|c| c.1).collect();
-            let du = SAME_PARAMETER * (s.domain()[0].1 - s.domain()[0].0);
-            let dv = SAME_PARAMETER * (s.domain()[1].1 - s.domain()[1].0);
             us = merge_sorted(us, &cu, du);
             vs = merge_sorted(vs, &cv, dv);
-            eval(&us, &vs)
-        };
+        }
+        // Certification: cells are split until, by their exact Bezier nets,
+        // the height is monotone across each one and along each of its
+        // edges, so that marching their corners cannot miss a piece of any
+        // section (a small loop or a fold inside the cell).
+        for _ in 0..CERTIFY_ROUNDS {
+            let (add_u, add_v) = uncertified_cells(s, &us, &vs, &crit, o.chord_tolerance);
+            if add_u.is_empty() || us.len() + add_u.len() > o.grid_max + 1 {
+                break;
+            }
+            us = merge_sorted(us, &add_u, du);
+            vs = merge_sorted(vs, &add_v, dv);
+        }
+        let xyz = eval(&us, &vs);
         let z: Vec<f64> = xyz.iter().map(|p| p.z).collect();
         let nu = us.len();
         let trimmed = f.is_trimmed();
@@ -296,5 +399,70 @@ impl<'m> Sectioner<'m> {
             junction: false,
             alt: None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bilinear-by-quadratic net with heights `z[l][i]` and unit weights.
+    fn net(z: [[f64; 2]; 3]) -> Vec<DVec4> {
+        let mut out = Vec::new();
+        for (l, row) in z.iter().enumerate() {
+            for (i, &h) in row.iter().enumerate() {
+                out.push(DVec4::new(i as f64, l as f64, h, 1.0));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn certification_tells_monotone_cells_from_folds() {
+        // Rising in u across every row, edges monotone: certified.
+        assert!(certified(
+            &net([[0.0, 1.0], [0.1, 1.1], [0.2, 1.3]]),
+            1,
+            2,
+            1e-12
+        ));
+        // The same, but one edge up and down (a plane at 0.15 meets it
+        // twice): not certified.
+        assert!(!certified(
+            &net([[0.0, 1.0], [0.2, 1.3], [0.1, 1.1]]),
+            1,
+            2,
+            1e-12
+        ));
+        // A valley along v inside the cell (edges not monotone in v) but
+        // the columns separated in u: still not certified (a plane can
+        // cross an edge twice).
+        assert!(!certified(
+            &net([[0.0, 1.0], [-0.3, 0.6], [0.0, 1.0]]),
+            1,
+            2,
+            1e-12
+        ));
+        // Columns overlapping and rows overlapping: not certified.
+        assert!(!certified(
+            &net([[0.0, 0.5], [0.6, 0.1], [0.0, 0.4]]),
+            1,
+            2,
+            1e-12
+        ));
+        // Flat: certified.
+        assert!(certified(
+            &net([[2.0, 2.0], [2.0, 2.0], [2.0, 2.0]]),
+            1,
+            2,
+            1e-12
+        ));
+        // Rising in v through every column and monotone edges: certified.
+        assert!(certified(
+            &net([[0.0, 0.1], [1.0, 1.05], [2.0, 2.2]]),
+            1,
+            2,
+            1e-12
+        ));
     }
 }
