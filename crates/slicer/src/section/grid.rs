@@ -19,7 +19,16 @@ pub const CERTIFY_ROUNDS: usize = 4;
 /// four edges, or when the whole net lies within `flat` of one height:
 /// then every plane meets each edge at most once and crosses the cell in at
 /// most one piece per iso-line, so the cell's corners tell every piece.
+#[cfg(test)]
 fn certified(net: &[DVec4], p: usize, q: usize, flat: f64) -> bool {
+    split_needed(net, p, q, flat) == (false, false)
+}
+
+/// Which ways a cell must be split to be certified (see [`certified`]):
+/// `(in u, in v)`. An edge along `u` that is not monotone needs a split in
+/// `u`, one along `v` a split in `v`; a cell monotone neither way across
+/// needs both.
+fn split_needed(net: &[DVec4], p: usize, q: usize, flat: f64) -> (bool, bool) {
     let z = |i: usize, l: usize| {
         let c = net[l * (p + 1) + i];
         c.z / c.w
@@ -35,7 +44,7 @@ fn certified(net: &[DVec4], p: usize, q: usize, flat: f64) -> bool {
             .map(|(i, l)| z(i, l)),
     );
     if all.1 - all.0 <= flat {
-        return true;
+        return (false, false);
     }
     let col = |i: usize| range(&mut (0..=q).map(|l| z(i, l)));
     let row = |l: usize| range(&mut (0..=p).map(|i| z(i, l)));
@@ -46,11 +55,14 @@ fn certified(net: &[DVec4], p: usize, q: usize, flat: f64) -> bool {
     let monotone = |seq: Vec<f64>| {
         seq.windows(2).all(|w| w[1] >= w[0]) || seq.windows(2).all(|w| w[1] <= w[0])
     };
-    across
-        && monotone((0..=p).map(|i| z(i, 0)).collect())
-        && monotone((0..=p).map(|i| z(i, q)).collect())
-        && monotone((0..=q).map(|l| z(0, l)).collect())
-        && monotone((0..=q).map(|l| z(p, l)).collect())
+    let u_edges = monotone((0..=p).map(|i| z(i, 0)).collect())
+        && monotone((0..=p).map(|i| z(i, q)).collect());
+    let v_edges = monotone((0..=q).map(|l| z(0, l)).collect())
+        && monotone((0..=q).map(|l| z(p, l)).collect());
+    if !across {
+        return (true, true);
+    }
+    (!u_edges, !v_edges)
 }
 
 /// The midlines (in `u` and in `v`) of the grid cells that are not
@@ -80,7 +92,8 @@ fn uncertified_cells(
             let Some(net) = trusurf_geometry::bezier::cell_net(s, cu, cv) else {
                 continue;
             };
-            if certified(&net, p, q, flat) {
+            let (in_u, in_v) = split_needed(&net, p, q, flat);
+            if !in_u && !in_v {
                 continue;
             }
             let mut b = Aabb::EMPTY;
@@ -90,8 +103,12 @@ fn uncertified_cells(
             if b.size().length() <= min_size {
                 continue;
             }
-            add_u.push(0.5 * (cu.0 + cu.1));
-            add_v.push(0.5 * (cv.0 + cv.1));
+            if in_u {
+                add_u.push(0.5 * (cu.0 + cu.1));
+            }
+            if in_v {
+                add_v.push(0.5 * (cv.0 + cv.1));
+            }
         }
     }
     (add_u, add_v)
@@ -306,7 +323,10 @@ impl<'m> Sectioner<'m> {
         // section (a small loop or a fold inside the cell).
         for _ in 0..CERTIFY_ROUNDS {
             let (add_u, add_v) = uncertified_cells(s, &us, &vs, &crit, o.chord_tolerance);
-            if add_u.is_empty() || us.len() + add_u.len() > o.grid_max + 1 {
+            if (add_u.is_empty() && add_v.is_empty())
+                || us.len() + add_u.len() > o.grid_max + 1
+                || vs.len() + add_v.len() > o.grid_max + 1
+            {
                 break;
             }
             us = merge_sorted(us, &add_u, du);
