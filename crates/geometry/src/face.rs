@@ -21,8 +21,75 @@ pub struct TrimLoop {
     /// vertex (and the closing step) is not an edge, since a file's curves
     /// need not run head to tail.
     breaks: Vec<usize>,
+    /// The polygon's edges by horizontal slab of the parameter plane, so an
+    /// inside test looks only at the edges that span its `v`.
+    slabs: EdgeSlabs,
     /// How the file's two forms of the loop compared, when checked.
     pub check: Option<TrimCheck>,
+}
+
+/// Edges of a polygon bucketed by `v` (see [`TrimLoop`]).
+#[derive(Clone, Debug, Default)]
+struct EdgeSlabs {
+    v0: f64,
+    height: f64,
+    /// Indices `i` of the edges `polygon[i] -> polygon[i + 1]` (wrapping)
+    /// meeting each slab.
+    slabs: Vec<Vec<u32>>,
+}
+
+/// Edges per slab aimed at when a polygon is bucketed.
+const EDGES_PER_SLAB: usize = 8;
+/// Most slabs of one polygon.
+const MAX_SLABS: usize = 1024;
+
+impl EdgeSlabs {
+    fn new(polygon: &[DVec2], breaks: &[usize]) -> Self {
+        let n = polygon.len();
+        let edges: Vec<usize> = (0..n)
+            .filter(|&i| {
+                let j = (i + 1) % n;
+                breaks.is_empty() || !(j == 0 || breaks.binary_search(&j).is_ok())
+            })
+            .collect();
+        let (lo, hi) = polygon
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+                (a.min(q.y), b.max(q.y))
+            });
+        let count = (edges.len() / EDGES_PER_SLAB).clamp(1, MAX_SLABS);
+        if !(hi > lo) {
+            return Self {
+                v0: lo,
+                height: 1.0,
+                slabs: vec![edges.iter().map(|&i| i as u32).collect()],
+            };
+        }
+        let height = (hi - lo) / count as f64;
+        let mut slabs = vec![Vec::new(); count];
+        for &i in &edges {
+            let (a, b) = (polygon[i].y, polygon[(i + 1) % n].y);
+            let k0 = (((a.min(b) - lo) / height).floor().max(0.0) as usize).min(count - 1);
+            let k1 = (((a.max(b) - lo) / height).floor().max(0.0) as usize).min(count - 1);
+            for slab in &mut slabs[k0..=k1] {
+                slab.push(i as u32);
+            }
+        }
+        Self {
+            v0: lo,
+            height,
+            slabs,
+        }
+    }
+
+    /// The edges that may span `v` (none outside the polygon's range).
+    fn at(&self, v: f64) -> &[u32] {
+        let k = ((v - self.v0) / self.height).floor();
+        if !(k >= 0.0) || k as usize >= self.slabs.len() {
+            return &[];
+        }
+        &self.slabs[k as usize]
+    }
 }
 
 /// Where a face came from in its file.
@@ -112,11 +179,13 @@ impl TrimLoop {
             (polygon, along_poles) = spread_poles(surface, &polygon);
         }
         unwrap_periodic(surface, &mut polygon, uv.is_empty(), &along_poles);
+        let slabs = EdgeSlabs::new(&polygon, &breaks);
         Self {
             uv,
             model,
             polygon,
             breaks,
+            slabs,
             check: None,
         }
     }
@@ -222,6 +291,7 @@ impl TrimLoop {
             model: self.model.iter().map(|c| c.transformed(m)).collect(),
             polygon: self.polygon.clone(),
             breaks: self.breaks.clone(),
+            slabs: self.slabs.clone(),
             check: self.check,
         }
     }
@@ -235,11 +305,9 @@ impl TrimLoop {
     fn crossings(&self, q: DVec2) -> usize {
         let n = self.polygon.len();
         let mut count = 0;
-        for i in 0..n {
+        for &i in self.slabs.at(q.y) {
+            let i = i as usize;
             let j = (i + 1) % n;
-            if !self.breaks.is_empty() && (j == 0 || self.breaks.binary_search(&j).is_ok()) {
-                continue;
-            }
             let a = self.polygon[i];
             let b = self.polygon[j];
             if (a.y > q.y) != (b.y > q.y) {
