@@ -4,7 +4,7 @@
 
 use glam::{DVec2, DVec3, DVec4};
 use trusurf_geometry::numeric::{CONVERGED_STEP, POLE_NUDGE, VERTICAL_NORMAL};
-use trusurf_geometry::{Face, NurbsSurface, TrimSource};
+use trusurf_geometry::{BoundaryCurve, Face, NurbsSurface, TrimSource};
 
 use super::trim::BOUNDARY_SAMPLES_PER_SPAN;
 use super::*;
@@ -358,6 +358,25 @@ impl<'m> Sectioner<'m> {
         } else {
             Vec::new()
         };
+        let boundary_boxes = boundary
+            .iter()
+            .map(|(_, pts): &(BoundaryCurve<'m>, Vec<(f64, DVec3)>)| {
+                pts.windows(2)
+                    .collect::<Vec<_>>()
+                    .chunks(BOUNDARY_CHUNK)
+                    .map(|chunk| {
+                        let mut b = Aabb::EMPTY;
+                        let mut longest: f64 = 0.0;
+                        for w in chunk {
+                            b.include(w[0].1);
+                            b.include(w[1].1);
+                            longest = longest.max((w[1].1 - w[0].1).length());
+                        }
+                        (b, longest)
+                    })
+                    .collect()
+            })
+            .collect();
         let closed = s.closed_directions();
         let dom = s.domain();
         let half_period = [0, 1].map(|k| {
@@ -376,6 +395,7 @@ impl<'m> Sectioner<'m> {
             .filter_map(|c| c.deviation)
             .fold(0.0, f64::max);
         FaceGrid {
+            boundary_boxes,
             trim_slack,
             half_period,
             horizontal: crit,

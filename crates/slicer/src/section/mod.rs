@@ -159,6 +159,8 @@ pub const ARC_TRUST_ANGLE: f64 = std::f64::consts::PI / 6.0;
 /// A chord's midpoint may move at most this fraction of the chord's
 /// parameter length when it is put onto the plane.
 pub const MIDPOINT_SLIDE: f64 = 0.5;
+/// Boundary chords per box when boundary distances are screened.
+pub const BOUNDARY_CHUNK: usize = 16;
 /// Deepest recursive halving of one chord.
 pub const MAX_CHORD_DEPTH: usize = 24;
 
@@ -273,6 +275,10 @@ struct FaceGrid<'m> {
     horizontal: Vec<(f64, f64, f64, bool)>,
     /// Boundary curves of a trimmed face with samples `(t, point)`.
     boundary: Vec<(BoundaryCurve<'m>, Vec<(f64, DVec3)>)>,
+    /// For each boundary curve, boxes of its samples in chunks of
+    /// [`BOUNDARY_CHUNK`] chords, with the chunk's longest chord (a bound on
+    /// how far its chords stray from the curve).
+    boundary_boxes: Vec<Vec<(Aabb, f64)>>,
     us: Vec<f64>,
     vs: Vec<f64>,
     /// Height at each grid vertex, `u` fastest.

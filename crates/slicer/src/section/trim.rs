@@ -330,22 +330,31 @@ impl<'m> Sectioner<'m> {
     /// (exact where below `limit`: refined on the nearest curve piece).
     pub(super) fn boundary_distance(&self, fi: usize, p: DVec3, limit: f64) -> f64 {
         let mut best = f64::INFINITY;
-        for (c, pts) in &self.grids[fi].boundary {
-            for w in pts.windows(2) {
-                let d = dist_point_segment(p, w[0].1, w[1].1);
-                // The chord may be off the curve by its sagitta: refine only
-                // the candidates that can be near enough.
-                let sag = (w[1].1 - w[0].1).length();
-                if d - sag > limit.min(best) {
+        let g = &self.grids[fi];
+        for ((c, pts), boxes) in g.boundary.iter().zip(&g.boundary_boxes) {
+            for (k, (b, longest)) in boxes.iter().enumerate() {
+                let outside = (b.min - p).max(p - b.max).max(DVec3::ZERO).length();
+                if outside - longest > limit.min(best) {
                     continue;
                 }
-                let (t, _) = trusurf_geometry::numeric::golden_section_min(
-                    |t| (c.point(t) - p).length(),
-                    w[0].0,
-                    w[1].0,
-                    60,
-                );
-                best = best.min((c.point(t) - p).length());
+                let first = k * BOUNDARY_CHUNK;
+                let last = (first + BOUNDARY_CHUNK).min(pts.len().saturating_sub(1));
+                for w in (first..last).map(|s| &pts[s..s + 2]) {
+                    let d = dist_point_segment(p, w[0].1, w[1].1);
+                    // The chord may be off the curve by its sagitta: refine only
+                    // the candidates that can be near enough.
+                    let sag = (w[1].1 - w[0].1).length();
+                    if d - sag > limit.min(best) {
+                        continue;
+                    }
+                    let (t, _) = trusurf_geometry::numeric::golden_section_min(
+                        |t| (c.point(t) - p).length(),
+                        w[0].0,
+                        w[1].0,
+                        60,
+                    );
+                    best = best.min((c.point(t) - p).length());
+                }
             }
         }
         best
