@@ -17,7 +17,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::face::BoundaryCurve;
-use crate::numeric::golden_section_min;
+use crate::numeric::{dist_point_segment, golden_section_min};
 use crate::Model;
 
 /// Samples per polynomial piece of a boundary curve.
@@ -101,17 +101,6 @@ struct Chord {
     b: DVec3,
     ta: f64,
     tb: f64,
-}
-
-fn dist_point_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
-    let ab = b - a;
-    let l2 = ab.length_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (a + t * ab - p).length()
 }
 
 /// Measures the gaps of `model`'s faces, looking up to `search_radius` mm

@@ -302,24 +302,35 @@ mod tests {
             .collect()
     }
 
+    /// Checks a parameter-space square `(lo, hi, z, scale)` against a
+    /// model-space one on the plane, at a 1e-6 mm agreement tolerance.
+    fn check_squares(
+        uv: (f64, f64, f64, f64),
+        model: (f64, f64, f64, f64),
+        preference: TrimPreference,
+    ) -> TrimCheck {
+        check_trim_loop(
+            &plane(),
+            &square(uv.0, uv.1, uv.2, uv.3),
+            &square(model.0, model.1, model.2, model.3),
+            preference,
+            1e-6,
+        )
+    }
+
     #[test]
     fn agreeing_forms_are_both_kept() {
-        let s = plane();
-        let c = check_trim_loop(
-            &s,
-            &square(0.25, 0.75, 0.0, 1.0),
-            &square(0.25, 0.75, 5.0, 100.0),
+        let c = check_squares(
+            (0.25, 0.75, 0.0, 1.0),
+            (0.25, 0.75, 5.0, 100.0),
             TrimPreference::Unspecified,
-            1e-6,
         );
         assert_eq!(c.source, TrimSource::Both);
         assert!(c.deviation.unwrap() < 1e-9);
-        let p = check_trim_loop(
-            &s,
-            &square(0.25, 0.75, 0.0, 1.0),
-            &square(0.25, 0.75, 5.0, 100.0),
+        let p = check_squares(
+            (0.25, 0.75, 0.0, 1.0),
+            (0.25, 0.75, 5.0, 100.0),
             TrimPreference::Parameter,
-            1e-6,
         );
         assert_eq!(p.source, TrimSource::Parameter);
     }
@@ -328,13 +339,10 @@ mod tests {
     fn a_parameter_square_copied_into_model_space_is_not_trusted() {
         // The model-space "curve" is the unit parameter square at z = 0:
         // off the surface and nothing like the real loop.
-        let s = plane();
-        let c = check_trim_loop(
-            &s,
-            &square(0.25, 0.75, 0.0, 1.0),
-            &square(0.25, 0.75, 0.0, 1.0),
+        let c = check_squares(
+            (0.25, 0.75, 0.0, 1.0),
+            (0.25, 0.75, 0.0, 1.0),
             TrimPreference::Model,
-            1e-6,
         );
         assert_eq!(c.source, TrimSource::Parameter);
         // The far corner (75, 75, 5) against the tiny square's (0.75, 0.75, 0).
@@ -349,13 +357,10 @@ mod tests {
     #[test]
     fn parameter_curves_in_another_range_give_way_to_the_model_curves() {
         // Parameter curves written in a [0, 100] range on a [0, 1] surface.
-        let s = plane();
-        let c = check_trim_loop(
-            &s,
-            &square(25.0, 75.0, 0.0, 1.0),
-            &square(0.25, 0.75, 5.0, 100.0),
+        let c = check_squares(
+            (25.0, 75.0, 0.0, 1.0),
+            (0.25, 0.75, 5.0, 100.0),
             TrimPreference::Unspecified,
-            1e-6,
         );
         assert_eq!(c.source, TrimSource::Model);
         assert_eq!(c.model_on_surface, Some(true));
@@ -364,13 +369,10 @@ mod tests {
     #[test]
     fn a_small_sewing_gap_keeps_both() {
         // Model edges 0.01 mm above the surface (an exporter's sewing gap).
-        let s = plane();
-        let c = check_trim_loop(
-            &s,
-            &square(0.25, 0.75, 0.0, 1.0),
-            &square(0.25, 0.75, 5.01, 100.0),
+        let c = check_squares(
+            (0.25, 0.75, 0.0, 1.0),
+            (0.25, 0.75, 5.01, 100.0),
             TrimPreference::Unspecified,
-            1e-6,
         );
         assert_eq!(c.source, TrimSource::Both);
         assert!((c.deviation.unwrap() - 0.01).abs() < 1e-9);

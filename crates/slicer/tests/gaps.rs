@@ -8,6 +8,38 @@ use trusurf_geometry::glam::DVec3;
 use trusurf_geometry::{measure_gaps, Face, FaceOrigin, Model, NurbsCurve, NurbsSurface};
 use trusurf_slicer::{SectionOptions, Sectioner};
 
+/// Writes `faces` with our IGES writer and reads them back, as a file.
+fn through_iges(surfaces: Vec<NurbsSurface>, name: &str) -> Model {
+    let m = Model {
+        faces: surfaces
+            .into_iter()
+            .map(|s| Face::untrimmed(s, FaceOrigin::default()))
+            .collect(),
+        info: Default::default(),
+    };
+    let text = trusurf_iges::writer::write_model(&m, name).unwrap();
+    trusurf_iges::read_bytes(text.as_bytes(), name).unwrap()
+}
+
+/// A non-rational B-spline surface.
+fn polynomial(
+    degree: (usize, usize),
+    count: (usize, usize),
+    knots: (Vec<f64>, Vec<f64>),
+    points: Vec<DVec3>,
+) -> NurbsSurface {
+    NurbsSurface::new(trusurf_geometry::SurfaceSpec {
+        degree,
+        count,
+        knots,
+        weights: vec![1.0; points.len()],
+        points,
+        domain: None,
+        periodic: [false, false],
+    })
+    .unwrap()
+}
+
 /// Radius of the tube (mm) and the gap left between its two halves.
 const R: f64 = 40.0;
 const GAP: f64 = 0.004;
@@ -18,15 +50,12 @@ const GAP: f64 = 0.004;
 fn split_tube() -> Model {
     let half = |r: f64, a0: f64, a1: f64| {
         let line = NurbsCurve::line(DVec3::new(r, 0.0, 0.0), DVec3::new(r, 0.0, 100.0));
-        let s = NurbsSurface::revolve(&line, DVec3::ZERO, DVec3::Z, a0, a1).unwrap();
-        Face::untrimmed(s, FaceOrigin::default())
+        NurbsSurface::revolve(&line, DVec3::ZERO, DVec3::Z, a0, a1).unwrap()
     };
-    let m = Model {
-        faces: vec![half(R, 0.0, PI), half(R + GAP, PI, 2.0 * PI)],
-        info: Default::default(),
-    };
-    let text = trusurf_iges::writer::write_model(&m, "split-tube.igs").unwrap();
-    trusurf_iges::read_bytes(text.as_bytes(), "split-tube.igs").unwrap()
+    through_iges(
+        vec![half(R, 0.0, PI), half(R + GAP, PI, 2.0 * PI)],
+        "split-tube.igs",
+    )
 }
 
 #[test]
@@ -101,25 +130,16 @@ fn hairpin() -> Model {
             points.push(DVec3::new(x, y, z));
         }
     }
-    let s = NurbsSurface::new(trusurf_geometry::SurfaceSpec {
-        degree: (3, 1),
-        count: (4, 2),
-        knots: (
+    let s = polynomial(
+        (3, 1),
+        (4, 2),
+        (
             vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0],
             vec![0.0, 0.0, 1.0, 1.0],
         ),
         points,
-        weights: vec![1.0; 8],
-        domain: None,
-        periodic: [false, false],
-    })
-    .unwrap();
-    let m = Model {
-        faces: vec![Face::untrimmed(s, FaceOrigin::default())],
-        info: Default::default(),
-    };
-    let text = trusurf_iges::writer::write_model(&m, "hairpin.igs").unwrap();
-    trusurf_iges::read_bytes(text.as_bytes(), "hairpin.igs").unwrap()
+    );
+    through_iges(vec![s], "hairpin.igs")
 }
 
 /// The hairpin curve's length and its tip's x, independently: the cubic's
@@ -180,25 +200,8 @@ fn bump() -> (Model, NurbsSurface) {
             points.push(DVec3::new(100.0 * greville(i), 100.0 * greville(j), z));
         }
     }
-    let s = NurbsSurface::new(trusurf_geometry::SurfaceSpec {
-        degree: (3, 3),
-        count: (n, n),
-        knots: (knots.clone(), knots),
-        points,
-        weights: vec![1.0; n * n],
-        domain: None,
-        periodic: [false, false],
-    })
-    .unwrap();
-    let m = Model {
-        faces: vec![Face::untrimmed(s.clone(), FaceOrigin::default())],
-        info: Default::default(),
-    };
-    let text = trusurf_iges::writer::write_model(&m, "bump.igs").unwrap();
-    (
-        trusurf_iges::read_bytes(text.as_bytes(), "bump.igs").unwrap(),
-        s,
-    )
+    let s = polynomial((3, 3), (n, n), (knots.clone(), knots), points);
+    (through_iges(vec![s.clone()], "bump.igs"), s)
 }
 
 #[test]
@@ -278,22 +281,13 @@ fn fold() -> Model {
             points.push(DVec3::new(x, y, 10.0 * i as f64 + b[l]));
         }
     }
-    let s = NurbsSurface::new(trusurf_geometry::SurfaceSpec {
-        degree: (1, 2),
-        count: (2, 3),
-        knots: (vec![0.0, 0.0, 1.0, 1.0], vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]),
+    let s = polynomial(
+        (1, 2),
+        (2, 3),
+        (vec![0.0, 0.0, 1.0, 1.0], vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]),
         points,
-        weights: vec![1.0; 6],
-        domain: None,
-        periodic: [false, false],
-    })
-    .unwrap();
-    let m = Model {
-        faces: vec![Face::untrimmed(s, FaceOrigin::default())],
-        info: Default::default(),
-    };
-    let text = trusurf_iges::writer::write_model(&m, "fold.igs").unwrap();
-    trusurf_iges::read_bytes(text.as_bytes(), "fold.igs").unwrap()
+    );
+    through_iges(vec![s], "fold.igs")
 }
 
 #[test]

@@ -3,18 +3,9 @@
 
 use glam::{DVec2, DVec3};
 
-use super::*;
+pub(super) use trusurf_geometry::numeric::dist_point_segment;
 
-pub(super) fn dist_point_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
-    let ab = b - a;
-    let l2 = ab.length_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (a + t * ab - p).length()
-}
+use super::*;
 
 /// Joins open pieces end to end (nearest free ends first) into closed
 /// loops; returns the loops (first point repeated at the end) and the ends
