@@ -40,6 +40,15 @@ fn polynomial(
     .unwrap()
 }
 
+/// The largest x of the first open piece's points (a hairpin's tip).
+fn farthest_x(sec: &trusurf_slicer::Section) -> f64 {
+    sec.open_pieces[0]
+        .points
+        .iter()
+        .map(|p| p.xyz.x)
+        .fold(f64::MIN, f64::max)
+}
+
 /// Radius of the tube (mm) and the gap left between its two halves.
 const R: f64 = 40.0;
 const GAP: f64 = 0.004;
@@ -176,11 +185,7 @@ fn a_hairpin_narrower_than_a_grid_cell_is_traced() {
     let got = sec.open_length();
     assert!((got - want).abs() <= 1e-6 * want, "{got} vs {want}");
     // The tip is on the traced curve.
-    let tip = sec.open_pieces[0]
-        .points
-        .iter()
-        .map(|p| p.xyz.x)
-        .fold(f64::MIN, f64::max);
+    let tip = farthest_x(&sec);
     assert!((tip - want_tip).abs() < 1e-3, "{tip} vs {want_tip}");
 }
 
@@ -311,11 +316,7 @@ fn a_fold_inside_a_grid_cell_is_traced() {
     let want = 2.0 * prim(t1);
     let got = sec.open_length();
     assert!((got - want).abs() <= 1e-6 * want, "{got} vs {want}");
-    let tip = sec.open_pieces[0]
-        .points
-        .iter()
-        .map(|p| p.xyz.x)
-        .fold(f64::MIN, f64::max);
+    let tip = farthest_x(&sec);
     // The tip is within the chord tolerance of the traced points.
     assert!((tip - tip_x).abs() <= s.options().chord_tolerance, "{tip}");
 }
