@@ -143,6 +143,9 @@ pub const PERTURB_STEPS: f64 = 10.0;
 /// shared model-space edge up to this many times the face's measured
 /// disagreement between its two trimming forms.
 pub const TRIM_SNAP_FACTOR: f64 = 2.0;
+/// How many times its slack a chain end within the slack of the shared
+/// edge may be carried along the plane to the edge's crossing.
+pub const TRIM_SNAP_REACH: f64 = 20.0;
 /// A walk along the section curve between two boundary crossings takes
 /// this many steps over the distance to the nearest other crossing.
 pub const WALK_STEPS_PER_GAP: f64 = 16.0;

@@ -182,7 +182,17 @@ impl<'m> Sectioner<'m> {
                         .filter(|&(k, _)| !used[k])
                         .map(|(k, e)| ((*e - p.xyz).length(), k))
                         .min_by(|a, b| a.0.total_cmp(&b.0));
-                    if let Some((_, k)) = nearest.filter(|&(d, _)| d > 0.0 && d <= slack) {
+                    // Where the shared edge meets the plane at a shallow
+                    // angle, the in-plane distance to its crossing is the
+                    // disagreement magnified: an end within the slack of
+                    // the edge itself reaches further along it.
+                    let near_edge = |d: f64| {
+                        d <= TRIM_SNAP_REACH * slack
+                            && self.boundary_distance(fi, p.xyz, slack) <= slack
+                    };
+                    if let Some((_, k)) =
+                        nearest.filter(|&(d, _)| d > 0.0 && (d <= slack || near_edge(d)))
+                    {
                         used[k] = true;
                         let q = SectionPoint {
                             xyz: DVec3::new(ends[k].x, ends[k].y, h),
