@@ -30,7 +30,7 @@ const OPEN_PIECES_YET: &[(&str, &str)] = &[
     ),
     (
         "hammer.iges",
-        "near the top of the 38 m part, faces whose edges miss by 0.4 to 130 mm (some layers there have no closed loop at all)",
+        "19 layers near the top of the 38 m part, where pieces 4 to 200 mm long are missed (some of those layers have no closed loop at all)",
     ),
 ];
 
