@@ -34,7 +34,7 @@ const BOX_NOT_YET: &[(&str, &str)] = &[
     ),
     (
         "occ22470.igs",
-        "max x 5.3e-5 mm inside the lower bound (resolution 1e-5)",
+        "max x 5.3e-5 mm inside the lower bound (resolution 1e-5); ours equals OCCT's own AddOptimal (176.940032) to 1e-7: the bound holds classifier points just outside the trimming edge (OCCT edge tolerance 7.5e-4)",
     ),
 ];
 
