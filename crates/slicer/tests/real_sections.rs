@@ -33,16 +33,6 @@ const NOT_YET: &[(&str, usize, &str)] = &[
         "z = 0 through the halves' shared straight edges: each edge taken as a loop out and back",
     ),
     (
-        "BIGES.igs",
-        0,
-        "OCCT leaves 200 mm open where two loops close: to be proved",
-    ),
-    (
-        "BIGES.igs",
-        1,
-        "OCCT leaves 200 mm open where two loops close: to be proved",
-    ),
-    (
         "OCC8842_cone_Ideas.igs",
         3,
         "z = 0 through the apex region: length 7e-5 long",
@@ -148,11 +138,15 @@ const NOT_YET: &[(&str, usize, &str)] = &[
 ];
 
 /// (file, section index) where OpenCASCADE's length is disproved by the
-/// independent dense computation below: our length and the dense one agree
-/// within the dense method's error bound, OpenCASCADE's does not. (A
-/// single trimmed face each; OpenCASCADE's section there includes pieces
-/// outside the face's trimming loop, whose two forms agree to 0.001 mm.)
+/// independent dense computation below, face by face: our length and the
+/// dense one agree within the dense method's error bound, OpenCASCADE's
+/// does not. (`PRO20360-T1/T4`: single trimmed faces whose two trimming
+/// forms agree to 0.001 mm, where OpenCASCADE's section includes pieces
+/// outside the trimming loop; `BIGES` at z = 25 and 50: OpenCASCADE leaves
+/// out 200 mm of the outer wall's planar faces.)
 const OCCT_DISPROVED: &[(&str, usize)] = &[
+    ("BIGES.igs", 0),
+    ("BIGES.igs", 1),
     ("PRO20360-T1.igs", 1),
     ("PRO20360-T1.igs", 5),
     ("PRO20360-T4.igs", 1),
@@ -230,12 +224,25 @@ fn where_opencascade_is_disproved_the_dense_section_agrees_with_ours() {
             want["occt_total_length"].as_f64().unwrap(),
         );
         let model = trusurf_iges::read_file(&path).unwrap();
-        assert_eq!(model.faces.len(), 1, "{name}");
         let (options, _) = SectionOptions::for_model(&model);
         let sec = Sectioner::new(&model, options).section(z);
         let ours = sec.total_length() + sec.open_length();
-        let pieces = sec.loops.len() + sec.open_pieces.len();
-        let (dense, bound) = dense_length(&model.faces[0], z, pieces.max(1));
+        // Face by face; the error bound counts the pieces' ends: ours for a
+        // single face, two pieces a face where there are several (planar
+        // walls here).
+        let pieces = if model.faces.len() == 1 {
+            (sec.loops.len() + sec.open_pieces.len()).max(1)
+        } else {
+            2
+        };
+        let (mut dense, mut bound) = (0.0, 0.0);
+        for face in &model.faces {
+            let (l, b) = dense_length(face, z, pieces);
+            if l > 0.0 {
+                dense += l;
+                bound += b;
+            }
+        }
         assert!(
             (ours - dense).abs() <= bound,
             "{name} section {k}: ours {ours} against the dense {dense} (+-{bound})"
