@@ -315,7 +315,7 @@ pub fn section(a: &SectionArgs) -> Result<()> {
         z: a.z,
         loops,
         open_ends: sec
-            .open_ends
+            .open_ends()
             .iter()
             .map(|e| [e.at.x, e.at.y, e.at.z, e.gap])
             .collect(),

@@ -437,8 +437,8 @@ impl<'s, 'm> Planner<'s, 'm> {
     /// Contour points of the loops at height `z`.
     fn contour(&self, z: f64) -> Result<Contour, PlanError> {
         let sec = self.sectioner.section_with(z, false);
-        let open_gap = (!sec.open_ends.is_empty())
-            .then(|| sec.open_ends.iter().map(|e| e.gap).fold(0.0, f64::max));
+        let open_gap = (!sec.open_pieces.is_empty())
+            .then(|| sec.open_pieces.iter().map(|p| p.gap).fold(0.0, f64::max));
         let open: Vec<OpenPieceAt> = sec
             .open_pieces
             .iter()

@@ -297,9 +297,9 @@ fn bad_settings_and_open_models_are_clear_errors() {
     let s = Sectioner::new(&wall, SectionOptions::default());
     let sec = s.section(5.0);
     assert!(
-        sec.loops.is_empty() && sec.open_ends.len() == 2,
+        sec.loops.is_empty() && sec.open_ends().len() == 2,
         "{:?}",
-        sec.open_ends
+        sec.open_ends()
     );
     let e = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db()))
         .unwrap()

@@ -70,14 +70,14 @@ fn check(
             want["net_area"].as_f64().unwrap(),
         ),
     };
-    if !sec.open_ends.is_empty() {
-        return Err(format!("{name} z={z}: open ends {:?}", sec.open_ends));
+    if !sec.open_pieces.is_empty() {
+        return Err(format!("{name} z={z}: open ends {:?}", sec.open_ends()));
     }
     if sec.loops.len() != n {
         return Err(format!(
             "{name} z={z}: {} loops, want {n} (open ends {:?})",
             sec.loops.len(),
-            sec.open_ends
+            sec.open_ends()
         ));
     }
     let (len, area) = (sec.total_length(), sec.net_area());
@@ -300,10 +300,10 @@ fn parts_on_their_side_close_their_loops() {
                 for refine in [true, false] {
                     let sec = s.section_with(z, refine);
                     assert!(
-                        !sec.loops.is_empty() && sec.open_ends.is_empty(),
+                        !sec.loops.is_empty() && sec.open_pieces.is_empty(),
                         "{name} up {up} z {z}: {} loops, open {:?}",
                         sec.loops.len(),
-                        sec.open_ends
+                        sec.open_ends()
                     );
                     checked += 1;
                 }
@@ -336,8 +336,8 @@ fn analytic_and_nurbs_encodings_section_alike() {
     for k in 1..40 {
         let z = lo + (hi - lo) * k as f64 / 40.0;
         let (x, y) = (sa.section(z), sb.section(z));
-        assert_eq!(x.loops.len(), 1, "z {z}: {:?}", x.open_ends);
-        assert_eq!(y.loops.len(), 1, "z {z}: {:?}", y.open_ends);
+        assert_eq!(x.loops.len(), 1, "z {z}: {:?}", x.open_ends());
+        assert_eq!(y.loops.len(), 1, "z {z}: {:?}", y.open_ends());
         assert!(
             (x.total_length() - y.total_length()).abs() < 1e-6 * y.total_length(),
             "z {z}: length {} vs {}",

@@ -246,8 +246,6 @@ pub struct Section {
     pub z: f64,
     /// Closed loops.
     pub loops: Vec<SectionLoop>,
-    /// Ends of pieces that could not be closed into a loop.
-    pub open_ends: Vec<OpenEnd>,
     /// The pieces that could not be closed into a loop.
     pub open_pieces: Vec<OpenPiece>,
     /// Places where a loop was closed across a gap wider than the file's
@@ -263,6 +261,22 @@ impl Section {
     /// Outer areas minus hole areas.
     pub fn net_area(&self) -> f64 {
         self.loops.iter().map(|l| l.area).sum()
+    }
+    /// Both ends of every open piece, with its gap.
+    pub fn open_ends(&self) -> Vec<OpenEnd> {
+        self.open_pieces
+            .iter()
+            .flat_map(|p| {
+                let ends = [p.points.last(), p.points.first()];
+                ends.into_iter()
+                    .flatten()
+                    .map(|e| OpenEnd {
+                        at: e.xyz,
+                        gap: p.gap,
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect()
     }
     /// Sum of the open pieces' lengths.
     pub fn open_length(&self) -> f64 {
@@ -416,7 +430,7 @@ impl<'m> Sectioner<'m> {
             h
         };
         let first = self.section_at(h, h_eff, refine);
-        if first.open_ends.is_empty() {
+        if first.open_pieces.is_empty() {
             return first;
         }
         // A plane through an edge or a seam of the model can leave pieces
@@ -425,7 +439,7 @@ impl<'m> Sectioner<'m> {
         let step = PERTURB_STEPS * self.z_eps;
         for dz in [-step, step, -10.0 * step, 10.0 * step] {
             let s = self.section_at(h, h_eff + dz, refine);
-            if s.open_ends.is_empty() && !s.loops.is_empty() {
+            if s.open_pieces.is_empty() && !s.loops.is_empty() {
                 return s;
             }
         }
@@ -479,7 +493,6 @@ impl<'m> Sectioner<'m> {
                 })
             })
         };
-        let mut open_ends = Vec::new();
         let mut open_pieces = Vec::new();
         // A piece running only along its face's edge, that closes into no
         // loop, is where the plane touches the part along that edge (a
@@ -489,14 +502,6 @@ impl<'m> Sectioner<'m> {
             if piece.iter().all(on_loops) || piece.iter().all(on_edge) {
                 continue;
             }
-            open_ends.push(OpenEnd {
-                at: piece[piece.len() - 1].xyz,
-                gap,
-            });
-            open_ends.push(OpenEnd {
-                at: piece[0].xyz,
-                gap,
-            });
             let mut points = self.refined(piece, h_eff, refine, false);
             for p in &mut points {
                 p.xyz.z = h;
@@ -511,7 +516,6 @@ impl<'m> Sectioner<'m> {
         Section {
             z: h,
             loops,
-            open_ends,
             open_pieces,
             wide_joins,
         }
