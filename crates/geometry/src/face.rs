@@ -17,12 +17,11 @@ pub struct TrimLoop {
     /// Curves in model space (may be empty).
     pub model: Vec<NurbsCurve>,
     polygon: Vec<DVec2>,
-    /// Indices where a new curve starts in `polygon`: the step into such a
-    /// vertex (and the closing step) is not an edge, since a file's curves
-    /// need not run head to tail.
-    breaks: Vec<usize>,
     /// The polygon's edges by horizontal slab of the parameter plane, so an
-    /// inside test looks only at the edges that span its `v`.
+    /// inside test looks only at the edges that span its `v`. A step into a
+    /// vertex where a new curve starts (and the closing step) is not an
+    /// edge when the loop has several curves: a file's curves need not run
+    /// head to tail.
     slabs: EdgeSlabs,
     /// How the file's two forms of the loop compared, when checked.
     pub check: Option<TrimCheck>,
@@ -184,7 +183,6 @@ impl TrimLoop {
             uv,
             model,
             polygon,
-            breaks,
             slabs,
             check: None,
         }
@@ -201,10 +199,9 @@ impl TrimLoop {
         tolerance: f64,
     ) -> Self {
         let mut check = check_trim_loop(surface, &uv, &model, preference, tolerance);
-        let (uv, model) = match check.source {
-            TrimSource::Both => (uv, model),
-            TrimSource::Parameter if !uv.is_empty() => (uv, Vec::new()),
-            TrimSource::Model if !model.is_empty() && !check.uv_leaves_domain => {
+        let built = match check.source {
+            TrimSource::Parameter if !uv.is_empty() => Self::new(surface, uv, Vec::new()),
+            TrimSource::Model if !model.is_empty() && !check.uv_leaves_domain && !uv.is_empty() => {
                 // Model-space curves projected onto the surface lose which
                 // side of a seam an edge runs on (a seam edge used up and
                 // down collapses): keep the projection only where it
@@ -212,18 +209,18 @@ impl TrimLoop {
                 let projected = Self::new(surface, Vec::new(), model.clone());
                 let given = Self::new(surface, uv.clone(), Vec::new());
                 if projected.area().abs() >= PROJECTED_AREA_SHARE * given.area().abs() {
-                    (Vec::new(), model)
+                    projected
                 } else {
                     check.source = TrimSource::Both;
-                    (uv, model)
+                    Self { model, ..given }
                 }
             }
-            TrimSource::Model if !model.is_empty() => (Vec::new(), model),
-            _ => (uv, model),
+            TrimSource::Model if !model.is_empty() => Self::new(surface, Vec::new(), model),
+            _ => Self::new(surface, uv, model),
         };
         Self {
             check: Some(check),
-            ..Self::new(surface, uv, model)
+            ..built
         }
     }
 
@@ -245,11 +242,7 @@ impl TrimLoop {
                 .iter()
                 .map(|c| {
                     let (a, b) = c.domain();
-                    let on = |q: DVec3| {
-                        let (u, v) = surface.wrap_uv(q.x, q.y);
-                        surface.point(u, v)
-                    };
-                    (on(c.point(a)), on(c.point(b)))
+                    (surface.point_along(c, a), surface.point_along(c, b))
                 })
                 .collect()
         };
@@ -290,7 +283,6 @@ impl TrimLoop {
             uv: self.uv.clone(),
             model: self.model.iter().map(|c| c.transformed(m)).collect(),
             polygon: self.polygon.clone(),
-            breaks: self.breaks.clone(),
             slabs: self.slabs.clone(),
             check: self.check,
         }
@@ -558,11 +550,7 @@ impl BoundaryCurve<'_> {
     pub fn point(&self, t: f64) -> DVec3 {
         match self {
             Self::Model(c) => c.point(t),
-            Self::OnSurface(s, c) => {
-                let q = c.point(t);
-                let (u, v) = s.wrap_uv(q.x, q.y);
-                s.point(u, v)
-            }
+            Self::OnSurface(s, c) => s.point_along(c, t),
         }
     }
 }

@@ -200,6 +200,15 @@ impl NurbsSurface {
         )
     }
 
+    /// The surface's point where the parameter-space curve `c` (its `x`
+    /// and `y` are `u` and `v`) is at `t`, wrapped into the domain.
+    #[inline]
+    pub fn point_along(&self, c: &NurbsCurve, t: f64) -> DVec3 {
+        let q = c.point(t);
+        let (u, v) = self.wrap_uv(q.x, q.y);
+        self.point(u, v)
+    }
+
     /// Clamps `(u, v)` into the domain.
     #[inline]
     pub fn clamp_uv(&self, u: f64, v: f64) -> (f64, f64) {

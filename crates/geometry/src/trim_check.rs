@@ -198,11 +198,7 @@ pub fn check_trim_loop(
         (true, false) => return only(TrimSource::Model),
         _ => {}
     }
-    let on_surface = |c: &NurbsCurve, t: f64| {
-        let q = c.point(t);
-        let (u, v) = surface.wrap_uv(q.x, q.y);
-        surface.point(u, v)
-    };
+    let on_surface = |c: &NurbsCurve, t: f64| surface.point_along(c, t);
     let in_model = |c: &NurbsCurve, t: f64| c.point(t);
     let a = samples(uv, &on_surface);
     let b = samples(model, &in_model);
