@@ -65,14 +65,15 @@ pub(crate) struct JoinArgs {
 impl JoinArgs {
     /// The section settings for `model`.
     pub(crate) fn options(&self, model: &Model) -> Result<SectionOptions> {
-        let (mut o, _) = SectionOptions::for_model(model);
-        if let Some(j) = self.join_tol {
-            if !(j > 0.0 && j.is_finite()) {
-                bail!("--join-tol must be a positive number of mm");
-            }
-            o.join_tolerance = j;
+        match self.join_tol {
+            // The user's join tolerance: no gaps to measure.
+            Some(j) if j > 0.0 && j.is_finite() => Ok(SectionOptions {
+                join_tolerance: j,
+                ..SectionOptions::for_size(trusurf_slicer::section::model_size(model))
+            }),
+            Some(_) => bail!("--join-tol must be a positive number of mm"),
+            None => Ok(SectionOptions::for_model(model).0),
         }
-        Ok(o)
     }
 }
 

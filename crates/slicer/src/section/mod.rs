@@ -93,13 +93,21 @@ impl SectionOptions {
         let cap = JOIN_CAP.min(JOIN_CAP_RELATIVE * size);
         let gaps = measure_gaps(model, GAP_SEARCH_CAPS * cap);
         let widest = gaps.largest().map_or(0.0, |g| g.gap);
-        let floor = DEFAULT_JOIN_TOLERANCE.min(cap);
-        let options = Self {
-            chord_tolerance: DEFAULT_CHORD_TOLERANCE.min(CHORD_RELATIVE * size),
-            join_tolerance: (JOIN_GAP_FACTOR * widest).clamp(floor, cap),
-            ..Self::default()
-        };
+        let mut options = Self::for_size(size);
+        options.join_tolerance = (JOIN_GAP_FACTOR * widest).clamp(options.join_tolerance, cap);
         (options, gaps)
+    }
+
+    /// Settings scaled to a part of `size` mm (the diagonal of its box)
+    /// with no gap measured: the chord tolerance as in
+    /// [`SectionOptions::for_model`], the join tolerance at its floor.
+    pub fn for_size(size: f64) -> Self {
+        let cap = JOIN_CAP.min(JOIN_CAP_RELATIVE * size);
+        Self {
+            chord_tolerance: DEFAULT_CHORD_TOLERANCE.min(CHORD_RELATIVE * size),
+            join_tolerance: DEFAULT_JOIN_TOLERANCE.min(cap),
+            ..Self::default()
+        }
     }
 }
 

@@ -1,8 +1,6 @@
 //! Marching a face's grid: exact crossings on the grid edges, linked cell
 //! by cell into chains, then clipped to the real part of the face.
 
-use glam::DVec3;
-
 use super::trim::boundary_crossings;
 use super::*;
 
@@ -164,50 +162,7 @@ impl<'m> Sectioner<'m> {
         for chain in chains {
             self.clip_to_face(fi, h, chain, &ends, &mut used, out);
         }
-        // A chain that ends on the face's own edge short of the model-space
-        // edge it shares with its neighbour (a sewing gap, within the
-        // measured disagreement of the file's two trimming forms) is carried
-        // on to that edge's crossing, where the neighbour's chain ends too.
-        let slack = TRIM_SNAP_FACTOR * g.trim_slack;
-        if slack > 0.0 {
-            for c in &mut out[first..] {
-                for at_end in [false, true] {
-                    let p = if at_end { c[c.len() - 1] } else { c[0] };
-                    if p.junction {
-                        continue;
-                    }
-                    let nearest = ends
-                        .iter()
-                        .enumerate()
-                        .filter(|&(k, _)| !used[k])
-                        .map(|(k, e)| ((*e - p.xyz).length(), k))
-                        .min_by(|a, b| a.0.total_cmp(&b.0));
-                    // Where the shared edge meets the plane at a shallow
-                    // angle, the in-plane distance to its crossing is the
-                    // disagreement magnified: an end within the slack of
-                    // the edge itself reaches further along it.
-                    let near_edge = |d: f64| {
-                        d <= TRIM_SNAP_REACH * slack
-                            && self.boundary_distance(fi, p.xyz, slack) <= slack
-                    };
-                    if let Some((_, k)) =
-                        nearest.filter(|&(d, _)| d > 0.0 && (d <= slack || near_edge(d)))
-                    {
-                        used[k] = true;
-                        let q = SectionPoint {
-                            xyz: DVec3::new(ends[k].x, ends[k].y, h),
-                            junction: true,
-                            ..p
-                        };
-                        if at_end {
-                            c.push(q);
-                        } else {
-                            c.insert(0, q);
-                        }
-                    }
-                }
-            }
-        }
+        self.carry_over_sewing_gaps(fi, h, &ends, &mut used, &mut out[first..]);
         // Boundary crossings no chain reached: the section cuts a piece of
         // the face smaller than a grid cell (a corner). Pair them.
         for (k, e) in ends.iter().enumerate() {

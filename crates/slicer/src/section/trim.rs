@@ -57,6 +57,59 @@ pub(super) fn boundary_crossings(
 /// Samples per polynomial piece of a boundary curve.
 pub(super) const BOUNDARY_SAMPLES_PER_SPAN: usize = 16;
 impl<'m> Sectioner<'m> {
+    /// A chain that ends on the face's own edge short of the model-space
+    /// edge it shares with its neighbour (a sewing gap, within the
+    /// measured disagreement of the file's two trimming forms) is carried
+    /// on to that edge's crossing, where the neighbour's chain ends too.
+    pub(super) fn carry_over_sewing_gaps(
+        &self,
+        fi: usize,
+        h: f64,
+        ends: &[DVec3],
+        used: &mut [bool],
+        chains: &mut [Vec<SectionPoint>],
+    ) {
+        let slack = TRIM_SNAP_FACTOR * self.grids[fi].trim_slack;
+        if slack > 0.0 {
+            for c in chains.iter_mut() {
+                for at_end in [false, true] {
+                    let p = if at_end { c[c.len() - 1] } else { c[0] };
+                    if p.junction {
+                        continue;
+                    }
+                    let nearest = ends
+                        .iter()
+                        .enumerate()
+                        .filter(|&(k, _)| !used[k])
+                        .map(|(k, e)| ((*e - p.xyz).length(), k))
+                        .min_by(|a, b| a.0.total_cmp(&b.0));
+                    // Where the shared edge meets the plane at a shallow
+                    // angle, the in-plane distance to its crossing is the
+                    // disagreement magnified: an end within the slack of
+                    // the edge itself reaches further along it.
+                    let near_edge = |d: f64| {
+                        d <= TRIM_SNAP_REACH * slack
+                            && self.boundary_distance(fi, p.xyz, slack) <= slack
+                    };
+                    if let Some((_, k)) =
+                        nearest.filter(|&(d, _)| d > 0.0 && (d <= slack || near_edge(d)))
+                    {
+                        used[k] = true;
+                        let q = SectionPoint {
+                            xyz: DVec3::new(ends[k].x, ends[k].y, h),
+                            junction: true,
+                            ..p
+                        };
+                        if at_end {
+                            c.push(q);
+                        } else {
+                            c.insert(0, q);
+                        }
+                    }
+                }
+            }
+        }
+    }
     /// Joins boundary crossings of face `fi` that no traced chain reached,
     /// two by two (nearest first), where the section between them runs on
     /// the real part of the face.
