@@ -40,6 +40,11 @@ fn polynomial(
     .unwrap()
 }
 
+/// The model prepared for sections as the command line prepares it.
+fn prepared(m: &Model) -> Sectioner<'_> {
+    Sectioner::new(m, SectionOptions::for_model(m).0)
+}
+
 /// The largest x of the first open piece's points (a hairpin's tip).
 fn farthest_x(sec: &trusurf_slicer::Section) -> f64 {
     sec.open_pieces[0]
@@ -87,8 +92,7 @@ fn a_gap_between_faces_is_measured() {
 #[test]
 fn a_loop_closes_across_the_measured_gap_and_says_where() {
     let m = split_tube();
-    let (o, _) = SectionOptions::for_model(&m);
-    let s = Sectioner::new(&m, o);
+    let s = prepared(&m);
     let sec = s.section(50.0);
     assert_eq!(sec.loops.len(), 1);
     assert!(sec.open_pieces.is_empty());
@@ -176,8 +180,7 @@ fn hairpin_length() -> (f64, f64) {
 #[test]
 fn a_hairpin_narrower_than_a_grid_cell_is_traced() {
     let m = hairpin();
-    let (o, _) = SectionOptions::for_model(&m);
-    let s = Sectioner::new(&m, o);
+    let s = prepared(&m);
     let sec = s.section(50.0);
     assert!(sec.loops.is_empty());
     assert_eq!(sec.open_pieces.len(), 1);
@@ -212,8 +215,7 @@ fn bump() -> (Model, NurbsSurface) {
 #[test]
 fn a_loop_smaller_than_a_grid_cell_is_found() {
     let (m, surface) = bump();
-    let (o, _) = SectionOptions::for_model(&m);
-    let s = Sectioner::new(&m, o);
+    let s = prepared(&m);
     let (_, top) = s.z_range();
     assert!(top > 0.009 && top < 0.011, "bump height {top}");
     // Just under the summit the loop is far smaller than a grid cell
@@ -298,8 +300,7 @@ fn fold() -> Model {
 #[test]
 fn a_fold_inside_a_grid_cell_is_traced() {
     let m = fold();
-    let (o, _) = SectionOptions::for_model(&m);
-    let s = Sectioner::new(&m, o);
+    let s = prepared(&m);
     let tip_x = 100.0 * (11.0 / 24.0) + 0.2;
     let sec = s.section(0.1 * tip_x);
     assert!(sec.loops.is_empty());
