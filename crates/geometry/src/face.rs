@@ -89,6 +89,47 @@ impl EdgeSlabs {
         }
         &self.slabs[k as usize]
     }
+
+    /// The slab holding `v`, clamped to the slabs there are.
+    fn slab_of(&self, v: f64) -> usize {
+        let k = ((v - self.v0) / self.height).floor();
+        if k >= 0.0 {
+            (k as usize).min(self.slabs.len() - 1)
+        } else {
+            0
+        }
+    }
+
+    /// Each edge that may meet the band `lo <= v <= hi`, once: an edge is
+    /// taken in the first slab of the band that it meets.
+    fn in_band<'a>(
+        &'a self,
+        polygon: &'a [DVec2],
+        lo: f64,
+        hi: f64,
+    ) -> impl Iterator<Item = usize> + 'a {
+        let (k0, k1) = (self.slab_of(lo), self.slab_of(hi));
+        let n = polygon.len();
+        let first_slab = move |i: usize| {
+            let (a, b) = (polygon[i].y, polygon[(i + 1) % n].y);
+            self.slab_of(a.min(b)).max(k0)
+        };
+        (k0..=k1).flat_map(move |k| {
+            self.slabs[k]
+                .iter()
+                .map(|&i| i as usize)
+                .filter(move |&i| first_slab(i) == k)
+        })
+    }
+}
+
+/// True when the segments `a-b` and `c-d` cross: strictly on either side
+/// of `a-b`, counting an end of `c-d` on the line of `a-b` as above it
+/// (so a crossing through a polygon vertex counts once).
+fn segments_cross(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> bool {
+    let side = |p: DVec2| (b - a).perp_dot(p - a) >= 0.0;
+    let side2 = |p: DVec2| (d - c).perp_dot(p - c) >= 0.0;
+    side(c) != side(d) && side2(a) != side2(b)
 }
 
 /// Where a face came from in its file.
@@ -293,6 +334,17 @@ impl TrimLoop {
         &self.polygon
     }
 
+    /// Number of the polygon's edges that the parameter-space segment
+    /// `a-b` crosses.
+    fn segment_crossings(&self, a: DVec2, b: DVec2) -> usize {
+        let p = &self.polygon;
+        let n = p.len();
+        self.slabs
+            .in_band(p, a.y.min(b.y), a.y.max(b.y))
+            .filter(|&i| segments_cross(a, b, p[i], p[(i + 1) % n]))
+            .count()
+    }
+
     /// Number of crossings of the ray from `q` towards +u (even-odd rule).
     fn crossings(&self, q: DVec2) -> usize {
         let n = self.polygon.len();
@@ -478,6 +530,18 @@ impl Face {
         count % 2 == 1
     }
 
+    /// How many times the parameter-space segment `a-b` crosses the
+    /// trimming loops' polygons (0 for an untrimmed face): two or more
+    /// between two points on the real part of the face mean the straight
+    /// way between them leaves it.
+    pub fn boundary_cuts(&self, a: DVec2, b: DVec2) -> usize {
+        self.outer
+            .iter()
+            .chain(&self.holes)
+            .map(|l| l.segment_crossings(a, b))
+            .sum()
+    }
+
     /// The boundary as 3-D curves: each trimming curve (its model-space form
     /// when present, else its parameter-space form mapped by the surface),
     /// and the four domain edges when there is no outer loop.
@@ -552,5 +616,67 @@ impl BoundaryCurve<'_> {
             Self::Model(c) => c.point(t),
             Self::OnSurface(s, c) => s.point_along(c, t),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A unit plane patch trimmed by a polygon given in parameter space.
+    fn face_with(corners: &[(f64, f64)]) -> Face {
+        let s = NurbsSurface::planar_patch(DVec3::ZERO, DVec3::X, DVec3::Y);
+        let n = corners.len();
+        let uv = (0..n)
+            .map(|i| {
+                let (a, b) = (corners[i], corners[(i + 1) % n]);
+                NurbsCurve::line(DVec3::new(a.0, a.1, 0.0), DVec3::new(b.0, b.1, 0.0))
+            })
+            .collect();
+        let mut f = Face::untrimmed(s.clone(), FaceOrigin::default());
+        f.outer = Some(TrimLoop::new(&s, uv, Vec::new()));
+        f
+    }
+
+    #[test]
+    fn a_segment_over_a_notch_crosses_the_boundary_twice() {
+        // A square with a notch 0.1 wide cut down from its top edge to
+        // v = 0.5 at u = 0.45 .. 0.55.
+        let f = face_with(&[
+            (0.1, 0.1),
+            (0.9, 0.1),
+            (0.9, 0.9),
+            (0.55, 0.9),
+            (0.55, 0.5),
+            (0.45, 0.5),
+            (0.45, 0.9),
+            (0.1, 0.9),
+        ]);
+        let (a, b) = (DVec2::new(0.2, 0.7), DVec2::new(0.8, 0.7));
+        assert!(f.contains_uv(a.x, a.y) && f.contains_uv(b.x, b.y));
+        assert!(!f.contains_uv(0.5, 0.7));
+        assert_eq!(f.boundary_cuts(a, b), 2);
+        // Below the notch the way is clear; out of the face, one cut.
+        assert_eq!(
+            f.boundary_cuts(DVec2::new(0.2, 0.3), DVec2::new(0.8, 0.3)),
+            0
+        );
+        assert_eq!(
+            f.boundary_cuts(DVec2::new(0.5, 0.3), DVec2::new(0.5, 0.95)),
+            1
+        );
+        // In through a vertex of the polygon (0.1, 0.1): counted once;
+        // touching one (0.9, 0.1) from outside: not at all.
+        assert_eq!(
+            f.boundary_cuts(DVec2::new(0.0, 0.0), DVec2::new(0.5, 0.5)),
+            1
+        );
+        assert_eq!(
+            f.boundary_cuts(DVec2::new(0.8, 0.0), DVec2::new(1.0, 0.2)),
+            0
+        );
+        // An untrimmed face has no cuts.
+        let plain = Face::untrimmed(f.surface.clone(), FaceOrigin::default());
+        assert_eq!(plain.boundary_cuts(a, b), 0);
     }
 }

@@ -1,9 +1,8 @@
 //! Plans of the closed models among the files real CAD systems exported
 //! (`real/occt/` of the fixtures) at 0.1 mm: every one plans, no layer's
 //! prediction is NaN or a number astronomically small from a broken
-//! contour, and no layer leaves contour pieces that do not close, but for
-//! the models listed below with the reason (the test fails when one of
-//! them stops leaving any, so the list stays true).
+//! contour, every layer has a closed loop, and no layer leaves contour
+//! pieces that do not close.
 
 use trusurf_slicer::{PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb};
 use trusurf_testkit::fixtures_or_skip;
@@ -20,18 +19,6 @@ const CLOSED: &[&str] = &[
     "bug22566_test_Bad.igs",
     "bearing.iges",
     "hammer.iges",
-];
-
-/// Models some of whose layers still leave open pieces, with why.
-const OPEN_PIECES_YET: &[(&str, &str)] = &[
-    (
-        "bearing.iges",
-        "gaps of 1.3e-4 mm between faces of a 0.12 mm part, over the join cap of 1e-4 of its size (one layer has no closed loop)",
-    ),
-    (
-        "hammer.iges",
-        "19 layers near the top of the 38 m part, where pieces 4 to 200 mm long are missed (some of those layers have no closed loop at all)",
-    ),
 ];
 
 /// A positive prediction below this (mm) comes from a broken contour.
@@ -58,26 +45,19 @@ fn closed_real_models_plan_at_0_1_mm() {
             }
         };
         assert!(!plan.layers.is_empty(), "{name}");
-        let known_open = OPEN_PIECES_YET.iter().any(|k| k.0 == *name);
         for l in &plan.layers {
             if let Some(e) = l.predicted_error {
                 if !(e == 0.0 || e >= ASTRONOMICALLY_SMALL) {
                     failures.push(format!("{name} layer {}: predicted {e}", l.index));
                 }
             }
-            // (A layer of a listed model may have only open pieces.)
-            if l.loops == 0 && !known_open {
+            if l.loops == 0 {
                 failures.push(format!("{name} layer {}: no loop", l.index));
             }
         }
         let open = plan.summary.heights_with_open_pieces;
-        match (open, OPEN_PIECES_YET.iter().find(|k| k.0 == *name)) {
-            (0, Some(k)) => failures.push(format!(
-                "{name}: no open pieces now: take it off OPEN_PIECES_YET ({})",
-                k.1
-            )),
-            (n, None) if n > 0 => failures.push(format!("{name}: {n} layers with open pieces")),
-            _ => {}
+        if open > 0 {
+            failures.push(format!("{name}: {open} layers with open pieces"));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

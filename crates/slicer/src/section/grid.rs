@@ -3,7 +3,7 @@
 //! vertices), and the exact crossing of a plane with a grid edge.
 
 use glam::{DVec2, DVec3, DVec4};
-use trusurf_geometry::numeric::{CONVERGED_STEP, POLE_NUDGE, VERTICAL_NORMAL};
+use trusurf_geometry::numeric::{dist_point_segment, CONVERGED_STEP, POLE_NUDGE, VERTICAL_NORMAL};
 use trusurf_geometry::{BoundaryCurve, Face, NurbsSurface, TrimSource};
 
 use super::trim::BOUNDARY_SAMPLES_PER_SPAN;
@@ -358,21 +358,31 @@ impl<'m> Sectioner<'m> {
         } else {
             Vec::new()
         };
+        let boundary_sag: Vec<Vec<f64>> = boundary
+            .iter()
+            .map(|(c, pts): &(BoundaryCurve<'m>, Vec<(f64, DVec3)>)| {
+                pts.windows(2)
+                    .map(|w| chord_sagitta(c, w[0], w[1]))
+                    .collect()
+            })
+            .collect();
         let boundary_boxes = boundary
             .iter()
-            .map(|(_, pts): &(BoundaryCurve<'m>, Vec<(f64, DVec3)>)| {
+            .zip(&boundary_sag)
+            .map(|((_, pts), sag)| {
                 pts.windows(2)
+                    .zip(sag)
                     .collect::<Vec<_>>()
                     .chunks(BOUNDARY_CHUNK)
                     .map(|chunk| {
                         let mut b = Aabb::EMPTY;
-                        let mut longest: f64 = 0.0;
-                        for w in chunk {
+                        let mut most: f64 = 0.0;
+                        for (w, &sag) in chunk {
                             b.include(w[0].1);
                             b.include(w[1].1);
-                            longest = longest.max((w[1].1 - w[0].1).length());
+                            most = most.max(sag);
                         }
-                        (b, longest)
+                        (b, most)
                     })
                     .collect()
             })
@@ -396,6 +406,7 @@ impl<'m> Sectioner<'m> {
             .fold(0.0, f64::max);
         FaceGrid {
             boundary_boxes,
+            boundary_sag,
             trim_slack,
             half_period,
             horizontal: crit,
@@ -442,9 +453,44 @@ impl<'m> Sectioner<'m> {
     }
 }
 
+/// How far the boundary curve `c` may stray from its chord between the
+/// samples `a` and `b`: [`SAGITTA_SAFETY`] times its largest distance
+/// from the chord at the quarter points of the parameter interval (a
+/// sample chord spans a small part of one polynomial piece, where the
+/// curve is close to a parabola: its largest distance is at the middle).
+pub(super) fn chord_sagitta(c: &BoundaryCurve<'_>, a: (f64, DVec3), b: (f64, DVec3)) -> f64 {
+    let most = [0.25, 0.5, 0.75]
+        .iter()
+        .map(|&s| dist_point_segment(c.point(a.0 + s * (b.0 - a.0)), a.1, b.1))
+        .fold(0.0, f64::max);
+    SAGITTA_SAFETY * most
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_boundary_chord_sagitta_bounds_the_arc() {
+        // Chords of a circle of radius 10 sampled as the grid samples its
+        // boundaries: the bound is at least the exact sagitta r (1 - cos
+        // (a / 2)) of each chord, and zero on a straight line.
+        let r = 10.0;
+        let c = trusurf_geometry::NurbsCurve::arc(DVec3::ZERO, DVec3::X, DVec3::Y, r, 0.0, 3.0)
+            .unwrap();
+        let b = BoundaryCurve::Model(c);
+        let pts = b.sample(BOUNDARY_SAMPLES_PER_SPAN);
+        for w in pts.windows(2) {
+            let angle = w[0].1.angle_between(w[1].1);
+            let exact = r * (1.0 - (0.5 * angle).cos());
+            let bound = chord_sagitta(&b, w[0], w[1]);
+            assert!(bound >= exact && bound <= 3.0 * exact, "{bound} {exact}");
+        }
+        let line =
+            BoundaryCurve::Model(trusurf_geometry::NurbsCurve::line(DVec3::ZERO, DVec3::ONE));
+        let pts = line.sample(BOUNDARY_SAMPLES_PER_SPAN);
+        assert!(chord_sagitta(&line, pts[0], pts[1]) < 1e-15);
+    }
 
     /// A bilinear-by-quadratic net with heights `z[l][i]` and unit weights.
     fn net(z: [[f64; 2]; 3]) -> Vec<DVec4> {

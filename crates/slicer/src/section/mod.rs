@@ -151,9 +151,11 @@ pub const PERTURB_STEPS: f64 = 10.0;
 /// shared model-space edge up to this many times the face's measured
 /// disagreement between its two trimming forms.
 pub const TRIM_SNAP_FACTOR: f64 = 2.0;
-/// How many times its slack a chain end within the slack of the shared
-/// edge may be carried along the plane to the edge's crossing.
-pub const TRIM_SNAP_REACH: f64 = 20.0;
+/// A chain end carried further than its slack to the shared edge's
+/// crossing (the edge meets the plane at a shallow angle) must run along
+/// that edge: the carry is checked at one point per slack, at most this
+/// many points.
+pub const TRIM_CARRY_CHECKS: usize = 64;
 /// A walk along the section curve between two boundary crossings takes
 /// this many steps over the distance to the nearest other crossing.
 pub const WALK_STEPS_PER_GAP: f64 = 16.0;
@@ -172,6 +174,9 @@ pub const ARC_TRUST_ANGLE: f64 = std::f64::consts::PI / 6.0;
 pub const MIDPOINT_SLIDE: f64 = 0.5;
 /// Boundary chords per box when boundary distances are screened.
 pub const BOUNDARY_CHUNK: usize = 16;
+/// A boundary chord's sagitta is taken as this many times the largest
+/// distance of the curve from it at the chord's quarter points.
+pub const SAGITTA_SAFETY: f64 = 2.0;
 /// Deepest recursive halving of one chord.
 pub const MAX_CHORD_DEPTH: usize = 24;
 
@@ -301,9 +306,11 @@ struct FaceGrid<'m> {
     /// Boundary curves of a trimmed face with samples `(t, point)`.
     boundary: Vec<(BoundaryCurve<'m>, Vec<(f64, DVec3)>)>,
     /// For each boundary curve, boxes of its samples in chunks of
-    /// [`BOUNDARY_CHUNK`] chords, with the chunk's longest chord (a bound on
-    /// how far its chords stray from the curve).
+    /// [`BOUNDARY_CHUNK`] chords, with the chunk's largest chord sagitta.
     boundary_boxes: Vec<Vec<(Aabb, f64)>>,
+    /// For each boundary curve, how far each chord between its samples
+    /// may stray from the curve ([`chord_sagitta`]).
+    boundary_sag: Vec<Vec<f64>>,
     us: Vec<f64>,
     vs: Vec<f64>,
     /// Height at each grid vertex, `u` fastest.
@@ -401,7 +408,7 @@ impl<'m> Sectioner<'m> {
                 let p = face.surface.point(u, v);
                 if !g.trimmed
                     || face.contains_uv(u, v)
-                    || self.boundary_distance(fi, p, self.on_boundary) <= self.on_boundary
+                    || self.near_boundary(fi, p, self.on_boundary)
                 {
                     hs.push(z);
                 }
@@ -507,10 +514,16 @@ impl<'m> Sectioner<'m> {
         // tangential contact), not a gap.
         let on_edge = |p: &SectionPoint| self.on_face_edge(p);
         for (piece, gap) in open {
-            if piece.iter().all(on_loops) || piece.iter().all(on_edge) {
+            if piece.iter().all(on_loops) {
                 continue;
             }
+            // Judged on the refined points: a piece between two boundary
+            // crossings with no grid point between them is one chord whose
+            // two ends are on the edge however far the curve leaves it.
             let mut points = self.refined(piece, h_eff, refine, false);
+            if points.iter().all(on_edge) {
+                continue;
+            }
             for p in &mut points {
                 p.xyz.z = h;
             }

@@ -22,9 +22,7 @@ impl<'m> Sectioner<'m> {
             let face = &self.model.faces[fi];
             let tol = self.on_boundary;
             let on_face = |p: &SectionPoint| {
-                !g.trimmed
-                    || face.contains_uv(p.uv.x, p.uv.y)
-                    || self.boundary_distance(fi, p.xyz, tol) <= tol
+                !g.trimmed || face.contains_uv(p.uv.x, p.uv.y) || self.near_boundary(fi, p.xyz, tol)
             };
             for j in 0..nv {
                 let below_row = if j > 0 { g.row_range.get(j - 1) } else { None };

@@ -85,14 +85,26 @@ impl<'m> Sectioner<'m> {
                         .min_by(|a, b| a.0.total_cmp(&b.0));
                     // Where the shared edge meets the plane at a shallow
                     // angle, the in-plane distance to its crossing is the
-                    // disagreement magnified: an end within the slack of
-                    // the edge itself reaches further along it.
-                    let near_edge = |d: f64| {
-                        d <= TRIM_SNAP_REACH * slack
-                            && self.boundary_distance(fi, p.xyz, slack) <= slack
+                    // disagreement magnified (by 1 / the sine of that
+                    // angle): an end is carried further only along the
+                    // edge itself, within the slack of it all the way.
+                    // (Halves first, then quarters, ...: a carry that
+                    // leaves the edge is told at its first points.)
+                    let along_edge = |d: f64, e: DVec3| {
+                        let n = ((d / slack).ceil() as usize).clamp(1, TRIM_CARRY_CHECKS);
+                        let levels = n.next_power_of_two();
+                        let at = (1..levels.max(2)).map(|i| {
+                            // i = 2^l + j: the j-th odd point of level l.
+                            let l = usize::BITS - 1 - i.leading_zeros();
+                            let j = i - (1 << l);
+                            (2 * j + 1) as f64 / (2 << l) as f64
+                        });
+                        std::iter::once(0.0)
+                            .chain(at)
+                            .all(|t| self.near_boundary(fi, p.xyz.lerp(e, t), slack))
                     };
                     if let Some((_, k)) =
-                        nearest.filter(|&(d, _)| d > 0.0 && (d <= slack || near_edge(d)))
+                        nearest.filter(|&(d, k)| d > 0.0 && (d <= slack || along_edge(d, ends[k])))
                     {
                         used[k] = true;
                         let q = SectionPoint {
@@ -257,9 +269,8 @@ impl<'m> Sectioner<'m> {
             return None;
         }
         let tol = self.on_boundary;
-        let inside = |u: f64, v: f64, p: DVec3| {
-            face.contains_uv(u, v) || self.boundary_distance(fi, p, tol) <= tol
-        };
+        let inside =
+            |u: f64, v: f64, p: DVec3| face.contains_uv(u, v) || self.near_boundary(fi, p, tol);
         let tangent = |u: f64, v: f64| {
             let d = s.derivs1(u, v);
             let n = d.su.cross(d.sv);
@@ -318,87 +329,153 @@ impl<'m> Sectioner<'m> {
         let tol = self.on_boundary;
         let inside: Vec<bool> = pts
             .iter()
-            .map(|p| {
-                face.contains_uv(p.uv.x, p.uv.y) || self.boundary_distance(fi, p.xyz, tol) <= tol
-            })
+            .map(|p| face.contains_uv(p.uv.x, p.uv.y) || self.near_boundary(fi, p.xyz, tol))
             .collect();
-        if inside.iter().all(|&b| b) {
+        // Two inside points whose straight way in parameter space crosses
+        // the trimming boundary: the curve between them leaves the face
+        // (a notch or a gap between two grid points).
+        let leaves: Vec<bool> = pts
+            .windows(2)
+            .zip(inside.windows(2))
+            .map(|(w, i)| i[0] && i[1] && face.boundary_cuts(w[0].uv, w[1].uv) >= 2)
+            .collect();
+        if inside.iter().all(|&b| b) && !leaves.contains(&true) {
             out.push(pts);
             return;
         }
-        let mut snap = |a: &SectionPoint, b: &SectionPoint| -> Option<SectionPoint> {
-            // The exact boundary crossing nearest to the segment a-b.
-            let mut best: Option<(f64, usize)> = None;
-            for (k, &e) in ends.iter().enumerate() {
-                let d = dist_point_segment(e, a.xyz, b.xyz);
-                if best.is_none_or(|x| d < x.0) {
-                    best = Some((d, k));
-                }
-            }
-            let (d, k) = best?;
+        let reach = |a: &SectionPoint, b: &SectionPoint| {
+            (b.xyz - a.xyz).length().max(self.options.join_tolerance)
+        };
+        // The exact boundary crossing nearest to the segment a-b.
+        let nearest = |a: &SectionPoint, b: &SectionPoint| -> Option<usize> {
+            let (d, k) = ends
+                .iter()
+                .enumerate()
+                .map(|(k, &e)| (dist_point_segment(e, a.xyz, b.xyz), k))
+                .min_by(|x, y| x.0.total_cmp(&y.0))?;
+            (d <= reach(a, b)).then_some(k)
+        };
+        // Where the curve leaves and comes back between two inside points:
+        // the crossings near the segment first and last along it.
+        let through = |a: &SectionPoint, b: &SectionPoint| -> Option<(usize, usize)> {
+            let ab = b.xyz - a.xyz;
+            let mut near: Vec<(f64, usize)> = ends
+                .iter()
+                .enumerate()
+                .filter(|&(_, &e)| dist_point_segment(e, a.xyz, b.xyz) <= reach(a, b))
+                .map(|(k, &e)| ((e - a.xyz).dot(ab), k))
+                .collect();
+            near.sort_by(|x, y| x.0.total_cmp(&y.0));
+            (near.len() >= 2).then(|| (near[0].1, near[near.len() - 1].1))
+        };
+        // The crossing `k` as a point of the section, its parameters
+        // projected from the inside point `from`.
+        let crossing = |k: usize, from: &SectionPoint| -> (SectionPoint, usize) {
             let e = ends[k];
-            let seg = (b.xyz - a.xyz).length();
-            if d > seg.max(self.options.join_tolerance) {
-                return None;
-            }
-            used[k] = true;
-            // Its parameters: project from the inside point.
             let pr = trusurf_geometry::project::refine(
                 &face.surface,
                 e,
-                a.uv.x,
-                a.uv.y,
+                from.uv.x,
+                from.uv.y,
                 &Default::default(),
             );
-            Some(SectionPoint {
-                xyz: DVec3::new(e.x, e.y, h),
-                face: fi,
-                uv: DVec2::new(pr.u, pr.v),
-                junction: true,
-                alt: None,
-            })
+            (
+                SectionPoint {
+                    xyz: DVec3::new(e.x, e.y, h),
+                    face: fi,
+                    uv: DVec2::new(pr.u, pr.v),
+                    junction: true,
+                    alt: None,
+                },
+                k,
+            )
         };
+        let snap = |a: &SectionPoint, b: &SectionPoint| nearest(a, b).map(|k| crossing(k, a));
         let mut cur: Vec<SectionPoint> = Vec::new();
+        let mut snapped: Vec<usize> = Vec::new();
+        // A piece that shrank to a point (a grid point on the boundary
+        // whose next chord leaves the face) is no piece: its crossing stays
+        // loose, for the exact walk to follow the curve through the face.
+        let mut emit = |cur: Vec<SectionPoint>, snapped: &mut Vec<usize>, used: &mut [bool]| {
+            let a = cur[0].xyz;
+            let point = cur
+                .iter()
+                .all(|p| (p.xyz - a).length() <= self.options.join_tolerance);
+            for k in snapped.drain(..) {
+                used[k] |= !point;
+            }
+            if !point {
+                out.push(cur);
+            }
+        };
         for k in 0..pts.len() {
             if inside[k] {
-                if cur.is_empty() && k > 0 && !inside[k - 1] {
-                    if let Some(p) = snap(&pts[k], &pts[k - 1]) {
+                if k > 0 && leaves[k - 1] && !cur.is_empty() {
+                    if let Some((exit, entry)) = through(&pts[k - 1], &pts[k]) {
+                        let (p, e) = crossing(exit, &pts[k - 1]);
                         cur.push(p);
+                        snapped.push(e);
+                        emit(std::mem::take(&mut cur), &mut snapped, used);
+                        let (p, e) = crossing(entry, &pts[k]);
+                        cur.push(p);
+                        snapped.push(e);
+                    }
+                }
+                if cur.is_empty() && k > 0 && !inside[k - 1] {
+                    if let Some((p, e)) = snap(&pts[k], &pts[k - 1]) {
+                        cur.push(p);
+                        snapped.push(e);
                     }
                 }
                 cur.push(pts[k]);
             } else if !cur.is_empty() {
-                if let Some(p) = snap(&pts[k - 1], &pts[k]) {
+                if let Some((p, e)) = snap(&pts[k - 1], &pts[k]) {
                     cur.push(p);
+                    snapped.push(e);
                 }
-                out.push(std::mem::take(&mut cur));
+                emit(std::mem::take(&mut cur), &mut snapped, used);
             }
         }
         if !cur.is_empty() {
-            out.push(cur);
+            emit(cur, &mut snapped, used);
         }
     }
 
-    /// Distance from `p` to the boundary curves of trimmed face `fi`
-    /// (exact where below `limit`: refined on the nearest curve piece).
-    pub(super) fn boundary_distance(&self, fi: usize, p: DVec3, limit: f64) -> f64 {
-        let mut best = f64::INFINITY;
+    /// True when `p` lies within `limit` of the boundary curves of trimmed
+    /// face `fi` (exact: a chord that may come that near is refined on its
+    /// curve piece; a sample of the curve that near decides at once).
+    pub(super) fn near_boundary(&self, fi: usize, p: DVec3, limit: f64) -> bool {
         let g = &self.grids[fi];
-        for ((c, pts), boxes) in g.boundary.iter().zip(&g.boundary_boxes) {
-            for (k, (b, longest)) in boxes.iter().enumerate() {
+        for (((c, pts), boxes), sags) in g
+            .boundary
+            .iter()
+            .zip(&g.boundary_boxes)
+            .zip(&g.boundary_sag)
+        {
+            for (k, (b, most)) in boxes.iter().enumerate() {
                 let outside = (b.min - p).max(p - b.max).max(DVec3::ZERO).length();
-                if outside - longest > limit.min(best) {
+                if outside - most > limit {
                     continue;
                 }
                 let first = k * BOUNDARY_CHUNK;
                 let last = (first + BOUNDARY_CHUNK).min(pts.len().saturating_sub(1));
-                for w in (first..last).map(|s| &pts[s..s + 2]) {
+                for (w, &sag) in (first..last).map(|s| (&pts[s..s + 2], &sags[s])) {
+                    if (w[0].1 - p).length() <= limit || (w[1].1 - p).length() <= limit {
+                        return true;
+                    }
                     let d = dist_point_segment(p, w[0].1, w[1].1);
                     // The chord may be off the curve by its sagitta: refine only
                     // the candidates that can be near enough.
-                    let sag = (w[1].1 - w[0].1).length();
-                    if d - sag > limit.min(best) {
+                    if d - sag > limit {
                         continue;
+                    }
+                    // The curve at the parameter of the chord's nearest
+                    // point mostly settles it; else search the piece.
+                    let ab = w[1].1 - w[0].1;
+                    let s = ((p - w[0].1).dot(ab) / ab.length_squared().max(f64::MIN_POSITIVE))
+                        .clamp(0.0, 1.0);
+                    if (c.point(w[0].0 + s * (w[1].0 - w[0].0)) - p).length() <= limit {
+                        return true;
                     }
                     let (t, _) = trusurf_geometry::numeric::golden_section_min(
                         |t| (c.point(t) - p).length(),
@@ -406,11 +483,13 @@ impl<'m> Sectioner<'m> {
                         w[1].0,
                         60,
                     );
-                    best = best.min((c.point(t) - p).length());
+                    if (c.point(t) - p).length() <= limit {
+                        return true;
+                    }
                 }
             }
         }
-        best
+        false
     }
 
     /// True when a section point lies on the edge of its face: on a
@@ -418,7 +497,7 @@ impl<'m> Sectioner<'m> {
     pub(super) fn on_face_edge(&self, p: &SectionPoint) -> bool {
         let g = &self.grids[p.face];
         if g.trimmed {
-            return self.boundary_distance(p.face, p.xyz, self.on_boundary) <= self.on_boundary;
+            return self.near_boundary(p.face, p.xyz, self.on_boundary);
         }
         let [(u0, u1), (v0, v1)] = self.model.faces[p.face].surface.domain();
         let (eu, ev) = (SAME_POINT * (u1 - u0), SAME_POINT * (v1 - v0));

@@ -1,0 +1,90 @@
+//! Trimmed faces whose trimming boundary the sampling grid does not see:
+//! a notch narrower than a grid cell that the section crosses, and a face
+//! trimmed to a strip narrower than a grid cell along its own edge. The
+//! face is a plane sloping at 45 degrees, so every section is a straight
+//! line and its exact length is known.
+
+use trusurf_geometry::glam::DVec3;
+use trusurf_geometry::{Face, FaceOrigin, Model, NurbsCurve, NurbsSurface, TrimLoop};
+use trusurf_slicer::{SectionOptions, Sectioner};
+
+/// Side of the face (mm).
+const SIDE: f64 = 100.0;
+
+/// The plane `z = y` over 0 <= x, y <= SIDE, trimmed by the polygon
+/// `corners` given in its parameters (u = x / SIDE, v = y / SIDE).
+fn sloping_face(corners: &[(f64, f64)]) -> Model {
+    let s = NurbsSurface::planar_patch(DVec3::ZERO, DVec3::X * SIDE, DVec3::new(0.0, SIDE, SIDE));
+    let n = corners.len();
+    let uv = (0..n)
+        .map(|i| {
+            let (a, b) = (corners[i], corners[(i + 1) % n]);
+            NurbsCurve::line(DVec3::new(a.0, a.1, 0.0), DVec3::new(b.0, b.1, 0.0))
+        })
+        .collect();
+    let mut f = Face::untrimmed(s.clone(), FaceOrigin::default());
+    f.outer = Some(TrimLoop::new(&s, uv, Vec::new()));
+    Model {
+        faces: vec![f],
+        info: Default::default(),
+    }
+}
+
+fn section_at(m: &Model, z: f64) -> trusurf_slicer::Section {
+    Sectioner::new(m, SectionOptions::for_model(m).0).section(z)
+}
+
+#[test]
+fn a_notch_narrower_than_a_grid_cell_splits_the_section() {
+    // A notch 0.3 mm wide, from the top edge down to y = 30 mm.
+    let (a, b) = (0.5, 0.503);
+    let m = sloping_face(&[
+        (0.0, 0.0),
+        (1.0, 0.0),
+        (1.0, 1.0),
+        (b, 1.0),
+        (b, 0.3),
+        (a, 0.3),
+        (a, 1.0),
+        (0.0, 1.0),
+    ]);
+    assert!(!m.faces[0].contains_uv(0.5015, 0.5));
+    let sec = section_at(&m, 50.0);
+    assert_eq!(sec.open_pieces.len(), 2, "{:?}", sec.open_pieces);
+    let want = SIDE * (1.0 - (b - a));
+    let got = sec.open_length();
+    assert!((got - want).abs() < 1e-9, "{got} against {want}");
+    // No point of the section lies in the notch.
+    for p in sec.open_pieces.iter().flat_map(|p| &p.points) {
+        let x = p.xyz.x / SIDE;
+        assert!(
+            !(x > a + 1e-12 && x < b - 1e-12),
+            "{:?} in the notch",
+            p.xyz
+        );
+    }
+    // Below the notch the section is whole.
+    let below = section_at(&m, 20.0);
+    assert_eq!(below.open_pieces.len(), 1);
+    assert!((below.open_length() - SIDE).abs() < 1e-9);
+}
+
+#[test]
+fn a_strip_along_the_face_edge_narrower_than_a_grid_cell_is_kept() {
+    // The real part is the strip 0 <= x <= 1 mm along the surface's own
+    // edge u = 0: the grid's first chain point lies on that edge (on the
+    // boundary) and its next one outside, so the piece lies between them.
+    let w = 0.01;
+    let m = sloping_face(&[(0.0, 0.0), (w, 0.0), (w, 1.0), (0.0, 1.0)]);
+    let sec = section_at(&m, 50.0);
+    assert_eq!(sec.open_pieces.len(), 1, "{:?}", sec.open_pieces);
+    let got = sec.open_length();
+    assert!((got - w * SIDE).abs() < 1e-9, "{got}");
+    let ends = [
+        sec.open_pieces[0].points[0].xyz.truncate(),
+        sec.open_pieces[0].points.last().unwrap().xyz.truncate(),
+    ];
+    let (lo, hi) = (ends[0].x.min(ends[1].x), ends[0].x.max(ends[1].x));
+    assert!(lo.abs() < 1e-9 && (hi - w * SIDE).abs() < 1e-9, "{ends:?}");
+    assert!(ends.iter().all(|e| (e.y - 50.0).abs() < 1e-9));
+}
