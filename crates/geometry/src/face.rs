@@ -171,6 +171,66 @@ pub const TRIM_POLYGON_SAMPLES_PER_SPAN: usize = 24;
 /// its neighbour is accepted before a fresh global projection is made.
 pub const TRIM_PROJECTION_CONTINUITY: f64 = 1e-6;
 
+/// Largest distance, relative to the surface's size, between the image on
+/// the surface of a projected trimming polygon's edge and the projected
+/// curve (checked at the edge's middle, edges halved until it holds).
+pub const TRIM_POLYGON_RELATIVE: f64 = 1e-6;
+
+/// How far (a share of the edge's parameter box, each way) the projected
+/// middle of a trimming polygon's edge may lie outside that box and still
+/// be followed as a bend of the projection.
+pub const TRIM_POLYGON_BEND_BOX: f64 = 0.5;
+
+/// Deepest halving of one edge of a projected trimming polygon.
+pub const TRIM_POLYGON_MAX_DEPTH: usize = 12;
+
+/// A model-space trimming curve projected onto its surface, one polygon
+/// edge at a time: where the projection bends (a curve running into a
+/// tiny apex circle, whose parameter swings round it), the edge is halved.
+struct ProjectedChord<'a> {
+    surface: &'a NurbsSurface,
+    curve: &'a NurbsCurve,
+    opts: &'a ProjectOptions,
+    tol: f64,
+}
+
+impl ProjectedChord<'_> {
+    /// Pushes the parameters strictly between `(t0, uv0)` and `(t1, uv1)`
+    /// that keep the polygon within the tolerance of the projected curve.
+    fn fill(&self, t0: f64, uv0: DVec2, t1: f64, uv1: DVec2, depth: usize, out: &mut Vec<DVec2>) {
+        if depth >= TRIM_POLYGON_MAX_DEPTH {
+            return;
+        }
+        // A step across a seam of a closed surface is the unwrapping's to
+        // judge, not a bend.
+        let closed = self.surface.closed_directions();
+        let dom = self.surface.domain();
+        for k in 0..2 {
+            if closed[k] && (uv1[k] - uv0[k]).abs() > 0.5 * (dom[k].1 - dom[k].0) {
+                return;
+            }
+        }
+        let tm = 0.5 * (t0 + t1);
+        let mid = 0.5 * (uv0 + uv1);
+        let pr = refine(self.surface, self.curve.point(tm), mid.x, mid.y, self.opts);
+        let uvm = DVec2::new(pr.u, pr.v);
+        if (self.surface.point(mid.x, mid.y) - pr.point).length() <= self.tol {
+            return;
+        }
+        // A projection that jumps out of the edge's own parameter box (a
+        // curve off its surface, whose nearest points hop about) is no
+        // bend to follow.
+        let (lo, hi) = (uv0.min(uv1), uv0.max(uv1));
+        let slack = TRIM_POLYGON_BEND_BOX * (hi - lo);
+        if uvm.cmplt(lo - slack).any() || uvm.cmpgt(hi + slack).any() {
+            return;
+        }
+        self.fill(t0, uv0, tm, uvm, depth + 1, out);
+        out.push(uvm);
+        self.fill(tm, uvm, t1, uv1, depth + 1, out);
+    }
+}
+
 impl TrimLoop {
     /// Builds a loop on `surface`. The inside-test polygon comes from the
     /// parameter-space curves, or, when there are none, from the
@@ -193,6 +253,8 @@ impl TrimLoop {
         } else if !model.is_empty() {
             let opts = ProjectOptions::default();
             let grid = SeedGrid::new(surface, &opts);
+            let b = surface.control_bbox();
+            let tol = TRIM_POLYGON_RELATIVE * (b.max - b.min).length();
             let mut last: Option<(f64, f64)> = None;
             for c in &model {
                 let per = if c.degree() == 1 {
@@ -200,14 +262,26 @@ impl TrimLoop {
                 } else {
                     TRIM_POLYGON_SAMPLES_PER_SPAN
                 };
-                for (_, p) in c.sample(per) {
+                let mut prev: Option<(f64, DVec2)> = None;
+                for (t, p) in c.sample(per) {
                     let near = last.map(|(u, v)| refine(surface, p, u, v, &opts));
                     let pr = match near {
                         Some(n) if n.distance < TRIM_PROJECTION_CONTINUITY => n,
                         _ => closest_point_with(surface, &grid, p, &opts),
                     };
                     last = Some((pr.u, pr.v));
-                    polygon.push(DVec2::new(pr.u, pr.v));
+                    let uv = DVec2::new(pr.u, pr.v);
+                    if let Some((t0, uv0)) = prev {
+                        let chord = ProjectedChord {
+                            surface,
+                            curve: c,
+                            opts: &opts,
+                            tol,
+                        };
+                        chord.fill(t0, uv0, t, uv, 0, &mut polygon);
+                    }
+                    polygon.push(uv);
+                    prev = Some((t, uv));
                 }
             }
         }

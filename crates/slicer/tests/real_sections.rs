@@ -40,9 +40,11 @@ const NOT_YET: &[(&str, usize, &str)] = &[
     ("PRO19800.igs", 0, "half cone over its seam: 0.7% long"),
     ("PRO19800.igs", 1, "half cone over its seam: 0.7% long"),
     ("PRO19800.igs", 2, "half cone over its seam: 0.9% long"),
-    ("PRO19800.igs", 4, "half cone over its seam: pieces missing"),
-    ("PRO19800.igs", 5, "half cone over its seam: pieces missing"),
-    ("PRO19800.igs", 6, "half cone over its seam: pieces missing"),
+    (
+        "PRO19800.igs",
+        6,
+        "4.7e-4 long near the apex circle (0.034 mm across), which the trimming curve jumps across rather than follows",
+    ),
     (
         "PRO20359-L15.igs",
         1,
