@@ -13,6 +13,11 @@ pub const SAME_POINT: f64 = 1e-12;
 /// a degenerate point (a pole) is moved to find the limit normal there.
 pub const POLE_NUDGE: f64 = 1e-7;
 
+/// Length of `s_u x s_v` against `|s_u|^2 + |s_v|^2` below which a
+/// surface's normal is undefined (a pole, where one parameter direction
+/// collapses): the direction of the cross product there is rounding noise.
+pub const DEGENERATE_NORMAL: f64 = 1e-9;
+
 /// `1 - |n_z|` below which a unit normal counts as vertical.
 pub const VERTICAL_NORMAL: f64 = 1e-9;
 

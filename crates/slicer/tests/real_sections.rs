@@ -12,6 +12,9 @@
 //! Cases that still fail are listed with the reason; the test fails when
 //! one of them starts to pass, so the list stays true (`tests/README.md`).
 
+use trusurf_geometry::glam::DVec3;
+use trusurf_geometry::measure_gaps;
+use trusurf_slicer::section::model_size;
 use trusurf_slicer::{SectionOptions, Sectioner};
 use trusurf_testkit::{fixtures_or_skip, real_corpus};
 
@@ -23,48 +26,29 @@ const OPEN_REL: f64 = 1e-4;
 /// (file, section index, why) of the cases that still fail.
 const NOT_YET: &[(&str, usize, &str)] = &[
     (
-        "PRO20360-T1.igs",
-        6,
-        "ours 24.48, OCCT 20.70, a dense marching 24.2 (its error bound too wide here to decide)",
-    ),
-    (
         "bug23171_tube_surf.igs",
         3,
         "z = 0 through the halves' shared straight edges: each edge taken as a loop out and back",
     ),
     (
-        "OCC8842_cone_Ideas.igs",
-        3,
-        "z = 0 through the apex region: length 7e-5 long",
+        "PRO19800.igs",
+        0,
+        "half cone over its seam: 0.7% long",
     ),
-    ("PRO19800.igs", 0, "half cone over its seam: 0.7% long"),
-    ("PRO19800.igs", 1, "half cone over its seam: 0.7% long"),
-    ("PRO19800.igs", 2, "half cone over its seam: 0.9% long"),
+    (
+        "PRO19800.igs",
+        1,
+        "half cone over its seam: 0.7% long",
+    ),
+    (
+        "PRO19800.igs",
+        2,
+        "half cone over its seam: 0.9% long",
+    ),
     (
         "PRO19800.igs",
         6,
         "4.7e-4 long near the apex circle (0.034 mm across), which the trimming curve jumps across rather than follows",
-    ),
-    (
-        "PRO20359-L15.igs",
-        1,
-        "1.4e-4 rel: its two trimming forms are 0.005 mm apart",
-    ),
-    ("PRO20359-L15.igs", 0, "2e-4 rel: trimming"),
-    ("PRO20359-L15.igs", 4, "1.5e-4 rel: trimming"),
-    ("PRO20359-L15.igs", 5, "1.5e-4 rel: trimming"),
-    ("PRO20359-L15.igs", 6, "2.8e-4 rel: trimming"),
-    ("PRO20359-L5.igs", 6, "a piece missing (0.3%)"),
-    ("PRO20360-T4.igs", 4, "1e-4 rel short"),
-    (
-        "bug22566_test_Bad.igs",
-        1,
-        "3.4e-5 long: our loop bridges the 0.0146 mm gap between two faces that OCCT leaves open at z = 0",
-    ),
-    (
-        "bug22566_test_Bad.igs",
-        2,
-        "3.4e-5 long: our loop bridges the 0.0146 mm gap between two faces that OCCT leaves open at z = 0",
     ),
     (
         "bug22566_test_Bad.igs",
@@ -72,148 +56,288 @@ const NOT_YET: &[(&str, usize, &str)] = &[
         "z = 0 on the half faces' shared edges: 433.4125 against the closed form 433.398 plus the bridged gap",
     ),
     (
-        "bug22566_test_Bad.igs",
-        4,
-        "mirror of the height below (now closed, same length): 3.4e-5 long, the bridged gap",
-    ),
-    (
-        "bug22566_test_Bad.igs",
-        5,
-        "mirror of the height below (now closed, same length): 3.4e-5 long, the bridged gap",
-    ),
-    (
-        "bug22869_Spring.igs",
-        3,
-        "OCCT 0.05% long (no independent length here)",
-    ),
-    (
-        "bug22869_Spring.igs",
-        4,
-        "OCCT 0.05% long (no independent length here)",
-    ),
-    (
-        "bug22869_Spring.igs",
-        5,
-        "OCCT 0.05% long (no independent length here)",
-    ),
-    (
-        "bug22869_Spring.igs",
+        "occ22470.igs",
         6,
-        "OCCT 0.05% long (no independent length here)",
-    ),
-    ("occ22470.igs", 6, "net area 1.1e-5 off"),
-    (
-        "CTS17806-38038.igs",
-        0,
-        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
-    ),
-    (
-        "CTS17806-38038.igs",
-        1,
-        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
-    ),
-    (
-        "CTS17806-38038.igs",
-        2,
-        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
-    ),
-    (
-        "CTS17806-38038.igs",
-        3,
-        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
-    ),
-    (
-        "CTS17806-38038.igs",
-        4,
-        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
-    ),
-    (
-        "CTS17806-38038.igs",
-        5,
-        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
-    ),
-    (
-        "CTS17806-38038.igs",
-        6,
-        "a sliver of a face: 9e-4 short (its two boundary forms are 0.07 mm apart)",
+        "net area 1.1e-5 off",
     ),
 ];
 
-/// (file, section index) where OpenCASCADE's length is disproved by the
-/// independent dense computation below, face by face: our length and the
-/// dense one agree within the dense method's error bound, OpenCASCADE's
-/// does not. (`PRO20360-T1/T4`: single trimmed faces whose two trimming
-/// forms agree to 0.001 mm, where OpenCASCADE's section includes pieces
-/// outside the trimming loop; `BIGES` at z = 25 and 50: OpenCASCADE leaves
-/// out 200 mm of the outer wall's planar faces.)
-const OCCT_DISPROVED: &[(&str, usize)] = &[
-    ("BIGES.igs", 0),
-    ("BIGES.igs", 1),
-    ("PRO20360-T1.igs", 1),
-    ("PRO20360-T1.igs", 5),
-    ("PRO20360-T4.igs", 1),
+/// How a section is judged by the independent dense computation
+/// ([`dense_bounds`]) instead of by OpenCASCADE's figure.
+#[derive(Clone, Copy, PartialEq)]
+enum Dense {
+    /// OpenCASCADE's length lies outside the dense bounds (widened by how
+    /// well the file knows the face edges the section ends on), ours inside.
+    Disproved,
+    /// The file fixes the length no better than the reference's 1e-4: the
+    /// widened dense bounds span more than that and hold both ours and
+    /// OpenCASCADE's (the trimming's two forms or its resolution leave the
+    /// section's ends that uncertain), so neither figure can be the truth.
+    FileAccuracy,
+}
+
+/// (file, section index, verdict) of the sections judged by the dense
+/// computation. Disproved: `PRO20360-T1/T4` (single trimmed faces whose
+/// trimming forms agree to 0.001 mm, where OpenCASCADE's section includes
+/// pieces outside the trimming loop), `BIGES` at z = 25 and 50
+/// (OpenCASCADE leaves out 200 mm of the outer wall's planar faces),
+/// `bug22566_test_Bad` (OpenCASCADE 0.014 mm short: it leaves a gap of
+/// 0.007 mm twice between faces whose edges meet to 1e-10 mm),
+/// `bug22869_Spring` (OpenCASCADE 0.05% long at every height, as the
+/// corpus's own dense contouring found at the three lower ones),
+/// `PRO20359-L5` at its top. At the file's accuracy: `PRO20360-T4` at z =
+/// 675.6 and `PRO20359-L15` (trimming forms 0.005 mm apart, on a
+/// face the plane meets at a shallow angle), `CTS17806-38038` (a sliver
+/// whose model-space edges are 0.07 mm off its parameter-space ones).
+const DENSE_VERDICTS: &[(&str, usize, Dense)] = &[
+    ("BIGES.igs", 0, Dense::Disproved),
+    ("BIGES.igs", 1, Dense::Disproved),
+    ("PRO20360-T1.igs", 1, Dense::Disproved),
+    ("PRO20360-T1.igs", 5, Dense::Disproved),
+    ("PRO20360-T1.igs", 6, Dense::Disproved),
+    ("PRO20360-T4.igs", 1, Dense::Disproved),
+    ("PRO20360-T4.igs", 4, Dense::FileAccuracy),
+    ("PRO20359-L5.igs", 6, Dense::Disproved),
+    ("bug22566_test_Bad.igs", 1, Dense::Disproved),
+    ("bug22566_test_Bad.igs", 2, Dense::Disproved),
+    ("bug22566_test_Bad.igs", 4, Dense::Disproved),
+    ("bug22566_test_Bad.igs", 5, Dense::Disproved),
+    ("bug22869_Spring.igs", 3, Dense::Disproved),
+    ("bug22869_Spring.igs", 4, Dense::Disproved),
+    ("bug22869_Spring.igs", 5, Dense::Disproved),
+    ("bug22869_Spring.igs", 6, Dense::Disproved),
+    ("PRO20359-L15.igs", 0, Dense::FileAccuracy),
+    ("PRO20359-L15.igs", 1, Dense::FileAccuracy),
+    ("PRO20359-L15.igs", 4, Dense::FileAccuracy),
+    ("PRO20359-L15.igs", 5, Dense::FileAccuracy),
+    ("PRO20359-L15.igs", 6, Dense::FileAccuracy),
+    ("CTS17806-38038.igs", 0, Dense::FileAccuracy),
+    ("CTS17806-38038.igs", 1, Dense::FileAccuracy),
+    ("CTS17806-38038.igs", 2, Dense::FileAccuracy),
+    ("CTS17806-38038.igs", 3, Dense::FileAccuracy),
+    ("CTS17806-38038.igs", 4, Dense::FileAccuracy),
+    ("CTS17806-38038.igs", 5, Dense::FileAccuracy),
+    ("CTS17806-38038.igs", 6, Dense::FileAccuracy),
 ];
 
-/// The length of the section `z = h` of a single trimmed face, computed
-/// independently of the tracer: plain marching squares over a fine grid of
-/// the whole parameter domain, each crossing put on its grid edge by linear
-/// interpolation, only cells whose four corners lie on the real part of the
-/// face counted. Returns the length and a bound on its error: the cells cut
-/// by the trimming boundary are missed (at most two cell diagonals per end
-/// of a piece, each piece having two ends) and the chords of the rest fall
-/// short of the curve by a relative amount far below that.
-fn dense_length(face: &trusurf_geometry::Face, h: f64, pieces: usize) -> (f64, f64) {
+/// Cells of the dense grid over a face's parameter domain (about).
+const DENSE_CELLS: f64 = 450_000.0;
+/// Halvings of a grid cell cut by the trimming boundary.
+const DENSE_DEPTH: usize = 8;
+/// Smallest sine of the angle between a section and a face edge it ends
+/// on that is taken (an edge along the section for 1 / this of its
+/// uncertainty).
+const MIN_EDGE_SINE: f64 = 0.05;
+/// Bisection steps putting a crossing on its grid edge.
+const DENSE_BISECTIONS: usize = 60;
+
+/// Bounds `(lower, upper)` on the length of the section `z = h` of one
+/// trimmed face, computed independently of the tracer: marching squares
+/// over a fine grid of the parameter domain (cells shaped to the face's
+/// model-space extents), each crossing put exactly on its grid edge by
+/// bisection. A cell whose four corners are on the real part of the face
+/// adds its chords between exact curve points, each no longer than the
+/// arc it spans: their sum is the lower bound. Each chord's arc is at most
+/// the chord over cos(theta / 2), theta the turn of the curve's tangent
+/// between its ends (the arc lies in the triangle of the chord and the end
+/// tangents); a cell cut by the trimming boundary is halved down to
+/// `DENSE_DEPTH` times and what is left adds its diagonal; a saddle cell
+/// (four crossings) is left out and adds both diagonals. Those make the
+/// upper bound.
+fn dense_bounds(face: &trusurf_geometry::Face, h: f64) -> (f64, f64) {
+    use trusurf_geometry::glam::{DVec2, DVec3};
     let s = &face.surface;
     let [(u0, u1), (v0, v1)] = s.domain();
-    let (nu, nv) = (1500usize, 300usize);
-    let at = |i: usize, j: usize| {
-        let (u, v) = (
-            u0 + (u1 - u0) * i as f64 / nu as f64,
-            v0 + (v1 - v0) * j as f64 / nv as f64,
-        );
-        (s.point(u, v), face.contains_uv(u, v))
+    let extent = |k: usize| {
+        (0..=4)
+            .map(|m| {
+                let w = m as f64 / 4.0;
+                let at = |t: f64| {
+                    if k == 0 {
+                        s.point(u0 + (u1 - u0) * t, v0 + (v1 - v0) * w)
+                    } else {
+                        s.point(u0 + (u1 - u0) * w, v0 + (v1 - v0) * t)
+                    }
+                };
+                (0..32)
+                    .map(|i| (at((i + 1) as f64 / 32.0) - at(i as f64 / 32.0)).length())
+                    .sum::<f64>()
+            })
+            .fold(f64::MIN_POSITIVE, f64::max)
     };
-    let grid: Vec<_> = (0..=nv)
-        .flat_map(|j| (0..=nu).map(move |i| (i, j)))
-        .map(|(i, j)| at(i, j))
-        .collect();
-    let g = |i: usize, j: usize| grid[j * (nu + 1) + i];
-    let (mut length, mut diag): (f64, f64) = (0.0, 0.0);
+    let (eu, ev) = (extent(0), extent(1));
+    let nu = ((DENSE_CELLS * eu / ev).sqrt().round() as usize).clamp(16, 20_000);
+    let nv = ((DENSE_CELLS / nu as f64).round() as usize).clamp(16, 20_000);
+    let corner = |u: f64, v: f64| (DVec2::new(u, v), s.point(u, v), face.contains_uv(u, v));
+    // The exact crossing on the grid edge a-b, with the section's tangent.
+    let crossing = |a: (DVec2, DVec3, bool), b: (DVec2, DVec3, bool)| {
+        let (mut lo, mut hi) = (a.0, b.0);
+        let below = a.1.z <= h;
+        for _ in 0..DENSE_BISECTIONS {
+            let m = 0.5 * (lo + hi);
+            if (s.point(m.x, m.y).z <= h) == below {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        let m = 0.5 * (lo + hi);
+        let d = s.derivs(m.x, m.y);
+        let tangent = d.su.cross(d.sv).cross(DVec3::Z).normalize_or_zero();
+        (s.point(m.x, m.y), tangent)
+    };
+    let cuts = |a: DVec2, b: DVec2| face.boundary_cuts(a, b) > 0;
+    let diagonal =
+        |c: &[(DVec2, DVec3, bool); 4]| (c[2].1 - c[0].1).length().max((c[3].1 - c[1].1).length());
+    // (chords, their excess, what the trimmed and saddle cells may hold)
+    fn cell(
+        c: [(DVec2, DVec3, bool); 4],
+        depth: usize,
+        h: f64,
+        corner: &dyn Fn(f64, f64) -> (DVec2, DVec3, bool),
+        crossing: &dyn Fn((DVec2, DVec3, bool), (DVec2, DVec3, bool)) -> (DVec3, DVec3),
+        diagonal: &dyn Fn(&[(DVec2, DVec3, bool); 4]) -> f64,
+        cuts: &dyn Fn(DVec2, DVec2) -> bool,
+        out: &mut (f64, f64, f64),
+    ) {
+        let above = c.iter().filter(|x| x.1.z > h).count();
+        if above == 0 || above == 4 {
+            return;
+        }
+        // Cut by the trimming boundary: corners on both sides, or a side
+        // of the cell crossed by it (a sliver of the face between two
+        // corners outside).
+        let inside = c.iter().filter(|x| x.2).count();
+        let cut = (0..4).any(|e| cuts(c[e].0, c[(e + 1) % 4].0));
+        if inside == 0 && !cut {
+            return;
+        }
+        let edges: Vec<usize> = (0..4)
+            .filter(|&e| (c[e].1.z > h) != (c[(e + 1) % 4].1.z > h))
+            .collect();
+        if inside == 4 && !cut && edges.len() == 2 {
+            let (p, tp) = crossing(c[edges[0]], c[(edges[0] + 1) % 4]);
+            let (q, tq) = crossing(c[edges[1]], c[(edges[1] + 1) % 4]);
+            let chord = (q - p).length();
+            let turn = tp.dot(tq).abs().min(1.0).acos();
+            out.0 += chord;
+            out.1 += chord * (1.0 / (0.5 * turn).cos() - 1.0);
+            return;
+        }
+        if depth == 0 {
+            out.2 += diagonal(&c) * if edges.len() == 4 { 2.0 } else { 1.0 };
+            return;
+        }
+        let (a, b) = (c[0].0, c[2].0);
+        let m = 0.5 * (a + b);
+        let (mu, mv, l, bo, r) = (
+            corner(m.x, a.y),
+            corner(b.x, m.y),
+            corner(a.x, m.y),
+            corner(m.x, b.y),
+            corner(m.x, m.y),
+        );
+        for q in [
+            [c[0], mu, r, l],
+            [mu, c[1], mv, r],
+            [r, mv, c[2], bo],
+            [l, r, bo, c[3]],
+        ] {
+            cell(q, depth - 1, h, corner, crossing, diagonal, cuts, out);
+        }
+    }
+    let row = |j: usize| -> Vec<(DVec2, DVec3, bool)> {
+        let v = v0 + (v1 - v0) * j as f64 / nv as f64;
+        (0..=nu)
+            .map(|i| corner(u0 + (u1 - u0) * i as f64 / nu as f64, v))
+            .collect()
+    };
+    let mut sums = (0.0, 0.0, 0.0);
+    let mut lo = row(0);
     for j in 0..nv {
+        let hi = row(j + 1);
         for i in 0..nu {
-            let c = [g(i, j), g(i + 1, j), g(i + 1, j + 1), g(i, j + 1)];
-            diag = diag
-                .max((c[2].0 - c[0].0).length())
-                .max((c[3].0 - c[1].0).length());
-            if !c.iter().all(|x| x.1) {
-                continue;
-            }
-            let mut pts = Vec::new();
-            for e in 0..4 {
-                let (a, b) = (c[e].0, c[(e + 1) % 4].0);
-                if (a.z > h) != (b.z > h) {
-                    pts.push(a.lerp(b, (a.z - h) / (a.z - b.z)).truncate());
-                }
-            }
-            if pts.len() >= 2 {
-                length += (pts[1] - pts[0]).length();
-            }
-            if pts.len() == 4 {
-                length += (pts[3] - pts[2]).length();
+            let c = [lo[i], lo[i + 1], hi[i + 1], hi[i]];
+            cell(
+                c,
+                DENSE_DEPTH,
+                h,
+                &corner,
+                &crossing,
+                &diagonal,
+                &cuts,
+                &mut sums,
+            );
+        }
+        lo = hi;
+    }
+    (sums.0, sums.0 + sums.1 + sums.2)
+}
+
+/// How well the file knows the edges of `face`: its resolution, or, where
+/// a loop keeps both trimming forms, how far they are apart.
+fn edge_uncertainty(model: &trusurf_geometry::Model, face: &trusurf_geometry::Face) -> f64 {
+    face.outer
+        .iter()
+        .chain(&face.holes)
+        .filter_map(|l| l.check)
+        .filter(|c| c.source == trusurf_geometry::TrimSource::Both)
+        .filter_map(|c| c.deviation)
+        .fold(model.info.resolution_mm, f64::max)
+}
+
+/// Sine of the angle between the direction `along` and the edge of `face`
+/// nearest to `p` (the chord of its boundary samples nearest to `p`).
+fn sine_to_edge(face: &trusurf_geometry::Face, p: DVec3, along: DVec3) -> f64 {
+    let mut best = (f64::INFINITY, DVec3::ZERO);
+    for c in face.boundary() {
+        for w in c.sample(16).windows(2) {
+            let (a, b) = (w[0].1, w[1].1);
+            let d = trusurf_geometry::numeric::dist_point_segment(p, a, b);
+            if d < best.0 {
+                best = (d, (b - a).normalize_or_zero());
             }
         }
     }
-    (length, 2.0 * pieces as f64 * 2.0 * diag + 1e-4 * length)
+    along.cross(best.1).length()
+}
+
+/// The face as each of its file's trimming forms makes it: where a loop
+/// keeps both forms (they agree within the file's accuracy), the face
+/// trimmed by the parameter-space curves alone and by the model-space
+/// curves alone; else the face itself. The dense bounds span them all: the
+/// face's edge is known no better than its two forms agree.
+fn trimming_forms(face: &trusurf_geometry::Face) -> Vec<trusurf_geometry::Face> {
+    use trusurf_geometry::TrimLoop;
+    let loops = || face.outer.iter().chain(&face.holes);
+    if !loops().any(|l| !l.uv.is_empty() && !l.model.is_empty()) {
+        return vec![face.clone()];
+    }
+    let only = |uv: bool| {
+        let form = |l: &TrimLoop| {
+            if uv {
+                TrimLoop::new(&face.surface, l.uv.clone(), Vec::new())
+            } else {
+                TrimLoop::new(&face.surface, Vec::new(), l.model.clone())
+            }
+        };
+        trusurf_geometry::Face {
+            outer: face.outer.as_ref().map(form),
+            holes: face.holes.iter().map(form).collect(),
+            ..face.clone()
+        }
+    };
+    vec![only(true), only(false)]
 }
 
 #[test]
-fn where_opencascade_is_disproved_the_dense_section_agrees_with_ours() {
-    let Some(dir) =
-        fixtures_or_skip("where_opencascade_is_disproved_the_dense_section_agrees_with_ours")
+fn the_dense_section_holds_ours_where_it_judges_opencascade() {
+    let Some(dir) = fixtures_or_skip("the_dense_section_holds_ours_where_it_judges_opencascade")
     else {
         return;
     };
-    for &(name, k) in OCCT_DISPROVED {
+    let mut failures = Vec::new();
+    for &(name, k, verdict) in DENSE_VERDICTS {
         let path = dir.join("real/occt").join(name);
         let r: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(path.with_file_name(name.replace(".igs", ".ref.json")))
@@ -229,31 +353,71 @@ fn where_opencascade_is_disproved_the_dense_section_agrees_with_ours() {
         let (options, _) = SectionOptions::for_model(&model);
         let sec = Sectioner::new(&model, options).section(z);
         let ours = sec.total_length() + sec.open_length();
-        // Face by face; the error bound counts the pieces' ends: ours for a
-        // single face, two pieces a face where there are several (planar
-        // walls here).
-        let pieces = if model.faces.len() == 1 {
-            (sec.loops.len() + sec.open_pieces.len()).max(1)
-        } else {
-            2
-        };
-        let (mut dense, mut bound) = (0.0, 0.0);
+        let (mut lower, mut upper) = (0.0, 0.0);
         for face in &model.faces {
-            let (l, b) = dense_length(face, z, pieces);
-            if l > 0.0 {
-                dense += l;
-                bound += b;
+            let (l, u) = trimming_forms(face)
+                .iter()
+                .map(|f| dense_bounds(f, z))
+                .fold((f64::INFINITY, 0.0f64), |(l, u), (a, b)| {
+                    (l.min(a), u.max(b))
+                });
+            lower += l;
+            upper += u;
+        }
+        // Where the section ends on a face's edge, or passes from one face
+        // to the next, that edge is known only so well: to the file's
+        // resolution or the agreement of its trimming forms at a free edge
+        // (an open piece's ends), to the measured gap between the faces at
+        // a junction. The end may move that far across the edge, which is
+        // that far over the sine of the angle between edge and section
+        // along the section.
+        let gap = measure_gaps(&model, model_size(&model))
+            .largest()
+            .map_or(0.0, |g| g.gap);
+        let mut eps = 1e-9 * upper;
+        let pieces = sec
+            .loops
+            .iter()
+            .map(|l| (&l.points, true))
+            .chain(sec.open_pieces.iter().map(|p| (&p.points, false)));
+        for (pts, closed) in pieces {
+            let n = pts.len();
+            for (k, p) in pts.iter().enumerate() {
+                let free_end = !closed && (k == 0 || k + 1 == n);
+                if !(free_end || p.junction) {
+                    continue;
+                }
+                let other = if k + 1 < n { pts[k + 1] } else { pts[k - 1] };
+                let along = (other.xyz - p.xyz).normalize_or_zero();
+                let face = &model.faces[p.face];
+                let known = if free_end {
+                    edge_uncertainty(&model, face)
+                } else {
+                    gap
+                };
+                eps += known / sine_to_edge(face, p.xyz, along).max(MIN_EDGE_SINE);
             }
         }
-        assert!(
-            (ours - dense).abs() <= bound,
-            "{name} section {k}: ours {ours} against the dense {dense} (+-{bound})"
-        );
-        assert!(
-            (occt - dense).abs() > bound,
-            "{name} section {k}: OpenCASCADE's {occt} is within the dense {dense} (+-{bound}): not disproved"
-        );
+        if !(ours >= lower - eps && ours <= upper + eps) {
+            failures.push(format!(
+                "{name} section {k}: ours {ours} outside the dense bounds [{lower}, {upper}] (+- {eps})"
+            ));
+        }
+        let outside = occt < lower - eps || occt > upper + eps;
+        match verdict {
+            Dense::Disproved if !outside => failures.push(format!(
+                "{name} section {k}: OpenCASCADE's {occt} is within the dense bounds [{lower}, {upper}] (+- {eps}): not disproved"
+            )),
+            Dense::FileAccuracy if outside => failures.push(format!(
+                "{name} section {k}: OpenCASCADE's {occt} is outside the dense bounds [{lower}, {upper}] (+- {eps}): disproved, not a matter of the file's accuracy"
+            )),
+            Dense::FileAccuracy if upper - lower + 2.0 * eps <= OPEN_REL * occt => failures.push(format!(
+                "{name} section {k}: the dense bounds [{lower}, {upper}] (+- {eps}) are within 1e-4: decidable"
+            )),
+            _ => {}
+        }
     }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -283,7 +447,10 @@ fn real_sections_match_the_references() {
             {
                 continue;
             }
-            if OCCT_DISPROVED.contains(&(name.as_str(), k)) {
+            if DENSE_VERDICTS
+                .iter()
+                .any(|d| (d.0, d.1) == (name.as_str(), k))
+            {
                 continue; // compared with the dense section instead (below)
             }
             let z = want["z"].as_f64().unwrap();

@@ -2,7 +2,7 @@
 //! its length and area measured on the exact curve.
 
 use glam::{DVec2, DVec3};
-use trusurf_geometry::numeric::SAME_POINT;
+use trusurf_geometry::numeric::{DEGENERATE_NORMAL, SAME_POINT};
 use trusurf_geometry::NurbsSurface;
 
 use super::chain::dist_point_segment;
@@ -199,6 +199,11 @@ impl<'m> Sectioner<'m> {
     pub(super) fn tangent(&self, p: &SectionPoint, dir: DVec2) -> Option<DVec2> {
         let d = self.model.faces[p.face].surface.derivs1(p.uv.x, p.uv.y);
         let n = d.su.cross(d.sv);
+        // At a pole (a cone's apex) the section has no one tangent.
+        let scale = d.su.length_squared() + d.sv.length_squared();
+        if n.length() <= DEGENERATE_NORMAL * scale {
+            return None;
+        }
         let t = DVec2::new(-n.y, n.x).try_normalize()?;
         Some(if t.dot(dir) < 0.0 { -t } else { t })
     }
