@@ -12,7 +12,7 @@
 //! Cases that still fail are listed with the reason; the test fails when
 //! one of them starts to pass, so the list stays true (`tests/README.md`).
 
-use trusurf_geometry::glam::DVec3;
+use trusurf_geometry::glam::{DVec2, DVec3};
 use trusurf_geometry::measure_gaps;
 use trusurf_slicer::section::model_size;
 use trusurf_slicer::{SectionOptions, Sectioner};
@@ -131,6 +131,10 @@ const MIN_EDGE_SINE: f64 = 0.05;
 /// Bisection steps putting a crossing on its grid edge.
 const DENSE_BISECTIONS: usize = 60;
 
+/// A grid corner of the dense section: parameters, point, on the real
+/// part of the face.
+type Corner = (DVec2, DVec3, bool);
+
 /// Bounds `(lower, upper)` on the length of the section `z = h` of one
 /// trimmed face, computed independently of the tracer: marching squares
 /// over a fine grid of the parameter domain (cells shaped to the face's
@@ -145,7 +149,6 @@ const DENSE_BISECTIONS: usize = 60;
 /// (four crossings) is left out and adds both diagonals. Those make the
 /// upper bound.
 fn dense_bounds(face: &trusurf_geometry::Face, h: f64) -> (f64, f64) {
-    use trusurf_geometry::glam::{DVec2, DVec3};
     let s = &face.surface;
     let [(u0, u1), (v0, v1)] = s.domain();
     let extent = |k: usize| {
@@ -170,7 +173,7 @@ fn dense_bounds(face: &trusurf_geometry::Face, h: f64) -> (f64, f64) {
     let nv = ((DENSE_CELLS / nu as f64).round() as usize).clamp(16, 20_000);
     let corner = |u: f64, v: f64| (DVec2::new(u, v), s.point(u, v), face.contains_uv(u, v));
     // The exact crossing on the grid edge a-b, with the section's tangent.
-    let crossing = |a: (DVec2, DVec3, bool), b: (DVec2, DVec3, bool)| {
+    let crossing = |a: Corner, b: Corner| {
         let (mut lo, mut hi) = (a.0, b.0);
         let below = a.1.z <= h;
         for _ in 0..DENSE_BISECTIONS {
@@ -187,16 +190,15 @@ fn dense_bounds(face: &trusurf_geometry::Face, h: f64) -> (f64, f64) {
         (s.point(m.x, m.y), tangent)
     };
     let cuts = |a: DVec2, b: DVec2| face.boundary_cuts(a, b) > 0;
-    let diagonal =
-        |c: &[(DVec2, DVec3, bool); 4]| (c[2].1 - c[0].1).length().max((c[3].1 - c[1].1).length());
+    let diagonal = |c: &[Corner; 4]| (c[2].1 - c[0].1).length().max((c[3].1 - c[1].1).length());
     // (chords, their excess, what the trimmed and saddle cells may hold)
     fn cell(
-        c: [(DVec2, DVec3, bool); 4],
+        c: [Corner; 4],
         depth: usize,
         h: f64,
-        corner: &dyn Fn(f64, f64) -> (DVec2, DVec3, bool),
-        crossing: &dyn Fn((DVec2, DVec3, bool), (DVec2, DVec3, bool)) -> (DVec3, DVec3),
-        diagonal: &dyn Fn(&[(DVec2, DVec3, bool); 4]) -> f64,
+        corner: &dyn Fn(f64, f64) -> Corner,
+        crossing: &dyn Fn(Corner, Corner) -> (DVec3, DVec3),
+        diagonal: &dyn Fn(&[Corner; 4]) -> f64,
         cuts: &dyn Fn(DVec2, DVec2) -> bool,
         out: &mut (f64, f64, f64),
     ) {
@@ -246,7 +248,7 @@ fn dense_bounds(face: &trusurf_geometry::Face, h: f64) -> (f64, f64) {
             cell(q, depth - 1, h, corner, crossing, diagonal, cuts, out);
         }
     }
-    let row = |j: usize| -> Vec<(DVec2, DVec3, bool)> {
+    let row = |j: usize| -> Vec<Corner> {
         let v = v0 + (v1 - v0) * j as f64 / nv as f64;
         (0..=nu)
             .map(|i| corner(u0 + (u1 - u0) * i as f64 / nu as f64, v))
