@@ -171,14 +171,51 @@ fn dense_bounds(face: &trusurf_geometry::Face, h: f64) -> (f64, f64) {
     let (eu, ev) = (extent(0), extent(1));
     let nu = ((DENSE_CELLS * eu / ev).sqrt().round() as usize).clamp(16, 20_000);
     let nv = ((DENSE_CELLS / nu as f64).round() as usize).clamp(16, 20_000);
-    let corner = |u: f64, v: f64| (DVec2::new(u, v), s.point(u, v), face.contains_uv(u, v));
-    // The exact crossing on the grid edge a-b, with the section's tangent.
-    let crossing = |a: Corner, b: Corner| {
+    let mut d = DenseFace {
+        face,
+        h,
+        sums: (0.0, 0.0, 0.0),
+    };
+    let row = |d: &DenseFace, j: usize| -> Vec<Corner> {
+        let v = v0 + (v1 - v0) * j as f64 / nv as f64;
+        (0..=nu)
+            .map(|i| d.corner(u0 + (u1 - u0) * i as f64 / nu as f64, v))
+            .collect()
+    };
+    let mut lo = row(&d, 0);
+    for j in 0..nv {
+        let hi = row(&d, j + 1);
+        for i in 0..nu {
+            d.cell([lo[i], lo[i + 1], hi[i + 1], hi[i]], DENSE_DEPTH);
+        }
+        lo = hi;
+    }
+    let (chords, excess, missed) = d.sums;
+    (chords, chords + excess + missed)
+}
+
+/// One face's dense section at height `h`, summing (chords, their
+/// excess, what the trimmed and saddle cells may hold).
+struct DenseFace<'a> {
+    face: &'a trusurf_geometry::Face,
+    h: f64,
+    sums: (f64, f64, f64),
+}
+
+impl DenseFace<'_> {
+    fn corner(&self, u: f64, v: f64) -> Corner {
+        let s = &self.face.surface;
+        (DVec2::new(u, v), s.point(u, v), self.face.contains_uv(u, v))
+    }
+
+    /// The exact crossing on the grid edge a-b, with the section's tangent.
+    fn crossing(&self, a: Corner, b: Corner) -> (DVec3, DVec3) {
+        let s = &self.face.surface;
         let (mut lo, mut hi) = (a.0, b.0);
-        let below = a.1.z <= h;
+        let below = a.1.z <= self.h;
         for _ in 0..DENSE_BISECTIONS {
             let m = 0.5 * (lo + hi);
-            if (s.point(m.x, m.y).z <= h) == below {
+            if (s.point(m.x, m.y).z <= self.h) == below {
                 lo = m;
             } else {
                 hi = m;
@@ -188,20 +225,10 @@ fn dense_bounds(face: &trusurf_geometry::Face, h: f64) -> (f64, f64) {
         let d = s.derivs(m.x, m.y);
         let tangent = d.su.cross(d.sv).cross(DVec3::Z).normalize_or_zero();
         (s.point(m.x, m.y), tangent)
-    };
-    let cuts = |a: DVec2, b: DVec2| face.boundary_cuts(a, b) > 0;
-    let diagonal = |c: &[Corner; 4]| (c[2].1 - c[0].1).length().max((c[3].1 - c[1].1).length());
-    // (chords, their excess, what the trimmed and saddle cells may hold)
-    fn cell(
-        c: [Corner; 4],
-        depth: usize,
-        h: f64,
-        corner: &dyn Fn(f64, f64) -> Corner,
-        crossing: &dyn Fn(Corner, Corner) -> (DVec3, DVec3),
-        diagonal: &dyn Fn(&[Corner; 4]) -> f64,
-        cuts: &dyn Fn(DVec2, DVec2) -> bool,
-        out: &mut (f64, f64, f64),
-    ) {
+    }
+
+    fn cell(&mut self, c: [Corner; 4], depth: usize) {
+        let h = self.h;
         let above = c.iter().filter(|x| x.1.z > h).count();
         if above == 0 || above == 4 {
             return;
@@ -210,7 +237,7 @@ fn dense_bounds(face: &trusurf_geometry::Face, h: f64) -> (f64, f64) {
         // of the cell crossed by it (a sliver of the face between two
         // corners outside).
         let inside = c.iter().filter(|x| x.2).count();
-        let cut = (0..4).any(|e| cuts(c[e].0, c[(e + 1) % 4].0));
+        let cut = (0..4).any(|e| self.face.boundary_cuts(c[e].0, c[(e + 1) % 4].0) > 0);
         if inside == 0 && !cut {
             return;
         }
@@ -218,26 +245,27 @@ fn dense_bounds(face: &trusurf_geometry::Face, h: f64) -> (f64, f64) {
             .filter(|&e| (c[e].1.z > h) != (c[(e + 1) % 4].1.z > h))
             .collect();
         if inside == 4 && !cut && edges.len() == 2 {
-            let (p, tp) = crossing(c[edges[0]], c[(edges[0] + 1) % 4]);
-            let (q, tq) = crossing(c[edges[1]], c[(edges[1] + 1) % 4]);
+            let (p, tp) = self.crossing(c[edges[0]], c[(edges[0] + 1) % 4]);
+            let (q, tq) = self.crossing(c[edges[1]], c[(edges[1] + 1) % 4]);
             let chord = (q - p).length();
             let turn = tp.dot(tq).abs().min(1.0).acos();
-            out.0 += chord;
-            out.1 += chord * (1.0 / (0.5 * turn).cos() - 1.0);
+            self.sums.0 += chord;
+            self.sums.1 += chord * (1.0 / (0.5 * turn).cos() - 1.0);
             return;
         }
         if depth == 0 {
-            out.2 += diagonal(&c) * if edges.len() == 4 { 2.0 } else { 1.0 };
+            let diagonal = (c[2].1 - c[0].1).length().max((c[3].1 - c[1].1).length());
+            self.sums.2 += diagonal * if edges.len() == 4 { 2.0 } else { 1.0 };
             return;
         }
         let (a, b) = (c[0].0, c[2].0);
         let m = 0.5 * (a + b);
         let (mu, mv, l, bo, r) = (
-            corner(m.x, a.y),
-            corner(b.x, m.y),
-            corner(a.x, m.y),
-            corner(m.x, b.y),
-            corner(m.x, m.y),
+            self.corner(m.x, a.y),
+            self.corner(b.x, m.y),
+            self.corner(a.x, m.y),
+            self.corner(m.x, b.y),
+            self.corner(m.x, m.y),
         );
         for q in [
             [c[0], mu, r, l],
@@ -245,35 +273,9 @@ fn dense_bounds(face: &trusurf_geometry::Face, h: f64) -> (f64, f64) {
             [r, mv, c[2], bo],
             [l, r, bo, c[3]],
         ] {
-            cell(q, depth - 1, h, corner, crossing, diagonal, cuts, out);
+            self.cell(q, depth - 1);
         }
     }
-    let row = |j: usize| -> Vec<Corner> {
-        let v = v0 + (v1 - v0) * j as f64 / nv as f64;
-        (0..=nu)
-            .map(|i| corner(u0 + (u1 - u0) * i as f64 / nu as f64, v))
-            .collect()
-    };
-    let mut sums = (0.0, 0.0, 0.0);
-    let mut lo = row(0);
-    for j in 0..nv {
-        let hi = row(j + 1);
-        for i in 0..nu {
-            let c = [lo[i], lo[i + 1], hi[i + 1], hi[i]];
-            cell(
-                c,
-                DENSE_DEPTH,
-                h,
-                &corner,
-                &crossing,
-                &diagonal,
-                &cuts,
-                &mut sums,
-            );
-        }
-        lo = hi;
-    }
-    (sums.0, sums.0 + sums.1 + sums.2)
 }
 
 /// How well the file knows the edges of `face`: its resolution, or, where
