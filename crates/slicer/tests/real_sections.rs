@@ -31,26 +31,6 @@ const NOT_YET: &[(&str, usize, &str)] = &[
         "z = 0 through the halves' shared straight edges: each edge taken as a loop out and back",
     ),
     (
-        "PRO19800.igs",
-        0,
-        "half cone over its seam: 0.7% long",
-    ),
-    (
-        "PRO19800.igs",
-        1,
-        "half cone over its seam: 0.7% long",
-    ),
-    (
-        "PRO19800.igs",
-        2,
-        "half cone over its seam: 0.9% long",
-    ),
-    (
-        "PRO19800.igs",
-        6,
-        "4.7e-4 long near the apex circle (0.034 mm across), which the trimming curve jumps across rather than follows",
-    ),
-    (
         "bug22566_test_Bad.igs",
         3,
         "z = 0 on the half faces' shared edges: 433.4125 against the closed form 433.398 plus the bridged gap",
@@ -85,10 +65,14 @@ enum Dense {
 /// 0.007 mm twice between faces whose edges meet to 1e-10 mm),
 /// `bug22869_Spring` (OpenCASCADE 0.05% long at every height, as the
 /// corpus's own dense contouring found at the three lower ones),
-/// `PRO20359-L5` at its top. At the file's accuracy: `PRO20360-T4` at z =
+/// `PRO20359-L5` at its top, `PRO19800` near its bottom (OpenCASCADE 1.9 to
+/// 2.4% short, where the face's edge is a model-space curve up to 0.07 mm
+/// off the surface), `OCC131-1` at its top. At the file's
+/// accuracy: `PRO20360-T4` at z =
 /// 675.6 and `PRO20359-L15` (trimming forms 0.005 mm apart, on a
 /// face the plane meets at a shallow angle), `CTS17806-38038` (a sliver
-/// whose model-space edges are 0.07 mm off its parameter-space ones).
+/// whose model-space edges are 0.07 mm off its parameter-space ones),
+/// `OCC131-1` one height below its top.
 const DENSE_VERDICTS: &[(&str, usize, Dense)] = &[
     ("BIGES.igs", 0, Dense::Disproved),
     ("BIGES.igs", 1, Dense::Disproved),
@@ -118,6 +102,11 @@ const DENSE_VERDICTS: &[(&str, usize, Dense)] = &[
     ("CTS17806-38038.igs", 4, Dense::FileAccuracy),
     ("CTS17806-38038.igs", 5, Dense::FileAccuracy),
     ("CTS17806-38038.igs", 6, Dense::FileAccuracy),
+    ("PRO19800.igs", 0, Dense::Disproved),
+    ("PRO19800.igs", 1, Dense::Disproved),
+    ("PRO19800.igs", 2, Dense::Disproved),
+    ("OCC131-1.igs", 5, Dense::FileAccuracy),
+    ("OCC131-1.igs", 6, Dense::Disproved),
 ];
 
 /// Cells of the dense grid over a face's parameter domain (about).

@@ -88,3 +88,47 @@ fn a_strip_along_the_face_edge_narrower_than_a_grid_cell_is_kept() {
     assert!(lo.abs() < 1e-9 && (hi - w * SIDE).abs() < 1e-9, "{ends:?}");
     assert!(ends.iter().all(|e| (e.y - 50.0).abs() < 1e-9));
 }
+
+#[test]
+fn a_free_edge_off_its_surface_ends_the_section_where_its_projection_does() {
+    // The face's edge given only in model space, DELTA above the surface:
+    // the left side runs from (10, 0) to (30, 100) in x, y. Projected onto
+    // the plane z = y (along its normal, which moves a point DELTA / 2 in
+    // y) it meets z = 50 at y = 50, x = 10 + 20 (50 - DELTA / 2) / 100; the
+    // model-space curve itself meets that plane off the surface.
+    const DELTA: f64 = 0.05;
+    let s = NurbsSurface::planar_patch(
+        DVec3::new(-50.0, -50.0, -50.0),
+        DVec3::X * 200.0,
+        DVec3::new(0.0, 200.0, 200.0),
+    );
+    let up = DVec3::new(0.0, 0.0, DELTA);
+    let corners = [
+        DVec3::new(10.0, 0.0, 0.0),
+        DVec3::new(90.0, 0.0, 0.0),
+        DVec3::new(90.0, 100.0, 100.0),
+        DVec3::new(30.0, 100.0, 100.0),
+    ];
+    let model: Vec<NurbsCurve> = (0..4)
+        .map(|i| NurbsCurve::line(corners[i] + up, corners[(i + 1) % 4] + up))
+        .collect();
+    let mut f = Face::untrimmed(s.clone(), FaceOrigin::default());
+    f.outer = Some(TrimLoop::new(&s, Vec::new(), model));
+    let m = Model {
+        faces: vec![f],
+        info: Default::default(),
+    };
+    let sec = section_at(&m, 50.0);
+    assert_eq!(sec.open_pieces.len(), 1, "{:?}", sec.open_pieces);
+    let pts = &sec.open_pieces[0].points;
+    let left = pts
+        .iter()
+        .min_by(|a, b| a.xyz.x.total_cmp(&b.xyz.x))
+        .unwrap()
+        .xyz;
+    let want = 10.0 + 20.0 * (50.0 - 0.5 * DELTA) / 100.0;
+    assert!((left.y - 50.0).abs() < 1e-9, "{left:?} off the surface");
+    assert!((left.x - want).abs() < 1e-9, "{left:?} against x = {want}");
+    let got = sec.open_length();
+    assert!((got - (90.0 - want)).abs() < 1e-9, "{got}");
+}

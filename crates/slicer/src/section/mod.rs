@@ -172,6 +172,9 @@ pub const ARC_TRUST_ANGLE: f64 = std::f64::consts::PI / 6.0;
 /// A chord's midpoint may move at most this fraction of the chord's
 /// parameter length when it is put onto the plane.
 pub const MIDPOINT_SLIDE: f64 = 0.5;
+/// Halvings of a trimming polygon's edge when its crossing with a plane
+/// is found.
+pub const BISECTION_STEPS: usize = 60;
 /// Boundary chords per box when boundary distances are screened.
 pub const BOUNDARY_CHUNK: usize = 16;
 /// A boundary chord's sagitta is taken as this many times the largest

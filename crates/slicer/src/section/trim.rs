@@ -371,19 +371,29 @@ impl<'m> Sectioner<'m> {
         // The crossing `k` as a point of the section, its parameters
         // projected from the inside point `from`.
         let crossing = |k: usize, from: &SectionPoint| -> (SectionPoint, usize) {
-            let e = ends[k];
             let pr = trusurf_geometry::project::refine(
                 &face.surface,
-                e,
+                ends[k],
                 from.uv.x,
                 from.uv.y,
                 &Default::default(),
             );
+            let mut e = ends[k];
+            let mut uv = DVec2::new(pr.u, pr.v);
+            // A free edge whose model-space curve is off the surface: the
+            // face ends where its trimming polygon (the curve projected, as
+            // the inside test sees it) meets the plane. (A shared edge
+            // stays where the neighbour's section meets it too.)
+            if pr.distance > self.on_boundary && !self.on_other_face_edge(fi, e) {
+                if let Some((q, p)) = self.polygon_crossing(fi, h, e) {
+                    (uv, e) = (q, p);
+                }
+            }
             (
                 SectionPoint {
                     xyz: DVec3::new(e.x, e.y, h),
                     face: fi,
-                    uv: DVec2::new(pr.u, pr.v),
+                    uv,
                     junction: true,
                     alt: None,
                 },
@@ -490,6 +500,87 @@ impl<'m> Sectioner<'m> {
             }
         }
         false
+    }
+
+    /// True when `p` lies on an edge of a face other than `fi`, within the
+    /// join tolerance: on a trimming curve of a trimmed face, on the
+    /// domain's edge of an untrimmed one.
+    pub(super) fn on_other_face_edge(&self, fi: usize, p: DVec3) -> bool {
+        let tol = self.options.join_tolerance;
+        (0..self.grids.len()).filter(|&fj| fj != fi).any(|fj| {
+            let s = &self.model.faces[fj].surface;
+            let b = s.control_bbox();
+            if (b.min - p).max(p - b.max).max(DVec3::ZERO).length() > tol {
+                return false;
+            }
+            let g = &self.grids[fj];
+            if g.trimmed {
+                return self.near_boundary(fj, p, tol);
+            }
+            let nearest = (0..g.xyz.len())
+                .min_by(|&a, &b| (g.xyz[a] - p).length().total_cmp(&(g.xyz[b] - p).length()));
+            let Some(k) = nearest else {
+                return false;
+            };
+            let nu = g.us.len();
+            let (u, v) = (g.us[k % nu], g.vs[k / nu]);
+            let pr = trusurf_geometry::project::refine(s, p, u, v, &Default::default());
+            let [(u0, u1), (v0, v1)] = s.domain();
+            let (eu, ev) = (SAME_POINT * (u1 - u0), SAME_POINT * (v1 - v0));
+            pr.distance <= tol
+                && ((pr.u - u0).abs() <= eu
+                    || (u1 - pr.u).abs() <= eu
+                    || (pr.v - v0).abs() <= ev
+                    || (v1 - pr.v).abs() <= ev)
+        })
+    }
+
+    /// Where the trimming polygons of face `fi` that project its
+    /// model-space curves (the inside test's boundary) meet `z = h`, the
+    /// crossing nearest to `near`: parameters and point, bisected on the
+    /// polygon edge.
+    pub(super) fn polygon_crossing(
+        &self,
+        fi: usize,
+        h: f64,
+        near: DVec3,
+    ) -> Option<(DVec2, DVec3)> {
+        let f = &self.model.faces[fi];
+        let s = &f.surface;
+        let mut best: Option<(f64, DVec2, DVec3)> = None;
+        // Only loops whose polygon is their model-space curves projected:
+        // a polygon of parameter-space curves is the file's own other form.
+        for l in f.outer.iter().chain(&f.holes) {
+            if !l.uv.is_empty() {
+                continue;
+            }
+            let poly = l.polygon();
+            let n = poly.len();
+            let z: Vec<f64> = poly.iter().map(|q| s.point(q.x, q.y).z).collect();
+            for i in 0..n {
+                let j = (i + 1) % n;
+                if (z[i] > h) == (z[j] > h) {
+                    continue;
+                }
+                let (mut lo, mut hi) = (poly[i], poly[j]);
+                let below = z[i] <= h;
+                for _ in 0..BISECTION_STEPS {
+                    let m = 0.5 * (lo + hi);
+                    if (s.point(m.x, m.y).z <= h) == below {
+                        lo = m;
+                    } else {
+                        hi = m;
+                    }
+                }
+                let q = 0.5 * (lo + hi);
+                let p = s.point(q.x, q.y);
+                let d = (p - near).length();
+                if best.is_none_or(|b| d < b.0) {
+                    best = Some((d, q, p));
+                }
+            }
+        }
+        best.map(|(_, q, p)| (q, p))
     }
 
     /// True when a section point lies on the edge of its face: on a
