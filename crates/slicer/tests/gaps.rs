@@ -321,3 +321,23 @@ fn a_fold_inside_a_grid_cell_is_traced() {
     // The tip is within the chord tolerance of the traced points.
     assert!((tip - tip_x).abs() <= s.options().chord_tolerance, "{tip}");
 }
+
+#[test]
+fn a_plane_touching_a_ridge_gives_nothing() {
+    // A roof of two planes meeting along a ridge at z = 10: the plane
+    // z = 10 only touches the part there.
+    let plane = |a: DVec3, b: DVec3, c: DVec3| NurbsSurface::planar_patch(a, b - a, c - a);
+    let ridge = (DVec3::new(0.0, 50.0, 10.0), DVec3::new(100.0, 50.0, 10.0));
+    let m = through_iges(
+        vec![
+            plane(DVec3::ZERO, DVec3::new(100.0, 0.0, 0.0), ridge.0),
+            plane(ridge.0, ridge.1, DVec3::new(0.0, 100.0, 0.0)),
+        ],
+        "roof.igs",
+    );
+    let sec = prepared(&m).section(10.0);
+    assert!(
+        sec.loops.is_empty() && sec.open_pieces.is_empty(),
+        "{sec:?}"
+    );
+}

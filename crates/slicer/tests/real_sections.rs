@@ -26,11 +26,6 @@ const OPEN_REL: f64 = 1e-4;
 /// (file, section index, why) of the cases that still fail.
 const NOT_YET: &[(&str, usize, &str)] = &[
     (
-        "bug23171_tube_surf.igs",
-        3,
-        "z = 0 through the halves' shared straight edges: each edge taken as a loop out and back",
-    ),
-    (
         "bug22566_test_Bad.igs",
         3,
         "z = 0 on the half faces' shared edges: 433.4125 against the closed form 433.398 plus the bridged gap",

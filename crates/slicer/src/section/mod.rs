@@ -141,6 +141,37 @@ pub const ON_BOUNDARY_CAP_RELATIVE: f64 = 1e-6;
 /// Relative distance (of a parameter range) within which two grid lines or
 /// two horizontal points are one.
 pub const SAME_PARAMETER: f64 = 1e-9;
+/// Area, against the square of its length, below which a loop encloses
+/// nothing (it may run out along a curve and back).
+pub const RETRACED_AREA: f64 = 1e-9;
+/// Cosine below which the way a loop runs turns right round at a point.
+pub const REVERSAL_COSINE: f64 = -0.999;
+
+/// One leg of a loop that runs out along a curve and back on itself
+/// (encloses no area, turns right round at exactly two points): the
+/// points from one turning point to the other. `None` for a real loop.
+fn retraced_leg(l: &SectionLoop) -> Option<Vec<SectionPoint>> {
+    if l.area.abs() > RETRACED_AREA * l.length * l.length {
+        return None;
+    }
+    let n = l.points.len();
+    let at = |k: usize| l.points[k % n].xyz;
+    let turns: Vec<usize> = (0..n)
+        .filter(|&k| {
+            let (a, b) = (at(k + n - 1), at(k + 1));
+            let (d0, d1) = (
+                (at(k) - a).normalize_or_zero(),
+                (b - at(k)).normalize_or_zero(),
+            );
+            d0.dot(d1) < REVERSAL_COSINE
+        })
+        .collect();
+    let [t0, t1] = turns[..] else {
+        return None;
+    };
+    Some((t0..=t1).map(|k| l.points[k]).collect())
+}
+
 /// Relative difference of length and of area below which two loops at one
 /// height (lying on each other) are one loop met twice.
 pub const DUPLICATE_LOOP: f64 = 1e-6;
@@ -270,13 +301,13 @@ pub struct Section {
 }
 
 impl Section {
-    /// Sum of the loop lengths.
+    /// Sum of the loop lengths (0 with none).
     pub fn total_length(&self) -> f64 {
-        self.loops.iter().map(|l| l.length).sum()
+        plus_zero(self.loops.iter().map(|l| l.length).sum())
     }
-    /// Outer areas minus hole areas.
+    /// Outer areas minus hole areas (0 with none).
     pub fn net_area(&self) -> f64 {
-        self.loops.iter().map(|l| l.area).sum()
+        plus_zero(self.loops.iter().map(|l| l.area).sum())
     }
     /// Both ends of every open piece, with its gap.
     pub fn open_ends(&self) -> Vec<OpenEnd> {
@@ -294,10 +325,16 @@ impl Section {
             })
             .collect()
     }
-    /// Sum of the open pieces' lengths.
+    /// Sum of the open pieces' lengths (0 with none).
     pub fn open_length(&self) -> f64 {
-        self.open_pieces.iter().map(|p| p.length).sum()
+        plus_zero(self.open_pieces.iter().map(|p| p.length).sum())
     }
+}
+
+/// `x` with a negative zero (the sum of nothing) made positive, so that
+/// no "-0" is printed.
+fn plus_zero(x: f64) -> f64 {
+    x + 0.0
 }
 
 /// One face prepared for sectioning.
@@ -498,6 +535,22 @@ impl<'m> Sectioner<'m> {
                 p.xyz.z = h;
             }
         }
+        // A loop that runs out along a curve and back on itself (two faces
+        // whose shared edge lies in the plane, each tracing it) encloses
+        // nothing: it is one open curve, met twice. Where the faces it
+        // joins lie on both sides of the plane the surface crosses the
+        // plane there and the curve is kept (once); where they all lie on
+        // one side the plane only touches the part along that edge.
+        let mut retraced = Vec::new();
+        loops.retain(|l| match retraced_leg(l) {
+            Some(leg) => {
+                if self.straddles(&l.points, h_eff) {
+                    retraced.push(leg);
+                }
+                false
+            }
+            None => true,
+        });
         dedupe_loops(&mut loops, self.options.join_tolerance);
         classify(&mut loops);
         // An open piece lying on a closed loop repeats it (an unsewn model
@@ -537,11 +590,48 @@ impl<'m> Sectioner<'m> {
                 gap,
             });
         }
+        let first_leg = open_pieces.len();
+        for points in retraced {
+            let (length, _) = self.measure(&points, false);
+            open_pieces.push(OpenPiece {
+                points,
+                length,
+                gap: f64::INFINITY,
+            });
+        }
+        // Each retraced curve's gap: to the nearest other free end.
+        let ends: Vec<(usize, DVec3)> = open_pieces
+            .iter()
+            .enumerate()
+            .flat_map(|(k, p)| [(k, p.points[0].xyz), (k, p.points[p.points.len() - 1].xyz)])
+            .collect();
+        for k in first_leg..open_pieces.len() {
+            let p = &open_pieces[k].points;
+            let (a, b) = (p[0].xyz, p[p.len() - 1].xyz);
+            let gap = ends
+                .iter()
+                .filter(|e| e.0 != k)
+                .map(|e| (e.1 - a).length().min((e.1 - b).length()))
+                .fold((a - b).length(), f64::min);
+            open_pieces[k].gap = gap.max(f64::MIN_POSITIVE);
+        }
         Section {
             z: h,
             loops,
             open_pieces,
             wide_joins,
         }
+    }
+
+    /// True when the faces of `pts` lie on both sides of `z = h` (each
+    /// face judged by its whole height range).
+    fn straddles(&self, pts: &[SectionPoint], h: f64) -> bool {
+        let (mut above, mut below) = (false, false);
+        for p in pts {
+            let (lo, hi) = self.face_z_range(p.face);
+            above |= hi > h + self.z_eps;
+            below |= lo < h - self.z_eps;
+        }
+        above && below
     }
 }
