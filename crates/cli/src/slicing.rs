@@ -90,6 +90,8 @@ enum InflectionArg {
     None,
     Halve,
     Max3,
+    /// Every layer judged by its exact error (the guaranteed tolerance).
+    Exact,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -130,10 +132,20 @@ pub struct SliceArgs {
     /// Stock file (TOML: [[sheet]] name, thickness; or thicknesses = [..]).
     #[arg(long, value_name = "FILE.toml")]
     stock: Option<PathBuf>,
-    /// Layers with an inflection: no change, halve the tolerance, or judge
-    /// by the largest of three curvatures.
+    /// Layers with an inflection: no change, halve the tolerance, judge by
+    /// the largest of three curvatures, or judge every layer by its exact
+    /// error (`exact`: the tolerance guaranteed).
     #[arg(long, value_enum, default_value = "none")]
     inflection: InflectionArg,
+    /// The same as `--inflection exact`: every layer's exact error within
+    /// the tolerance, or marked `limited_by: thinnest_sheet`.
+    #[arg(long, conflicts_with = "inflection")]
+    guarantee: bool,
+    /// Measure the exact error of every layer (in-plane difference and
+    /// cusp height against the exact CAD geometry) and report it beside
+    /// the prediction.
+    #[arg(long)]
+    verify: bool,
     /// Constant layers of this thickness (baseline).
     #[arg(long, value_name = "MM", allow_hyphen_values = true)]
     uniform: Option<f64>,
@@ -445,9 +457,11 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         },
     };
     settings.inflection = match a.inflection {
+        _ if a.guarantee => Inflection::Exact,
         InflectionArg::None => Inflection::None,
         InflectionArg::Halve => Inflection::Halve,
         InflectionArg::Max3 => Inflection::Max3,
+        InflectionArg::Exact => Inflection::Exact,
     };
     settings.edges = match a.edges {
         EdgesArg::Sloped => Edges::Sloped,
@@ -465,11 +479,17 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     let s = Sectioner::new(&model, a.join.options(&model)?);
     let planner = Planner::new(&s, settings.clone())?;
     let bar = progress_bar();
-    let plan = planner.plan(&mut |f| {
+    let mut plan = planner.plan(&mut |f| {
         if let Some(b) = &bar {
             b.set_position((f * 1000.0) as u64);
         }
     })?;
+    if a.verify && settings.inflection != Inflection::Exact {
+        if let Some(b) = &bar {
+            b.set_message("verifying");
+        }
+        planner.verify(&mut plan)?;
+    }
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -524,33 +544,45 @@ fn progress_bar() -> Option<indicatif::ProgressBar> {
 }
 
 fn print_table(plan: &Plan, tol: f64) {
+    let exact = plan.summary.layers_over_tolerance_actual.is_some();
     out!(
-        "{:>5} {:>10} {:>10} {:>9} {:>12}  {:<5} {:<15} {:>5}",
+        "{:>5} {:>10} {:>10} {:>9} {:>12} {:>12}  {:<5} {:<15} {:>5}",
         "layer",
         "z_bottom",
         "z_top",
         "t",
         "predicted",
+        if exact { "exact" } else { "" },
         "infl",
         "limited_by",
         "loops"
     );
+    let mm = |e: Option<f64>| e.map_or("unbounded".into(), |e| format!("{e:.6}"));
     for l in &plan.layers {
+        let over_exact = exact && l.actual_error.is_none_or(|e| e > tol);
         out!(
-            "{:>5} {:>10.4} {:>10.4} {:>9.4} {:>12}  {:<5} {:<15} {:>5}{}",
+            "{:>5} {:>10.4} {:>10.4} {:>9.4} {:>12} {:>12}  {:<5} {:<15} {:>5}{}",
             l.index,
             l.z_bottom + 0.0,
             l.z_top + 0.0,
             l.thickness,
-            l.predicted_error
-                .map_or("unbounded".into(), |e| format!("{e:.6}")),
+            mm(l.predicted_error),
+            if exact {
+                mm(l.actual_error)
+            } else {
+                String::new()
+            },
             if l.inflection { "yes" } else { "" },
             serde_json::to_value(l.limited_by)
                 .ok()
                 .and_then(|v| v.as_str().map(str::to_string))
                 .unwrap_or_default(),
             l.loops,
-            if l.within_tolerance { "" } else { "  OVER" }
+            match (l.within_tolerance, over_exact) {
+                (true, false) => "",
+                (false, false) => "  OVER (predicted)",
+                (_, true) => "  OVER (exact)",
+            }
         );
     }
     let s = &plan.summary;
@@ -561,4 +593,11 @@ fn print_table(plan: &Plan, tol: f64) {
         s.max_predicted_error.map_or("unbounded".into(), |e| format!("{e:.6} mm")),
         s.layers_over_tolerance
     );
+    if let Some(n) = s.layers_over_tolerance_actual {
+        out!(
+            "exact: max error {}, {n} layer(s) over the tolerance",
+            s.max_actual_error
+                .map_or("unbounded".into(), |e| format!("{e:.6} mm")),
+        );
+    }
 }

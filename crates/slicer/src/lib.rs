@@ -3,6 +3,7 @@
 //! paper's error predictions (eqs 1-3) and the adaptive layer plan.
 
 pub mod contour;
+pub mod exact;
 pub mod measures;
 pub mod plan;
 pub mod section;

@@ -11,6 +11,7 @@ use trusurf_geometry::Model;
 use crate::contour::{
     analyse_loop, curvature_at_height, face_sides, PointGeometry, DEFAULT_CREASE_ANGLE, KAPPA_ZERO,
 };
+use crate::exact::{exact_error, ExactError, LayerRulings, WorstAt};
 use crate::measures::{cusp_height, in_plane_difference, square_edge_cusp};
 use crate::section::Sectioner;
 use crate::stock::ThicknessDb;
@@ -47,6 +48,9 @@ pub enum Inflection {
     /// Judge such a layer by the largest of the curvatures at its bottom,
     /// middle and top.
     Max3,
+    /// Judge every layer by its exact error (the prediction only screens
+    /// and orders the candidates): the guaranteed tolerance.
+    Exact,
 }
 
 /// Edge style of the layers.
@@ -153,8 +157,20 @@ pub struct Layer {
     /// `None` where it is unbounded (the layer plane misses the local
     /// circle, or a horizontal surface).
     pub predicted_error: Option<f64>,
-    /// The exact error (not computed yet).
+    /// The exact error for the plan's measure (mm), when verified (or
+    /// planned by the exact error); `None` otherwise or where unbounded.
     pub actual_error: Option<f64>,
+    /// The exact in-plane difference (mm), when verified.
+    pub actual_inplane: Option<f64>,
+    /// The exact cusp height (mm), when verified.
+    pub actual_cusp: Option<f64>,
+    /// Where the exact error of the plan's measure is largest.
+    pub worst_at: Option<WorstAt>,
+    /// Most material in excess of the CAD surface, and most missing (mm),
+    /// when verified.
+    pub actual_outside: Option<f64>,
+    /// Most material missing inside the CAD surface (mm), when verified.
+    pub actual_inside: Option<f64>,
     /// The curvature changes sign within the layer at some contour point.
     pub inflection: bool,
     /// Why this thickness.
@@ -204,6 +220,11 @@ pub struct Summary {
     pub custom_layers: usize,
     /// Layers whose mid-height contour left pieces that do not close.
     pub heights_with_open_pieces: usize,
+    /// Largest exact error of any layer (mm), when verified; `None`
+    /// otherwise or where unbounded.
+    pub max_actual_error: Option<f64>,
+    /// Layers whose exact error is over the tolerance, when verified.
+    pub layers_over_tolerance_actual: Option<usize>,
 }
 
 /// A complete plan.
@@ -277,8 +298,13 @@ fn gcd(a: u64, b: u64) -> u64 {
     }
 }
 
-/// Relative height step used to look just inside a layer's bottom and top.
-const INSIDE_STEP: f64 = 1e-6;
+/// Relative height step (of the layer's thickness) used to look just
+/// inside a layer's bottom and top where the part is horizontal there.
+pub const INSIDE_STEP: f64 = 1e-6;
+/// When planning by the exact error, a candidate is screened out (not
+/// measured) only where its predicted error is over this many times the
+/// tolerance: the prediction may be pessimistic.
+pub const EXACT_SCREEN_FACTOR: f64 = 2.0;
 
 /// One layer of an exact gap fill: sheet index, height reached (quanta
 /// from the gap's start) and its judgement.
@@ -287,7 +313,13 @@ type FillStep = (usize, u64, Judged);
 /// The judgement of one candidate layer.
 #[derive(Clone, Debug)]
 struct Judged {
+    /// The error that decides (the prediction, or the exact error when
+    /// planning by it).
     error: f64,
+    /// The predicted error.
+    predicted: f64,
+    /// The exact errors, when computed.
+    exact: Option<ExactError>,
     inflection: bool,
     loops: usize,
     points: usize,
@@ -304,6 +336,8 @@ impl Judged {
     fn rejected(error: f64) -> Self {
         Self {
             error,
+            predicted: error,
+            exact: None,
             inflection: false,
             loops: 0,
             points: 0,
@@ -317,6 +351,8 @@ impl Judged {
 /// The analysed contour at one height.
 struct Contour {
     points: Vec<PointGeometry>,
+    /// How many of `points` each loop has, in order.
+    per_loop: Vec<usize>,
     loops: usize,
     open_gap: Option<f64>,
     open: Vec<OpenPieceAt>,
@@ -385,6 +421,9 @@ pub struct Planner<'s, 'm> {
     settings: PlanSettings,
     /// Outward side of each face's natural normal, for screening.
     sides: Vec<f64>,
+    /// Heights where the part is horizontal somewhere, and its bottom and
+    /// top: a layer plane there is measured a hair inside the layer.
+    flat_heights: Vec<f64>,
 }
 
 impl<'s, 'm> Planner<'s, 'm> {
@@ -399,10 +438,14 @@ impl<'s, 'm> Planner<'s, 'm> {
             }
         }
         let sides = face_sides(sectioner, settings.crease_angle);
+        let (zmin, zmax) = sectioner.z_range();
+        let mut flat_heights = sectioner.horizontal_heights();
+        flat_heights.extend([zmin, zmax]);
         Ok(Self {
             sectioner,
             settings,
             sides,
+            flat_heights,
         })
     }
 
@@ -434,9 +477,17 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
     }
 
-    /// Contour points of the loops at height `z`.
+    /// Contour points of the loops at height `z`: every exact crossing of
+    /// the tracer's grid (or the user's points).
     fn contour(&self, z: f64) -> Result<Contour, PlanError> {
-        let sec = self.sectioner.section_with(z, false);
+        self.contour_with(z, false)
+    }
+
+    /// Contour points at height `z`; with `refined`, the contour traced
+    /// to the chord tolerance (the rulings the cutter follows: straight
+    /// between them, within the chord tolerance of the section).
+    fn contour_with(&self, z: f64, refined: bool) -> Result<Contour, PlanError> {
+        let sec = self.sectioner.section_with(z, refined);
         let open_gap = (!sec.open_pieces.is_empty())
             .then(|| sec.open_pieces.iter().map(|p| p.gap).fold(0.0, f64::max));
         let open: Vec<OpenPieceAt> = sec
@@ -461,31 +512,36 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
         let model = self.sectioner.model();
         let mut points = Vec::new();
+        let mut per_loop = Vec::new();
         for l in &sec.loops {
             let l = match self.settings.points {
                 None => l.clone(),
                 Some(ContourPoints::PerLoop(n)) => self.sectioner.resample_loop(l, Some(n), None),
                 Some(ContourPoints::Spacing(mm)) => self.sectioner.resample_loop(l, None, Some(mm)),
             };
+            let before = points.len();
             points.extend(analyse_loop(model, &l, self.settings.crease_angle));
+            per_loop.push(points.len() - before);
         }
         Ok(Contour {
             points,
+            per_loop,
             loops: sec.loops.len(),
             open_gap,
             open,
         })
     }
 
-    /// Like [`Self::contour`], but a height within the join tolerance of
-    /// the part's bottom or top may have no contour (a pole, a point).
-    fn contour_near_ends(&self, z: f64) -> Result<Contour, PlanError> {
+    /// Like [`Self::contour_with`], but a height within the join tolerance
+    /// of the part's bottom or top may have no contour (a pole, a point).
+    fn contour_near_ends(&self, z: f64, refined: bool) -> Result<Contour, PlanError> {
         let (zmin, zmax) = self.sectioner.z_range();
         let band = self.sectioner.options().join_tolerance;
-        match self.contour(z) {
+        match self.contour_with(z, refined) {
             Err(PlanError::NoContour { .. }) if z - zmin <= band || zmax - z <= band => {
                 Ok(Contour {
                     points: Vec::new(),
+                    per_loop: Vec::new(),
                     loops: 0,
                     open_gap: None,
                     open: Vec::new(),
@@ -501,10 +557,11 @@ impl<'s, 'm> Planner<'s, 'm> {
     fn screen(
         &self,
         z: f64,
+        factor: f64,
         error: &dyn Fn(&trusurf_geometry::SurfaceDerivs, usize) -> Option<f64>,
     ) -> Option<f64> {
         let model = self.sectioner.model();
-        let tol = self.settings.tolerance;
+        let tol = factor * self.settings.tolerance;
         let mut over = None;
         self.sectioner.for_each_crossing(z, &mut |p| {
             let d = model.faces[p.face].surface.derivs(p.uv.x, p.uv.y);
@@ -528,7 +585,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             let levels = [z0 + INSIDE_STEP * t, z0 + 0.5 * t, z0 + t - INSIDE_STEP * t];
             // Screening first, as for sloped edges.
             for &z in levels.iter().filter(|_| screen) {
-                let over = self.screen(z, &|d, _| {
+                let over = self.screen(z, 1.0, &|d, _| {
                     d.natural_normal().map(|n| square_edge_cusp(t, n.z))
                 });
                 if let Some(error) = over {
@@ -540,7 +597,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             let mut open_gap: Option<f64> = None;
             let mut open = Vec::new();
             for (k, z) in levels.into_iter().enumerate() {
-                let c = self.contour_near_ends(z)?;
+                let c = self.contour_near_ends(z, false)?;
                 if k == 1 {
                     open = c.open.clone();
                 }
@@ -556,6 +613,8 @@ impl<'s, 'm> Planner<'s, 'm> {
             }
             return Ok(Judged {
                 error,
+                predicted: error,
+                exact: None,
                 inflection: false,
                 loops,
                 points,
@@ -569,8 +628,10 @@ impl<'s, 'm> Planner<'s, 'm> {
         let zm = z0 + 0.5 * t;
         // Screening looks at every grid crossing, so it applies only when
         // those are the points that judge the layer.
+        let exact_mode = self.settings.inflection == Inflection::Exact;
+        let factor = if exact_mode { EXACT_SCREEN_FACTOR } else { 1.0 };
         if screen && self.settings.points.is_none() {
-            let over = self.screen(zm, &|d, face| {
+            let over = self.screen(zm, factor, &|d, face| {
                 let n = d.natural_normal()? * self.sides[face];
                 let c = trusurf_geometry::steepest_ascent(n)?;
                 Some(self.point_error(t, n.z.clamp(-1.0, 1.0).asin(), d.normal_curvature(n, c)))
@@ -584,6 +645,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             loops,
             open_gap,
             open,
+            ..
         } = self.contour(zm)?;
         let creases = pts.iter().filter(|p| p.crease).count();
         // Curvatures at the bottom and top, for the inflection test.
@@ -620,8 +682,17 @@ impl<'s, 'm> Planner<'s, 'm> {
             };
             error = error.max(self.point_error(t, alpha, k));
         }
+        let exact = if exact_mode {
+            Some(self.exact_layer(z0, t)?)
+        } else {
+            None
+        };
+        let decisive = exact.as_ref().map_or(error, |e| e.1);
+        let exact = exact.map(|e| e.0);
         Ok(Judged {
-            error,
+            error: decisive,
+            predicted: error,
+            exact,
             inflection,
             loops,
             points: pts.len(),
@@ -629,6 +700,105 @@ impl<'s, 'm> Planner<'s, 'm> {
             open_gap,
             open,
         })
+    }
+
+    /// A layer plane of `[z0, z0 + t]` where the exact section is taken:
+    /// the plane itself, or a hair inside the layer where the part is
+    /// horizontal there (a horizontal face or a summit has no one curve
+    /// of section at its own height).
+    fn measured_plane(&self, z: f64, z0: f64, t: f64) -> f64 {
+        let flat = self
+            .flat_heights
+            .iter()
+            .any(|&h| (h - z).abs() <= BOUNDARY_MERGE);
+        if !flat {
+            z
+        } else if z <= z0 + 0.5 * t {
+            z + INSIDE_STEP * t
+        } else {
+            z - INSIDE_STEP * t
+        }
+    }
+
+    /// The exact errors of the layer `[z0, z0 + t]` whose contour at
+    /// mid-height is `pts` (`per_loop` points per loop).
+    fn exact_of(&self, z0: f64, t: f64, pts: &[PointGeometry], per_loop: &[usize]) -> ExactError {
+        let mut loops = Vec::with_capacity(per_loop.len());
+        let mut by_cusp = Vec::with_capacity(per_loop.len());
+        let mut at = 0;
+        for &n in per_loop {
+            let l = &pts[at..at + n];
+            by_cusp.push(l.iter().map(|p| self.judged_by_cusp(p, t)).collect());
+            loops.push(l.to_vec());
+            at += n;
+        }
+        let (zb, zt) = (
+            self.measured_plane(z0, z0, t),
+            self.measured_plane(z0 + t, z0, t),
+        );
+        let rulings = LayerRulings {
+            loops,
+            z_cut: z0 + 0.5 * t,
+            z_bottom: zb,
+            z_top: zt,
+            by_cusp,
+        };
+        let (bottom, top) = (self.sectioner.section(zb), self.sectioner.section(zt));
+        exact_error(self.sectioner, &rulings, &bottom, &top)
+    }
+
+    /// The exact errors of the layer `[z0, z0 + t]`, on the rulings the
+    /// cutter follows (the contour at mid-height traced to the chord
+    /// tolerance, or the user's points), and the plan's measure of them.
+    pub fn exact_layer(&self, z0: f64, t: f64) -> Result<(ExactError, f64), PlanError> {
+        let refined = self.settings.points.is_none();
+        let c = self.contour_near_ends(z0 + 0.5 * t, refined)?;
+        let e = self.exact_of(z0, t, &c.points, &c.per_loop);
+        Ok((e, e.judged))
+    }
+
+    /// Whether the plan's measure judges contour point `p` of a layer of
+    /// thickness `t` by the cusp height (else by the in-plane difference):
+    /// as its prediction does.
+    fn judged_by_cusp(&self, p: &PointGeometry, t: f64) -> bool {
+        match self.settings.measure {
+            Measure::Cusp => true,
+            Measure::Inplane => false,
+            Measure::Auto { max_alpha } => {
+                let k = p.kappa.unwrap_or(0.0);
+                let (a, b) =
+                    in_plane_difference(t, p.alpha, if k.abs() <= KAPPA_ZERO { 0.0 } else { k });
+                !(p.alpha.abs() <= max_alpha && a.max(b).is_finite())
+            }
+        }
+    }
+
+    /// Measures the exact error of every layer of `plan` (in parallel) and
+    /// fills its `actual_*` fields and the summary's.
+    pub fn verify(&self, plan: &mut Plan) -> Result<(), PlanError> {
+        use rayon::prelude::*;
+        let results: Vec<Result<(ExactError, f64), PlanError>> = plan
+            .layers
+            .par_iter()
+            .map(|l| self.exact_layer(l.z_bottom, l.z_top - l.z_bottom))
+            .collect();
+        for (l, r) in plan.layers.iter_mut().zip(results) {
+            let (e, a) = r?;
+            fill_actual(l, &e, a, e.judged_at);
+        }
+        let tol = self.settings.tolerance;
+        plan.summary.max_actual_error = plan
+            .layers
+            .iter()
+            .map(|l| l.actual_error)
+            .try_fold(0.0f64, |m, e| e.map(|e| m.max(e)));
+        plan.summary.layers_over_tolerance_actual = Some(
+            plan.layers
+                .iter()
+                .filter(|l| l.actual_error.is_none_or(|e| e > tol))
+                .count(),
+        );
+        Ok(())
     }
 
     /// The tolerance a judged layer must meet.
@@ -649,14 +819,19 @@ impl<'s, 'm> Planner<'s, 'm> {
         limited_by: LimitedBy,
         j: &Judged,
     ) -> Layer {
-        Layer {
+        let mut l = Layer {
             index: 0,
             z_bottom: z0,
             z_top: z1,
             thickness: z1 - z0,
             sheet,
-            predicted_error: j.error.is_finite().then_some(j.error),
+            predicted_error: j.predicted.is_finite().then_some(j.predicted),
             actual_error: None,
+            actual_inplane: None,
+            actual_cusp: None,
+            worst_at: None,
+            actual_outside: None,
+            actual_inside: None,
             inflection: j.inflection,
             limited_by,
             within_tolerance: j.error <= self.allowed(j),
@@ -665,7 +840,11 @@ impl<'s, 'm> Planner<'s, 'm> {
             creases: j.creases,
             open_gap: j.open_gap,
             open_pieces: j.open.clone(),
+        };
+        if let Some(e) = &j.exact {
+            fill_actual(&mut l, e, j.error, e.judged_at);
         }
+        l
     }
 
     /// A stock layer `[z, z1]` from sheet `i`.
@@ -948,14 +1127,44 @@ impl<'s, 'm> Planner<'s, 'm> {
                 .iter()
                 .filter(|l| !l.open_pieces.is_empty() || l.open_gap.is_some())
                 .count(),
+            max_actual_error: None,
+            layers_over_tolerance_actual: None,
         };
-        Ok(Plan {
+        let exact_mode = self.settings.inflection == Inflection::Exact;
+        let mut plan = Plan {
             layers,
             boundaries,
             warnings,
             summary,
-        })
+        };
+        if exact_mode {
+            let tol = self.settings.tolerance;
+            plan.summary.max_actual_error = plan
+                .layers
+                .iter()
+                .map(|l| l.actual_error)
+                .try_fold(0.0f64, |m, e| e.map(|e| m.max(e)));
+            plan.summary.layers_over_tolerance_actual = Some(
+                plan.layers
+                    .iter()
+                    .filter(|l| l.actual_error.is_none_or(|e| e > tol))
+                    .count(),
+            );
+        }
+        Ok(plan)
     }
+}
+
+/// Puts the exact errors `e` into layer `l`; `actual` is the plan's
+/// measure's, largest at `at`.
+fn fill_actual(l: &mut Layer, e: &ExactError, actual: f64, at: Option<WorstAt>) {
+    let finite = |x: f64| x.is_finite().then_some(x);
+    l.actual_error = finite(actual);
+    l.actual_inplane = finite(e.inplane);
+    l.actual_cusp = finite(e.cusp);
+    l.worst_at = at;
+    l.actual_outside = finite(e.outside);
+    l.actual_inside = finite(e.inside);
 }
 
 fn fmt_err(e: f64) -> String {

@@ -40,6 +40,31 @@ impl<'m> Sectioner<'m> {
         }
     }
 
+    /// The point of the exact section curve between two of its points
+    /// `a` and `b` on one face, at the fraction `t` of the way in
+    /// parameter space (Newton's method onto the plane from the parameters
+    /// interpolated): the exact curve as a function of `t`. `None` across
+    /// faces, or where Newton's method fails.
+    pub fn point_between(
+        &self,
+        a: &SectionPoint,
+        b: &SectionPoint,
+        t: f64,
+    ) -> Option<SectionPoint> {
+        let f = a.face;
+        let ub = b.uv_on(f, a.uv)?;
+        let m = a.uv.lerp(ub, t);
+        let s = &self.model.faces[f].surface;
+        let (u, v, p) = self.onto_plane(s, a.xyz.z, m.x, m.y)?;
+        Some(SectionPoint {
+            xyz: DVec3::new(p.x, p.y, a.xyz.z),
+            face: f,
+            uv: DVec2::new(u, v),
+            junction: false,
+            alt: None,
+        })
+    }
+
     /// The loop with points spaced along it: `count` per loop evenly by
     /// length, or one every `spacing` mm, each moved onto the exact section
     /// curve; junctions (where faces meet, so every crease) are kept.

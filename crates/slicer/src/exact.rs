@@ -1,0 +1,547 @@
+//! The exact error of a layer (DESIGN.md "Exact error", the paper's
+//! "further work"), measured on the layered part as it will be cut rather
+//! than predicted from a local circle:
+//!
+//! - **in-plane difference**: at the layer's bottom and top planes, the
+//!   two-sided Hausdorff distance, within the plane, between the exact CAD
+//!   section there and the layer's boundary there (the ruling end points
+//!   joined in loop order, as the cutter cuts them);
+//! - **cusp height**: the largest distance from the layer's sloped boundary
+//!   (the rulings and the ruled strips between neighbours) to the CAD
+//!   surface, by closest-point projection.
+//!
+//! Every distance is to the exact curve or surface: candidates come from
+//! the traced polylines, and each local maximum is refined by a
+//! golden-section search on the exact geometry (Newton's method onto the
+//! section curve or the surface at every step).
+
+use glam::{DVec2, DVec3};
+use serde::Serialize;
+
+use crate::contour::PointGeometry;
+use crate::section::{Section, SectionPoint, Sectioner};
+
+/// Golden-section steps refining one local maximum of a distance.
+pub const REFINE_STEPS: usize = 40;
+/// Points at which each ruling is measured against the surface (its two
+/// ends and evenly between), before the largest is refined.
+pub const RULING_SAMPLES: usize = 5;
+/// Smallest vertical component of a cutting vector for a ruling to reach
+/// the layer's planes (a horizontal ruling has no ends there).
+pub const MIN_CUTTING_Z: f64 = 1e-9;
+
+/// Where a layer's largest exact error is.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct WorstAt {
+    /// Loop of the layer's mid-height contour.
+    pub contour_loop: usize,
+    /// Index of the contour point (ruling) in that loop.
+    pub point: usize,
+    /// The point of the layered part's boundary where it is (mm).
+    pub xyz: [f64; 3],
+}
+
+/// The exact errors of one layer.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ExactError {
+    /// The largest in-plane difference where the rulings are judged in
+    /// plane, and the largest cusp height where they are judged by the
+    /// cusp ([`LayerRulings::by_cusp`]): the error of the layer's measure.
+    pub judged: f64,
+    /// Where it is.
+    pub judged_at: Option<WorstAt>,
+    /// Largest in-plane difference over the bottom and top planes (mm);
+    /// infinite where a ruling is horizontal.
+    pub inplane: f64,
+    /// Where it is.
+    pub inplane_at: Option<WorstAt>,
+    /// Largest distance from the rulings and ruled strips to the surface
+    /// (mm).
+    pub cusp: f64,
+    /// Where it is.
+    pub cusp_at: Option<WorstAt>,
+    /// The in-plane difference at the rulings alone: the largest distance
+    /// of a ruling's end from the CAD section (mm). The rest of
+    /// [`Self::inplane`] is the chords between neighbouring rulings, at
+    /// most about the section's chord tolerance.
+    pub inplane_rulings: f64,
+    /// The cusp height on the rulings alone (mm); the rest of
+    /// [`Self::cusp`] is the strips between them.
+    pub cusp_rulings: f64,
+    /// Most material in excess (largest signed distance outside the CAD
+    /// surface, mm; 0 when the layer is nowhere outside).
+    pub outside: f64,
+    /// Most material missing (largest distance inside the CAD surface, mm;
+    /// 0 when the layer is nowhere inside).
+    pub inside: f64,
+}
+
+/// A layer's rulings: the contour at its cut height, loop by loop, and the
+/// heights it spans.
+#[derive(Clone, Debug)]
+pub struct LayerRulings {
+    /// The analysed contour points of each loop at the cut height.
+    pub loops: Vec<Vec<PointGeometry>>,
+    /// Height of the contour the rulings pass through.
+    pub z_cut: f64,
+    /// Bottom of the layer.
+    pub z_bottom: f64,
+    /// Top of the layer.
+    pub z_top: f64,
+    /// For each ruling of each loop, whether the layer's measure judges
+    /// it by the cusp height (else by the in-plane difference).
+    pub by_cusp: Vec<Vec<bool>>,
+}
+
+impl LayerRulings {
+    /// Where ruling `g` meets the plane `z`: `None` for a horizontal one.
+    pub fn end_at(&self, g: &PointGeometry, z: f64) -> Option<DVec3> {
+        (g.cutting.z > MIN_CUTTING_Z)
+            .then(|| g.at.xyz + g.cutting * ((z - self.z_cut) / g.cutting.z))
+    }
+}
+
+/// Segments of polylines in the plane, bucketed on a uniform grid for
+/// nearest-segment queries.
+struct SegmentIndex {
+    segments: Vec<(DVec2, DVec2, usize, usize)>,
+    origin: DVec2,
+    cell: f64,
+    dims: (usize, usize),
+    cells: Vec<Vec<u32>>,
+}
+
+/// Segments per grid cell aimed at by [`SegmentIndex`].
+const SEGMENTS_PER_CELL: f64 = 2.0;
+
+impl SegmentIndex {
+    /// `segments`: (a, b, loop, index of a in its loop).
+    fn new(segments: Vec<(DVec2, DVec2, usize, usize)>) -> Self {
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        let mut total = 0.0;
+        for s in &segments {
+            lo = lo.min(s.0).min(s.1);
+            hi = hi.max(s.0).max(s.1);
+            total += (s.1 - s.0).length();
+        }
+        let n = segments.len().max(1) as f64;
+        let size = (hi - lo).max(DVec2::splat(f64::MIN_POSITIVE));
+        let cell = (SEGMENTS_PER_CELL * total / n)
+            .max((size.x * size.y / n).sqrt())
+            .max(1e-9 * size.max_element());
+        let dims = (
+            ((size.x / cell).ceil() as usize).clamp(1, 4096),
+            ((size.y / cell).ceil() as usize).clamp(1, 4096),
+        );
+        let mut cells = vec![Vec::new(); dims.0 * dims.1];
+        let at = |p: DVec2| {
+            let q = (p - lo) / cell;
+            (
+                (q.x.floor().max(0.0) as usize).min(dims.0 - 1),
+                (q.y.floor().max(0.0) as usize).min(dims.1 - 1),
+            )
+        };
+        for (k, s) in segments.iter().enumerate() {
+            let (a, b) = (at(s.0.min(s.1)), at(s.0.max(s.1)));
+            for j in a.1..=b.1 {
+                for i in a.0..=b.0 {
+                    cells[j * dims.0 + i].push(k as u32);
+                }
+            }
+        }
+        Self {
+            segments,
+            origin: lo,
+            cell,
+            dims,
+            cells,
+        }
+    }
+
+    /// The nearest segment to `q`: (distance, segment index, parameter on
+    /// it).
+    fn nearest(&self, q: DVec2) -> Option<(f64, usize, f64)> {
+        if self.segments.is_empty() {
+            return None;
+        }
+        let c = (q - self.origin) / self.cell;
+        let (ci, cj) = (c.x.floor() as i64, c.y.floor() as i64);
+        let mut best: Option<(f64, usize, f64)> = None;
+        let max_ring = self.dims.0.max(self.dims.1) as i64 + 1;
+        for ring in 0..=max_ring {
+            // Everything in this ring is at least (ring - 1) cells away.
+            if let Some(b) = best {
+                if b.0 < (ring - 1) as f64 * self.cell {
+                    break;
+                }
+            }
+            for j in cj - ring..=cj + ring {
+                for i in ci - ring..=ci + ring {
+                    let edge = (j - cj).abs() == ring || (i - ci).abs() == ring;
+                    if !edge || i < 0 || j < 0 {
+                        continue;
+                    }
+                    let (i, j) = (i as usize, j as usize);
+                    if i >= self.dims.0 || j >= self.dims.1 {
+                        continue;
+                    }
+                    for &k in &self.cells[j * self.dims.0 + i] {
+                        let (a, b, _, _) = self.segments[k as usize];
+                        let (d, t) = point_segment(q, a, b);
+                        if best.is_none_or(|x| d < x.0) {
+                            best = Some((d, k as usize, t));
+                        }
+                    }
+                }
+            }
+        }
+        best
+    }
+}
+
+/// Distance from `q` to the segment `a-b` and the parameter of its foot.
+fn point_segment(q: DVec2, a: DVec2, b: DVec2) -> (f64, f64) {
+    let ab = b - a;
+    let l2 = ab.length_squared();
+    let t = if l2 > 0.0 {
+        ((q - a).dot(ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    ((a + t * ab - q).length(), t)
+}
+
+/// The maximum of `f` on `[0, 1]` near `t0` (golden-section search on the
+/// bracket `[t0 - w, t0 + w]` clipped to `[0, 1]`): `(t, f(t))`.
+fn refine_max(f: &dyn Fn(f64) -> Option<f64>, t0: f64, w: f64) -> Option<(f64, f64)> {
+    let (a, b) = ((t0 - w).max(0.0), (t0 + w).min(1.0));
+    let (t, v) = trusurf_geometry::numeric::golden_section_max(
+        |t| f(t).unwrap_or(f64::NEG_INFINITY),
+        a,
+        b,
+        REFINE_STEPS,
+    );
+    v.is_finite().then_some((t, v))
+}
+
+/// The layer's boundary at height `z`: each loop's ruling ends in order,
+/// with their loop and point indices. `None` when a ruling is horizontal.
+fn ruling_polygons(r: &LayerRulings, z: f64) -> Option<Vec<Vec<(DVec3, usize)>>> {
+    r.loops
+        .iter()
+        .map(|l| {
+            l.iter()
+                .enumerate()
+                .map(|(k, g)| r.end_at(g, z).map(|p| (p, k)))
+                .collect()
+        })
+        .collect()
+}
+
+/// The largest of some distances, and where.
+#[derive(Clone, Copy)]
+struct PlaneError {
+    value: f64,
+    at: Option<WorstAt>,
+}
+
+impl PlaneError {
+    const NONE: Self = Self {
+        value: 0.0,
+        at: None,
+    };
+    const UNBOUNDED: Self = Self {
+        value: f64::INFINITY,
+        at: None,
+    };
+    fn consider(&mut self, d: f64, at: WorstAt) {
+        if d > self.value {
+            *self = Self {
+                value: d,
+                at: Some(at),
+            };
+        }
+    }
+}
+
+/// The exact in-plane difference at plane `z` between the CAD section
+/// `sec` (exact, traced at `z`) and the layer's boundary there.
+/// Returns the largest over all rulings, over those judged in plane, and
+/// at the ruling ends alone.
+fn inplane_at(
+    sectioner: &Sectioner<'_>,
+    r: &LayerRulings,
+    sec: &Section,
+    z: f64,
+) -> (PlaneError, PlaneError, f64) {
+    let Some(polys) = ruling_polygons(r, z) else {
+        return (PlaneError::UNBOUNDED, PlaneError::UNBOUNDED, f64::INFINITY);
+    };
+    let mut at_rulings = 0.0f64;
+    let cad: Vec<&[SectionPoint]> = sec.loops.iter().map(|l| l.points.as_slice()).collect();
+    let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
+    let in_plane = |li: usize, k: usize| !r.by_cusp[li][k];
+    // Polylines as closed segment lists.
+    fn segments_of(pts: &[DVec2]) -> impl Iterator<Item = (DVec2, DVec2, usize)> + '_ {
+        let n = pts.len();
+        (0..n).map(move |k| (pts[k], pts[(k + 1) % n], k))
+    }
+    let cad_xy: Vec<Vec<DVec2>> = cad
+        .iter()
+        .map(|l| l.iter().map(|p| p.xyz.truncate()).collect())
+        .collect();
+    let poly_xy: Vec<Vec<DVec2>> = polys
+        .iter()
+        .map(|l| l.iter().map(|p| p.0.truncate()).collect())
+        .collect();
+    let cad_index = SegmentIndex::new(
+        cad_xy
+            .iter()
+            .enumerate()
+            .flat_map(|(li, l)| segments_of(l).map(move |(a, b, k)| (a, b, li, k)))
+            .collect(),
+    );
+    let poly_index = SegmentIndex::new(
+        poly_xy
+            .iter()
+            .enumerate()
+            .flat_map(|(li, l)| segments_of(l).map(move |(a, b, k)| (a, b, li, k)))
+            .collect(),
+    );
+    if cad_index.segments.is_empty() || poly_index.segments.is_empty() {
+        // Nothing to compare with: the whole other side is the error.
+        let e = if cad_index.segments.is_empty() == poly_index.segments.is_empty() {
+            PlaneError::NONE
+        } else {
+            PlaneError::UNBOUNDED
+        };
+        return (e, e, e.value);
+    }
+    // Distance from a point of the plane to the exact CAD section: the
+    // nearest polyline segment, then Newton's method on the exact curve
+    // from its nearer end.
+    let to_cad = |q: DVec2| -> Option<f64> {
+        let (d_poly, k, t) = cad_index.nearest(q)?;
+        let (_, _, li, i) = cad_index.segments[k];
+        let l = cad[li];
+        let from = if t < 0.5 {
+            &l[i]
+        } else {
+            &l[(i + 1) % l.len()]
+        };
+        let foot = sectioner.nearest_on_section(from, q);
+        let d = (foot.xyz.truncate() - q).length();
+        // Newton may run off to another branch: never report more than the
+        // polyline's own distance plus what its chords may miss.
+        Some(if d.is_finite() {
+            d.min(d_poly + sectioner.options().chord_tolerance)
+        } else {
+            d_poly
+        })
+    };
+    let to_poly = |q: DVec2| poly_index.nearest(q).map(|x| x.0);
+    // The layer's boundary against the CAD section: every ruling end, and
+    // every edge whose middle is farther than both its ends (refined).
+    for (li, l) in polys.iter().enumerate() {
+        let n = l.len();
+        let ds: Vec<f64> = l
+            .iter()
+            .map(|p| to_cad(p.0.truncate()).unwrap_or(0.0))
+            .collect();
+        for k in 0..n {
+            let at = |p: DVec3| WorstAt {
+                contour_loop: li,
+                point: l[k].1,
+                xyz: p.to_array(),
+            };
+            best.consider(ds[k], at(l[k].0));
+            at_rulings = at_rulings.max(ds[k]);
+            if in_plane(li, l[k].1) {
+                judged.consider(ds[k], at(l[k].0));
+            }
+            let (a, b) = (l[k].0, l[(k + 1) % n].0);
+            let on = |t: f64| to_cad(a.lerp(b, t).truncate());
+            if let Some(dm) = on(0.5) {
+                if dm > ds[k] && dm > ds[(k + 1) % n] {
+                    if let Some((t, d)) = refine_max(&on, 0.5, 0.5) {
+                        best.consider(d, at(a.lerp(b, t)));
+                        // The edge belongs to the nearer of its rulings.
+                        let end = if t < 0.5 { k } else { (k + 1) % n };
+                        if in_plane(li, l[end].1) {
+                            judged.consider(d, at(a.lerp(b, t)));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // The CAD section against the layer's boundary: every exact point,
+    // and each local maximum refined along the exact curve.
+    for l in &cad {
+        let n = l.len();
+        let ds: Vec<f64> = l
+            .iter()
+            .map(|p| to_poly(p.xyz.truncate()).unwrap_or(0.0))
+            .collect();
+        for k in 0..n {
+            let (prev, next) = (ds[(k + n - 1) % n], ds[(k + 1) % n]);
+            let nearest_ruling = |q: DVec2| {
+                poly_index.nearest(q).map(|(_, s, _)| {
+                    let (_, _, li, i) = poly_index.segments[s];
+                    (li, polys[li][i].1)
+                })
+            };
+            let mut found = (ds[k], l[k].xyz);
+            if ds[k] >= prev && ds[k] >= next {
+                // Either side of the point, along the exact curve.
+                for (a, b) in [(&l[(k + n - 1) % n], &l[k]), (&l[k], &l[(k + 1) % n])] {
+                    let on = |t: f64| {
+                        sectioner
+                            .point_between(a, b, t)
+                            .and_then(|p| to_poly(p.xyz.truncate()))
+                    };
+                    if let Some((t, d)) = refine_max(&on, 0.5, 0.5) {
+                        if d > found.0 {
+                            let p = sectioner.point_between(a, b, t).map_or(a.xyz, |p| p.xyz);
+                            found = (d, p);
+                        }
+                    }
+                }
+            }
+            if found.0 > judged.value {
+                if let Some((li, point)) = nearest_ruling(found.1.truncate()) {
+                    let at = WorstAt {
+                        contour_loop: li,
+                        point,
+                        xyz: found.1.to_array(),
+                    };
+                    best.consider(found.0, at);
+                    if in_plane(li, point) {
+                        judged.consider(found.0, at);
+                    }
+                }
+            }
+        }
+    }
+    (best, judged, at_rulings)
+}
+
+/// The signed distance from `x` to the surface of the face of contour
+/// point `g` (positive outside the part, along the outward normal), by
+/// closest-point projection from the contour point's parameters.
+fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: DVec2) -> f64 {
+    let s = &sectioner.model().faces[g.at.face].surface;
+    let pr = trusurf_geometry::project::refine(s, x, uv.x, uv.y, &Default::default());
+    let n = s
+        .derivs(pr.u, pr.v)
+        .natural_normal()
+        .map_or(g.normal, |n| n * g.side);
+    let d = x - pr.point;
+    if d.dot(n) >= 0.0 {
+        d.length()
+    } else {
+        -d.length()
+    }
+}
+
+/// The exact cusp height of a layer: the rulings sampled along their
+/// length and the strips between neighbours at their middles, each
+/// measured against the surface; the largest refined along its ruling.
+/// Returns the largest over all rulings, over those judged by the cusp,
+/// on the rulings alone, and the most outside and inside.
+fn cusp(sectioner: &Sectioner<'_>, r: &LayerRulings) -> (PlaneError, PlaneError, f64, f64, f64) {
+    let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
+    let (mut outside, mut inside, mut on_rulings) = (0.0f64, 0.0f64, 0.0f64);
+    for (li, l) in r.loops.iter().enumerate() {
+        let n = l.len();
+        for k in 0..n {
+            let g = &l[k];
+            let next = &l[(k + 1) % n];
+            let (Some(b0), Some(b1)) = (r.end_at(g, r.z_bottom), r.end_at(g, r.z_top)) else {
+                return (
+                    PlaneError::UNBOUNDED,
+                    PlaneError::UNBOUNDED,
+                    f64::INFINITY,
+                    f64::INFINITY,
+                    f64::INFINITY,
+                );
+            };
+            let strip = match (r.end_at(next, r.z_bottom), r.end_at(next, r.z_top)) {
+                (Some(c0), Some(c1)) if next.at.face == g.at.face => Some((c0, c1)),
+                _ => None,
+            };
+            // Along the ruling (and the strip's middle), by height.
+            let on_ruling = |t: f64| surface_distance(sectioner, g, b0.lerp(b1, t), g.at.uv);
+            let on_strip = |t: f64| {
+                strip.map(|(c0, c1)| {
+                    let x = 0.5 * (b0.lerp(b1, t) + c0.lerp(c1, t));
+                    // (From the ruling's own parameters: the two
+                    // neighbours' mean may lie across a seam.)
+                    surface_distance(sectioner, g, x, g.at.uv)
+                })
+            };
+            let mut worst = (0.0f64, 0.0f64, b0);
+            for i in 0..RULING_SAMPLES {
+                let t = i as f64 / (RULING_SAMPLES - 1) as f64;
+                let d = on_ruling(t);
+                on_rulings = on_rulings.max(d.abs());
+                for d in [Some(d), on_strip(t)].into_iter().flatten() {
+                    outside = outside.max(d);
+                    inside = inside.max(-d);
+                    if d.abs() > worst.0 {
+                        worst = (d.abs(), t, b0.lerp(b1, t));
+                    }
+                }
+            }
+            // An interior maximum along the ruling: refined.
+            let (t0, w) = (worst.1, 1.0 / (RULING_SAMPLES - 1) as f64);
+            if t0 > 0.0 && t0 < 1.0 {
+                let f = |t: f64| Some(on_ruling(t).abs());
+                if let Some((t, d)) = refine_max(&f, t0, w) {
+                    on_rulings = on_rulings.max(d);
+                    if d > worst.0 {
+                        worst = (d, t, b0.lerp(b1, t));
+                    }
+                }
+            }
+            let at = WorstAt {
+                contour_loop: li,
+                point: k,
+                xyz: worst.2.to_array(),
+            };
+            best.consider(worst.0, at);
+            if r.by_cusp[li][k] {
+                judged.consider(worst.0, at);
+            }
+        }
+    }
+    (best, judged, on_rulings, outside, inside)
+}
+
+/// The exact errors of a layer whose rulings are `r`; `bottom` and `top`
+/// are the exact CAD sections at its two planes.
+pub fn exact_error(
+    sectioner: &Sectioner<'_>,
+    r: &LayerRulings,
+    bottom: &Section,
+    top: &Section,
+) -> ExactError {
+    let (b_all, b_judged, b_rulings) = inplane_at(sectioner, r, bottom, r.z_bottom);
+    let (t_all, t_judged, t_rulings) = inplane_at(sectioner, r, top, r.z_top);
+    let larger = |a: PlaneError, b: PlaneError| if b.value > a.value { b } else { a };
+    let inplane = larger(b_all, t_all);
+    let (cusp, cusp_judged, cusp_rulings, outside, inside) = cusp(sectioner, r);
+    let judged = larger(larger(b_judged, t_judged), cusp_judged);
+    ExactError {
+        judged: judged.value,
+        judged_at: judged.at,
+        inplane: inplane.value,
+        inplane_at: inplane.at,
+        cusp: cusp.value,
+        cusp_at: cusp.at,
+        inplane_rulings: b_rulings.max(t_rulings),
+        cusp_rulings,
+        outside,
+        inside,
+    }
+}
