@@ -24,8 +24,9 @@ use crate::section::{Section, SectionPoint, Sectioner};
 /// Golden-section steps refining one local maximum of a distance.
 pub const REFINE_STEPS: usize = 40;
 /// Points at which each ruling is measured against the surface (its two
-/// ends and evenly between), before the largest is refined.
-pub const RULING_SAMPLES: usize = 5;
+/// ends and evenly between), before the largest is refined; the strip to
+/// the next ruling is measured at its two ends.
+pub const RULING_SAMPLES: usize = 3;
 /// Smallest vertical component of a cutting vector for a ruling to reach
 /// the layer's planes (a horizontal ruling has no ends there).
 pub const MIN_CUTTING_Z: f64 = 1e-9;
@@ -164,8 +165,14 @@ impl SegmentIndex {
         if self.segments.is_empty() {
             return None;
         }
-        let c = (q - self.origin) / self.cell;
-        let (ci, cj) = (c.x.floor() as i64, c.y.floor() as i64);
+        // From the nearest point of the grid's box: every cell is at least
+        // as far from `q` as from there (the box is convex).
+        let top = self.origin + self.cell * DVec2::new(self.dims.0 as f64, self.dims.1 as f64);
+        let c = (q.clamp(self.origin, top) - self.origin) / self.cell;
+        let (ci, cj) = (
+            (c.x.floor() as i64).min(self.dims.0 as i64 - 1),
+            (c.y.floor() as i64).min(self.dims.1 as i64 - 1),
+        );
         let mut best: Option<(f64, usize, f64)> = None;
         let max_ring = self.dims.0.max(self.dims.1) as i64 + 1;
         for ring in 0..=max_ring {
@@ -209,6 +216,20 @@ fn point_segment(q: DVec2, a: DVec2, b: DVec2) -> (f64, f64) {
         0.0
     };
     ((a + t * ab - q).length(), t)
+}
+
+/// The peak of the parabola through `(0, a)`, `(1/2, m)`, `(1, b)` where
+/// it lies strictly inside and above both ends; `None` otherwise (the
+/// largest value is at an end).
+fn parabola_peak(a: f64, m: f64, b: f64) -> Option<f64> {
+    // f(t) = a + p t + q t^2 with f(1/2) = m, f(1) = b.
+    let q = 2.0 * (a + b) - 4.0 * m;
+    let p = b - a - q;
+    if !(q < 0.0) {
+        return None;
+    }
+    let t = -p / (2.0 * q);
+    (t > 0.0 && t < 1.0).then_some(a + p * t + q * t * t)
 }
 
 /// The maximum of `f` on `[0, 1]` near `t0` (golden-section search on the
@@ -273,6 +294,7 @@ fn inplane_at(
     r: &LayerRulings,
     sec: &Section,
     z: f64,
+    limit: f64,
 ) -> (PlaneError, PlaneError, f64) {
     let Some(polys) = ruling_polygons(r, z) else {
         return (PlaneError::UNBOUNDED, PlaneError::UNBOUNDED, f64::INFINITY);
@@ -322,103 +344,166 @@ fn inplane_at(
     // from its nearer end.
     let to_cad = |q: DVec2| -> Option<f64> {
         let (d_poly, k, t) = cad_index.nearest(q)?;
-        let (_, _, li, i) = cad_index.segments[k];
+        let (a, b, li, i) = cad_index.segments[k];
         let l = cad[li];
-        let from = if t < 0.5 {
-            &l[i]
-        } else {
-            &l[(i + 1) % l.len()]
+        let n = l.len();
+        let chord = sectioner.options().chord_tolerance;
+        if d_poly <= (b - a).length() {
+            // Near the curve against its own polyline's spacing: Newton's
+            // method along the curve from the nearer end of the segment.
+            let from = if t < 0.5 { &l[i] } else { &l[(i + 1) % n] };
+            let foot = sectioner.nearest_on_section(from, q);
+            let d = (foot.xyz.truncate() - q).length();
+            // It must stay by the polyline's foot (else the polyline's own
+            // distance stands, off by at most what its chords miss).
+            let poly_foot = a.lerp(b, t);
+            let by = (foot.xyz.truncate() - poly_foot).length() <= (b - a).length();
+            return Some(if d.is_finite() && by {
+                d.min(d_poly + chord)
+            } else {
+                d_poly
+            });
+        }
+        // Far from a small loop: Newton's tangent steps would overshoot;
+        // the nearest point is searched on the exact curve along the
+        // segment and its neighbours instead.
+        let on = |j: usize| {
+            let (pa, pb) = (&l[j % n], &l[(j + 1) % n]);
+            move |s: f64| {
+                sectioner
+                    .point_between(pa, pb, s)
+                    .map(|p| (p.xyz.truncate() - q).length())
+            }
         };
-        let foot = sectioner.nearest_on_section(from, q);
-        let d = (foot.xyz.truncate() - q).length();
-        // Newton may run off to another branch: never report more than the
-        // polyline's own distance plus what its chords may miss.
-        Some(if d.is_finite() {
-            d.min(d_poly + sectioner.options().chord_tolerance)
+        let best = [i + n - 1, i, i + 1]
+            .into_iter()
+            .filter_map(|j| {
+                let f = on(j);
+                let (_, v) = trusurf_geometry::numeric::golden_section_min(
+                    |s| f(s).unwrap_or(f64::INFINITY),
+                    0.0,
+                    1.0,
+                    REFINE_STEPS,
+                );
+                v.is_finite().then_some(v)
+            })
+            .fold(f64::INFINITY, f64::min);
+        Some(if best.is_finite() {
+            best.min(d_poly + chord)
         } else {
             d_poly
         })
     };
     let to_poly = |q: DVec2| poly_index.nearest(q).map(|x| x.0);
-    // The layer's boundary against the CAD section: every ruling end, and
-    // every edge whose middle is farther than both its ends (refined).
+    // The layer's boundary against the CAD section: every ruling end and
+    // every edge's middle, then the edges whose parabola through those
+    // three values peaks inside and above the largest so far, refined most
+    // promising first.
     for (li, l) in polys.iter().enumerate() {
         let n = l.len();
         let ds: Vec<f64> = l
             .iter()
             .map(|p| to_cad(p.0.truncate()).unwrap_or(0.0))
             .collect();
+        let at = |k: usize, p: DVec3| WorstAt {
+            contour_loop: li,
+            point: l[k].1,
+            xyz: p.to_array(),
+        };
         for k in 0..n {
-            let at = |p: DVec3| WorstAt {
-                contour_loop: li,
-                point: l[k].1,
-                xyz: p.to_array(),
-            };
-            best.consider(ds[k], at(l[k].0));
+            best.consider(ds[k], at(k, l[k].0));
             at_rulings = at_rulings.max(ds[k]);
             if in_plane(li, l[k].1) {
-                judged.consider(ds[k], at(l[k].0));
+                judged.consider(ds[k], at(k, l[k].0));
+            }
+        }
+        if judged.value > limit {
+            return (best, judged, at_rulings);
+        }
+        let mut edges: Vec<(f64, usize)> = (0..n)
+            .filter_map(|k| {
+                let (a, b) = (l[k].0, l[(k + 1) % n].0);
+                let dm = to_cad(a.lerp(b, 0.5).truncate())?;
+                parabola_peak(ds[k], dm, ds[(k + 1) % n]).map(|p| (p, k))
+            })
+            .collect();
+        edges.sort_by(|x, y| y.0.total_cmp(&x.0));
+        for (bound, k) in edges {
+            let counts = in_plane(li, l[k].1) || in_plane(li, l[(k + 1) % n].1);
+            if bound <= best.value && !(counts && bound > judged.value) {
+                continue;
             }
             let (a, b) = (l[k].0, l[(k + 1) % n].0);
             let on = |t: f64| to_cad(a.lerp(b, t).truncate());
-            if let Some(dm) = on(0.5) {
-                if dm > ds[k] && dm > ds[(k + 1) % n] {
-                    if let Some((t, d)) = refine_max(&on, 0.5, 0.5) {
-                        best.consider(d, at(a.lerp(b, t)));
-                        // The edge belongs to the nearer of its rulings.
-                        let end = if t < 0.5 { k } else { (k + 1) % n };
-                        if in_plane(li, l[end].1) {
-                            judged.consider(d, at(a.lerp(b, t)));
-                        }
-                    }
+            if let Some((t, d)) = refine_max(&on, 0.5, 0.5) {
+                best.consider(d, at(k, a.lerp(b, t)));
+                // The edge belongs to the nearer of its rulings.
+                let end = if t < 0.5 { k } else { (k + 1) % n };
+                if in_plane(li, l[end].1) {
+                    judged.consider(d, at(end, a.lerp(b, t)));
                 }
             }
         }
     }
     // The CAD section against the layer's boundary: every exact point,
-    // and each local maximum refined along the exact curve.
+    // then the local maxima refined along the exact curve (the curve is
+    // within the chord tolerance of its chords), most promising first.
+    let nearest_ruling = |q: DVec2| {
+        poly_index.nearest(q).map(|(_, s, _)| {
+            let (_, _, li, i) = poly_index.segments[s];
+            (li, polys[li][i].1)
+        })
+    };
+    let take = |d: f64, p: DVec3, best: &mut PlaneError, judged: &mut PlaneError| {
+        if d > judged.value || d > best.value {
+            if let Some((li, point)) = nearest_ruling(p.truncate()) {
+                let at = WorstAt {
+                    contour_loop: li,
+                    point,
+                    xyz: p.to_array(),
+                };
+                best.consider(d, at);
+                if in_plane(li, point) {
+                    judged.consider(d, at);
+                }
+            }
+        }
+    };
     for l in &cad {
         let n = l.len();
         let ds: Vec<f64> = l
             .iter()
             .map(|p| to_poly(p.xyz.truncate()).unwrap_or(0.0))
             .collect();
+        let mut peaks: Vec<(f64, usize)> = Vec::new();
         for k in 0..n {
+            take(ds[k], l[k].xyz, &mut best, &mut judged);
             let (prev, next) = (ds[(k + n - 1) % n], ds[(k + 1) % n]);
-            let nearest_ruling = |q: DVec2| {
-                poly_index.nearest(q).map(|(_, s, _)| {
-                    let (_, _, li, i) = poly_index.segments[s];
-                    (li, polys[li][i].1)
-                })
-            };
-            let mut found = (ds[k], l[k].xyz);
             if ds[k] >= prev && ds[k] >= next {
-                // Either side of the point, along the exact curve.
-                for (a, b) in [(&l[(k + n - 1) % n], &l[k]), (&l[k], &l[(k + 1) % n])] {
-                    let on = |t: f64| {
-                        sectioner
-                            .point_between(a, b, t)
-                            .and_then(|p| to_poly(p.xyz.truncate()))
-                    };
-                    if let Some((t, d)) = refine_max(&on, 0.5, 0.5) {
-                        if d > found.0 {
-                            let p = sectioner.point_between(a, b, t).map_or(a.xyz, |p| p.xyz);
-                            found = (d, p);
-                        }
-                    }
+                if let Some(p) = parabola_peak(prev, ds[k], next) {
+                    peaks.push((p, k));
                 }
             }
-            if found.0 > judged.value {
-                if let Some((li, point)) = nearest_ruling(found.1.truncate()) {
-                    let at = WorstAt {
-                        contour_loop: li,
-                        point,
-                        xyz: found.1.to_array(),
-                    };
-                    best.consider(found.0, at);
-                    if in_plane(li, point) {
-                        judged.consider(found.0, at);
-                    }
+        }
+        peaks.sort_by(|x, y| y.0.total_cmp(&x.0));
+        for (bound, k) in peaks {
+            if bound <= best.value && bound <= judged.value {
+                continue;
+            }
+            let counts = nearest_ruling(l[k].xyz.truncate()).is_some_and(|(li, p)| in_plane(li, p));
+            if bound <= best.value && !counts {
+                continue;
+            }
+            // Either side of the point, along the exact curve.
+            for (a, b) in [(&l[(k + n - 1) % n], &l[k]), (&l[k], &l[(k + 1) % n])] {
+                let on = |t: f64| {
+                    sectioner
+                        .point_between(a, b, t)
+                        .and_then(|p| to_poly(p.xyz.truncate()))
+                };
+                if let Some((t, d)) = refine_max(&on, 0.5, 0.5) {
+                    let p = sectioner.point_between(a, b, t).map_or(a.xyz, |p| p.xyz);
+                    take(d, p, &mut best, &mut judged);
                 }
             }
         }
@@ -449,7 +534,11 @@ fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: 
 /// measured against the surface; the largest refined along its ruling.
 /// Returns the largest over all rulings, over those judged by the cusp,
 /// on the rulings alone, and the most outside and inside.
-fn cusp(sectioner: &Sectioner<'_>, r: &LayerRulings) -> (PlaneError, PlaneError, f64, f64, f64) {
+fn cusp(
+    sectioner: &Sectioner<'_>,
+    r: &LayerRulings,
+    limit: f64,
+) -> (PlaneError, PlaneError, f64, f64, f64) {
     let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
     let (mut outside, mut inside, mut on_rulings) = (0.0f64, 0.0f64, 0.0f64);
     for (li, l) in r.loops.iter().enumerate() {
@@ -485,7 +574,9 @@ fn cusp(sectioner: &Sectioner<'_>, r: &LayerRulings) -> (PlaneError, PlaneError,
                 let t = i as f64 / (RULING_SAMPLES - 1) as f64;
                 let d = on_ruling(t);
                 on_rulings = on_rulings.max(d.abs());
-                for d in [Some(d), on_strip(t)].into_iter().flatten() {
+                let end = i == 0 || i + 1 == RULING_SAMPLES;
+                let strip = if end { on_strip(t) } else { None };
+                for d in [Some(d), strip].into_iter().flatten() {
                     outside = outside.max(d);
                     inside = inside.max(-d);
                     if d.abs() > worst.0 {
@@ -512,6 +603,9 @@ fn cusp(sectioner: &Sectioner<'_>, r: &LayerRulings) -> (PlaneError, PlaneError,
             best.consider(worst.0, at);
             if r.by_cusp[li][k] {
                 judged.consider(worst.0, at);
+                if judged.value > limit {
+                    return (best, judged, on_rulings, outside, inside);
+                }
             }
         }
     }
@@ -519,18 +613,30 @@ fn cusp(sectioner: &Sectioner<'_>, r: &LayerRulings) -> (PlaneError, PlaneError,
 }
 
 /// The exact errors of a layer whose rulings are `r`; `bottom` and `top`
-/// are the exact CAD sections at its two planes.
+/// are the exact CAD sections at its two planes. Once the error of the
+/// layer's measure is found over `limit` the search stops: the values are
+/// then lower bounds (enough to reject the layer; `f64::INFINITY` for the
+/// full measurement).
 pub fn exact_error(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
     bottom: &Section,
     top: &Section,
+    limit: f64,
 ) -> ExactError {
-    let (b_all, b_judged, b_rulings) = inplane_at(sectioner, r, bottom, r.z_bottom);
-    let (t_all, t_judged, t_rulings) = inplane_at(sectioner, r, top, r.z_top);
+    let (b_all, b_judged, b_rulings) = inplane_at(sectioner, r, bottom, r.z_bottom, limit);
+    let (t_all, t_judged, t_rulings) = if b_judged.value > limit {
+        (b_all, b_judged, b_rulings)
+    } else {
+        inplane_at(sectioner, r, top, r.z_top, limit)
+    };
     let larger = |a: PlaneError, b: PlaneError| if b.value > a.value { b } else { a };
     let inplane = larger(b_all, t_all);
-    let (cusp, cusp_judged, cusp_rulings, outside, inside) = cusp(sectioner, r);
+    let (cusp, cusp_judged, cusp_rulings, outside, inside) = if t_judged.value > limit {
+        (PlaneError::NONE, PlaneError::NONE, 0.0, 0.0, 0.0)
+    } else {
+        cusp(sectioner, r, limit)
+    };
     let judged = larger(larger(b_judged, t_judged), cusp_judged);
     ExactError {
         judged: judged.value,

@@ -682,8 +682,15 @@ impl<'s, 'm> Planner<'s, 'm> {
             };
             error = error.max(self.point_error(t, alpha, k));
         }
+        // By the exact error: measured until it is known to be over the
+        // tolerance (screened candidates are rejected by that lower bound).
         let exact = if exact_mode {
-            Some(self.exact_layer(z0, t)?)
+            let limit = if screen {
+                self.settings.tolerance
+            } else {
+                f64::INFINITY
+            };
+            Some(self.exact_layer_within(z0, t, limit)?)
         } else {
             None
         };
@@ -722,7 +729,14 @@ impl<'s, 'm> Planner<'s, 'm> {
 
     /// The exact errors of the layer `[z0, z0 + t]` whose contour at
     /// mid-height is `pts` (`per_loop` points per loop).
-    fn exact_of(&self, z0: f64, t: f64, pts: &[PointGeometry], per_loop: &[usize]) -> ExactError {
+    fn exact_of(
+        &self,
+        z0: f64,
+        t: f64,
+        pts: &[PointGeometry],
+        per_loop: &[usize],
+        limit: f64,
+    ) -> ExactError {
         let mut loops = Vec::with_capacity(per_loop.len());
         let mut by_cusp = Vec::with_capacity(per_loop.len());
         let mut at = 0;
@@ -744,16 +758,26 @@ impl<'s, 'm> Planner<'s, 'm> {
             by_cusp,
         };
         let (bottom, top) = (self.sectioner.section(zb), self.sectioner.section(zt));
-        exact_error(self.sectioner, &rulings, &bottom, &top)
+        exact_error(self.sectioner, &rulings, &bottom, &top, limit)
     }
 
     /// The exact errors of the layer `[z0, z0 + t]`, on the rulings the
     /// cutter follows (the contour at mid-height traced to the chord
     /// tolerance, or the user's points), and the plan's measure of them.
     pub fn exact_layer(&self, z0: f64, t: f64) -> Result<(ExactError, f64), PlanError> {
+        self.exact_layer_within(z0, t, f64::INFINITY)
+    }
+
+    /// [`Self::exact_layer`], stopping once the error is over `limit`.
+    fn exact_layer_within(
+        &self,
+        z0: f64,
+        t: f64,
+        limit: f64,
+    ) -> Result<(ExactError, f64), PlanError> {
         let refined = self.settings.points.is_none();
         let c = self.contour_near_ends(z0 + 0.5 * t, refined)?;
-        let e = self.exact_of(z0, t, &c.points, &c.per_loop);
+        let e = self.exact_of(z0, t, &c.points, &c.per_loop, limit);
         Ok((e, e.judged))
     }
 

@@ -1,0 +1,328 @@
+//! The exact error of every layer (`slicer::exact`) against closed forms
+//! and independent computations:
+//! - sphere and cone: the prediction is exact there (the paper: "predicted
+//!   exactly"), so predicted and exact (at the rulings) agree to 1e-9 mm;
+//! - the surfaces of revolution of `revolved_3surf`: the exact in-plane
+//!   difference of every layer against the meridian alone (the tangent
+//!   line at the cut height against the profile at the layer's bottom and
+//!   top), computed here from the reference's own profile data;
+//! - planning by the exact error (`Inflection::Exact`) leaves no layer over
+//!   the tolerance but those the thinnest sheet cannot make;
+//! - what the prediction lets through: a layer across the inflection of
+//!   `revolved_3surf` whose prediction passes while its exact error does
+//!   not, flagged by the verification.
+
+use trusurf_slicer::plan::INSIDE_STEP;
+use trusurf_slicer::{
+    Inflection, LimitedBy, Measure, Plan, PlanSettings, Planner, SectionOptions, Sectioner,
+    ThicknessDb,
+};
+use trusurf_testkit::fixtures_or_skip;
+
+fn plan_of(
+    m: &trusurf_geometry::Model,
+    tol: f64,
+    measure: Measure,
+    inflection: Inflection,
+) -> Plan {
+    let s = Sectioner::new(m, SectionOptions::for_model(m).0);
+    let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
+    settings.measure = measure;
+    settings.inflection = inflection;
+    Planner::new(&s, settings)
+        .unwrap()
+        .plan(&mut |_| {})
+        .unwrap()
+}
+
+/// Predicted against exact (at the rulings) on every layer with a bounded
+/// prediction, for the in-plane and the cusp measure.
+fn predicted_is_exact(name: &str) {
+    let Some(dir) = fixtures_or_skip(name) else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join(name)).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    for measure in [Measure::Inplane, Measure::Cusp] {
+        let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+        settings.measure = measure;
+        let p = Planner::new(&s, settings).unwrap();
+        let plan = p.plan(&mut |_| {}).unwrap();
+        let mut compared = 0;
+        for l in &plan.layers {
+            let Some(predicted) = l.predicted_error else {
+                continue; // unbounded (the layer plane misses the local circle)
+            };
+            let (e, _) = p.exact_layer(l.z_bottom, l.thickness).unwrap();
+            let exact = match measure {
+                Measure::Cusp => e.cusp_rulings,
+                _ => e.inplane_rulings,
+            };
+            assert!(
+                (predicted - exact).abs() <= 1e-9,
+                "{name} {measure:?} layer {} [{}, {}]: predicted {predicted}, exact {exact}",
+                l.index,
+                l.z_bottom,
+                l.z_top
+            );
+            // Between the rulings the cut runs straight: the whole
+            // boundary is off by at most about the section's chord
+            // tolerance more.
+            let whole = match measure {
+                Measure::Cusp => e.cusp,
+                _ => e.inplane,
+            };
+            let chord = s.options().chord_tolerance;
+            assert!(
+                whole >= exact - 1e-12 && whole <= exact + 2.0 * chord * l.thickness.max(1.0),
+                "{name} layer {}: {whole} against {exact}",
+                l.index
+            );
+            compared += 1;
+        }
+        assert!(compared >= 2, "{name}: only {compared} layers compared");
+    }
+}
+
+#[test]
+fn on_a_sphere_the_prediction_is_exact() {
+    predicted_is_exact("sphere_r50_b128.igs");
+}
+
+#[test]
+fn on_a_cone_the_prediction_is_exact() {
+    predicted_is_exact("cone_frustum_b128.igs");
+}
+
+/// The profile of `revolved_3surf` from its reference's `meridian`: the
+/// radius at height `z` and its slope `dr/dz`, computed here without the
+/// code under test (de Boor's algorithm on the B-spline, the cone's line,
+/// the hemisphere's circle).
+struct Meridian {
+    segments: Vec<serde_json::Value>,
+}
+
+impl Meridian {
+    /// (r, dr/dz) at height `z`.
+    fn at(&self, z: f64) -> (f64, f64) {
+        for s in &self.segments {
+            let zr = &s["z_range"];
+            let (z0, z1) = (zr[0].as_f64().unwrap(), zr[1].as_f64().unwrap());
+            if !(z >= z0 - 1e-12 && z <= z1 + 1e-12) || z0 == z1 {
+                continue;
+            }
+            match s["kind"].as_str().unwrap() {
+                "line" => {
+                    let p0 = (s["p0"][0].as_f64().unwrap(), s["p0"][1].as_f64().unwrap());
+                    let p1 = (s["p1"][0].as_f64().unwrap(), s["p1"][1].as_f64().unwrap());
+                    let slope = (p1.0 - p0.0) / (p1.1 - p0.1);
+                    return (p0.0 + slope * (z - p0.1), slope);
+                }
+                "arc" => {
+                    let c = s["center"][1].as_f64().unwrap();
+                    let r = s["radius"].as_f64().unwrap();
+                    let rr = (r * r - (z - c) * (z - c)).max(0.0).sqrt();
+                    return (rr, -(z - c) / rr);
+                }
+                "bspline" => return bspline_at(s, z),
+                k => panic!("meridian segment {k}"),
+            }
+        }
+        panic!("z = {z} not on the meridian");
+    }
+}
+
+/// A point and first derivative of a non-rational B-spline in (r, z) by de
+/// Boor's algorithm.
+fn de_boor(p: usize, knots: &[f64], ctrl: &[(f64, f64)], t: f64) -> ((f64, f64), (f64, f64)) {
+    let n = ctrl.len();
+    let mut span = p;
+    while span + 1 < n && knots[span + 1] <= t {
+        span += 1;
+    }
+    let eval = |pts: &[(f64, f64)], deg: usize, kn: &[f64]| {
+        let mut d: Vec<(f64, f64)> = (0..=deg).map(|j| pts[span - deg + j]).collect();
+        for r in 1..=deg {
+            for j in (r..=deg).rev() {
+                let i = span - deg + j;
+                let den = kn[i + deg + 1 - r] - kn[i];
+                let a = if den > 0.0 { (t - kn[i]) / den } else { 0.0 };
+                d[j] = (
+                    (1.0 - a) * d[j - 1].0 + a * d[j].0,
+                    (1.0 - a) * d[j - 1].1 + a * d[j].1,
+                );
+            }
+        }
+        d[deg]
+    };
+    let point = eval(ctrl, p, knots);
+    // Derivative: the control points of the derivative curve, degree p - 1
+    // on the same knots less one at each end (indices shift by one).
+    let dctrl: Vec<(f64, f64)> = (0..n - 1)
+        .map(|i| {
+            let den = knots[i + p + 1] - knots[i + 1];
+            let f = if den > 0.0 { p as f64 / den } else { 0.0 };
+            (
+                f * (ctrl[i + 1].0 - ctrl[i].0),
+                f * (ctrl[i + 1].1 - ctrl[i].1),
+            )
+        })
+        .collect();
+    let mut padded = vec![(0.0, 0.0)];
+    padded.extend(dctrl);
+    let deriv = eval(&padded, p - 1, knots);
+    (point, deriv)
+}
+
+fn bspline_at(s: &serde_json::Value, z: f64) -> (f64, f64) {
+    let p = s["degree"].as_u64().unwrap() as usize;
+    let knots: Vec<f64> = s["knot_vector"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let ctrl: Vec<(f64, f64)> = s["control_points_rz"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| (c[0].as_f64().unwrap(), c[1].as_f64().unwrap()))
+        .collect();
+    // z(t) is monotone: bisection.
+    let (mut lo, mut hi) = (knots[p], knots[knots.len() - 1 - p]);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if de_boor(p, &knots, &ctrl, mid).0 .1 < z {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let t = 0.5 * (lo + hi);
+    let ((r, _), (dr, dz)) = de_boor(p, &knots, &ctrl, t.min(knots[knots.len() - 1 - p] - 1e-15));
+    (r, dr / dz)
+}
+
+#[test]
+fn exact_inplane_of_revolved_layers_matches_the_meridian() {
+    let Some(dir) = fixtures_or_skip("exact_inplane_of_revolved_layers_matches_the_meridian")
+    else {
+        return;
+    };
+    let r: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("revolved_3surf.ref.json")).unwrap(),
+    )
+    .unwrap();
+    let meridian = Meridian {
+        segments: r["meridian"]["segments"].as_array().unwrap().clone(),
+    };
+    let m = trusurf_iges::read_file(&dir.join("revolved_3surf_b128.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let (zmin, zmax) = s.z_range();
+    let mut flat = s.horizontal_heights();
+    flat.extend([zmin, zmax]);
+    for tol in [0.1, 0.01] {
+        let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
+        settings.measure = Measure::Inplane;
+        let p = Planner::new(&s, settings).unwrap();
+        let plan = p.plan(&mut |_| {}).unwrap();
+        for l in &plan.layers {
+            let (z0, z1, t) = (l.z_bottom, l.z_top, l.thickness);
+            let zc = z0 + 0.5 * t;
+            // The layer planes, moved a hair inside where the part is
+            // horizontal (the base disc, the apex), as documented.
+            let plane = |z: f64, inward: f64| {
+                if flat.iter().any(|&h| (h - z).abs() <= 1e-6) {
+                    z + inward * INSIDE_STEP * t
+                } else {
+                    z
+                }
+            };
+            let (zb, zt) = (plane(z0, 1.0), plane(z1, -1.0));
+            let (rc, slope) = meridian.at(zc);
+            let line = |z: f64| rc + slope * (z - zc);
+            // (A ruling may cross the axis near the apex: its end is then
+            // at radius |line| on the other side.)
+            let want = (line(zb).abs() - meridian.at(zb).0)
+                .abs()
+                .max((line(zt).abs() - meridian.at(zt).0).abs());
+            let (e, _) = p.exact_layer(z0, t).unwrap();
+            assert!(
+                (e.inplane_rulings - want).abs() <= 1e-6,
+                "tol {tol} layer {} [{z0}, {z1}]: exact {} against the meridian's {want}",
+                l.index,
+                e.inplane_rulings
+            );
+        }
+    }
+}
+
+/// Every layer of a plan by the exact error meets the tolerance, or says
+/// that not even the thinnest sheet could.
+fn guaranteed(path: &std::path::Path, tolerances: &[f64]) {
+    let m = trusurf_iges::read_file(path).unwrap();
+    for &tol in tolerances {
+        let plan = plan_of(
+            &m,
+            tol,
+            PlanSettings::new(tol, ThicknessDb::default_db()).measure,
+            Inflection::Exact,
+        );
+        assert!(plan.summary.layers_over_tolerance_actual.is_some());
+        for l in &plan.layers {
+            let ok = l.actual_error.is_some_and(|e| e <= tol);
+            assert!(
+                ok || l.limited_by == LimitedBy::ThinnestSheet,
+                "{} at {tol}: layer {} [{}, {}] exact {:?} ({:?})",
+                path.display(),
+                l.index,
+                l.z_bottom,
+                l.z_top,
+                l.actual_error,
+                l.limited_by
+            );
+        }
+    }
+}
+
+#[test]
+fn planning_by_the_exact_error_meets_the_tolerance() {
+    let Some(dir) = fixtures_or_skip("planning_by_the_exact_error_meets_the_tolerance") else {
+        return;
+    };
+    for name in [
+        "revolved_3surf_b128.igs",
+        "sphere_r50_b128.igs",
+        "cone_frustum_b128.igs",
+        "torus_R60_r20_b128.igs",
+        "cylinder_r40_h100_b128.igs",
+    ] {
+        guaranteed(&dir.join(name), &[0.1, 0.05, 0.01]);
+    }
+}
+
+#[test]
+fn verification_flags_what_the_prediction_lets_through() {
+    let Some(dir) = fixtures_or_skip("verification_flags_what_the_prediction_lets_through") else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("revolved_3surf_b128.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+    let p = Planner::new(&s, settings).unwrap();
+    let mut plan = p.plan(&mut |_| {}).unwrap();
+    p.verify(&mut plan).unwrap();
+    // The layer across the meridian's inflection (z = 44.92): its
+    // prediction, from the local circle at mid-height, passes.
+    let across = plan
+        .layers
+        .iter()
+        .find(|l| l.z_bottom < 44.9246 && l.z_top > 44.9246)
+        .unwrap();
+    assert!(across.inflection && across.within_tolerance);
+    let exact = across.actual_error.unwrap();
+    assert!(exact > 0.1, "layer {}: exact {exact}", across.index);
+    let over = plan.summary.layers_over_tolerance_actual.unwrap();
+    assert!(over >= 1 && plan.summary.layers_over_tolerance == 0);
+    assert!(plan.summary.max_actual_error.unwrap() >= exact);
+}
