@@ -77,6 +77,18 @@ pub struct ExactError {
     pub inside: f64,
 }
 
+/// How much of a layer's boundary is measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scope {
+    /// Everything: ruling ends, the chords and strips between them, and
+    /// the CAD section against them.
+    Full,
+    /// The ruling ends against the CAD section and the rulings against
+    /// the surface alone: a lower bound of the full error, cheap enough to
+    /// reject a layer.
+    Rulings,
+}
+
 /// A layer's rulings: the contour at its cut height, loop by loop, and the
 /// heights it spans.
 #[derive(Clone, Debug)]
@@ -295,6 +307,7 @@ fn inplane_at(
     sec: &Section,
     z: f64,
     limit: f64,
+    scope: Scope,
 ) -> (PlaneError, PlaneError, f64) {
     let Some(polys) = ruling_polygons(r, z) else {
         return (PlaneError::UNBOUNDED, PlaneError::UNBOUNDED, f64::INFINITY);
@@ -417,7 +430,10 @@ fn inplane_at(
                 judged.consider(ds[k], at(k, l[k].0));
             }
         }
-        if judged.value > limit {
+        if judged.value > limit || scope == Scope::Rulings {
+            if li + 1 < polys.len() && judged.value <= limit {
+                continue;
+            }
             return (best, judged, at_rulings);
         }
         let mut edges: Vec<(f64, usize)> = (0..n)
@@ -538,6 +554,7 @@ fn cusp(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
     limit: f64,
+    scope: Scope,
 ) -> (PlaneError, PlaneError, f64, f64, f64) {
     let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
     let (mut outside, mut inside, mut on_rulings) = (0.0f64, 0.0f64, 0.0f64);
@@ -556,7 +573,9 @@ fn cusp(
                 );
             };
             let strip = match (r.end_at(next, r.z_bottom), r.end_at(next, r.z_top)) {
-                (Some(c0), Some(c1)) if next.at.face == g.at.face => Some((c0, c1)),
+                (Some(c0), Some(c1)) if next.at.face == g.at.face && scope == Scope::Full => {
+                    Some((c0, c1))
+                }
                 _ => None,
             };
             // Along the ruling (and the strip's middle), by height.
@@ -623,19 +642,20 @@ pub fn exact_error(
     bottom: &Section,
     top: &Section,
     limit: f64,
+    scope: Scope,
 ) -> ExactError {
-    let (b_all, b_judged, b_rulings) = inplane_at(sectioner, r, bottom, r.z_bottom, limit);
+    let (b_all, b_judged, b_rulings) = inplane_at(sectioner, r, bottom, r.z_bottom, limit, scope);
     let (t_all, t_judged, t_rulings) = if b_judged.value > limit {
         (b_all, b_judged, b_rulings)
     } else {
-        inplane_at(sectioner, r, top, r.z_top, limit)
+        inplane_at(sectioner, r, top, r.z_top, limit, scope)
     };
     let larger = |a: PlaneError, b: PlaneError| if b.value > a.value { b } else { a };
     let inplane = larger(b_all, t_all);
     let (cusp, cusp_judged, cusp_rulings, outside, inside) = if t_judged.value > limit {
         (PlaneError::NONE, PlaneError::NONE, 0.0, 0.0, 0.0)
     } else {
-        cusp(sectioner, r, limit)
+        cusp(sectioner, r, limit, scope)
     };
     let judged = larger(larger(b_judged, t_judged), cusp_judged);
     ExactError {

@@ -11,8 +11,9 @@ use trusurf_geometry::Model;
 use crate::contour::{
     analyse_loop, curvature_at_height, face_sides, PointGeometry, DEFAULT_CREASE_ANGLE, KAPPA_ZERO,
 };
-use crate::exact::{exact_error, ExactError, LayerRulings, WorstAt};
+use crate::exact::{exact_error, ExactError, LayerRulings, Scope, WorstAt};
 use crate::measures::{cusp_height, in_plane_difference, square_edge_cusp};
+use crate::section::Section;
 use crate::section::Sectioner;
 use crate::stock::ThicknessDb;
 
@@ -424,7 +425,13 @@ pub struct Planner<'s, 'm> {
     /// Heights where the part is horizontal somewhere, and its bottom and
     /// top: a layer plane there is measured a hair inside the layer.
     flat_heights: Vec<f64>,
+    /// The exact sections at the last few layer planes measured (the
+    /// candidates of one layer share its bottom plane).
+    plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<Section>)>>,
 }
+
+/// Layer-plane sections kept by [`Planner`].
+const PLANE_SECTIONS_KEPT: usize = 4;
 
 impl<'s, 'm> Planner<'s, 'm> {
     /// A planner over a prepared model.
@@ -446,6 +453,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             settings,
             sides,
             flat_heights,
+            plane_sections: std::sync::Mutex::new(Vec::new()),
         })
     }
 
@@ -642,10 +650,10 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
         let Contour {
             points: pts,
+            per_loop,
             loops,
             open_gap,
             open,
-            ..
         } = self.contour(zm)?;
         let creases = pts.iter().filter(|p| p.crease).count();
         // Curvatures at the bottom and top, for the inflection test.
@@ -690,7 +698,15 @@ impl<'s, 'm> Planner<'s, 'm> {
             } else {
                 f64::INFINITY
             };
-            Some(self.exact_layer_within(z0, t, limit)?)
+            // First the rulings through the grid's crossings alone (a
+            // subset of the rulings cut, so a lower bound of the error):
+            // over the tolerance, the layer is rejected at once.
+            let lower =
+                screen.then(|| self.exact_of(z0, t, &pts, &per_loop, limit, Scope::Rulings));
+            match lower {
+                Some(e) if e.judged > limit => Some((e, e.judged)),
+                _ => Some(self.exact_layer_within(z0, t, limit)?),
+            }
         } else {
             None
         };
@@ -736,6 +752,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         pts: &[PointGeometry],
         per_loop: &[usize],
         limit: f64,
+        scope: Scope,
     ) -> ExactError {
         let mut loops = Vec::with_capacity(per_loop.len());
         let mut by_cusp = Vec::with_capacity(per_loop.len());
@@ -757,8 +774,25 @@ impl<'s, 'm> Planner<'s, 'm> {
             z_top: zt,
             by_cusp,
         };
-        let (bottom, top) = (self.sectioner.section(zb), self.sectioner.section(zt));
-        exact_error(self.sectioner, &rulings, &bottom, &top, limit)
+        let (bottom, top) = (self.plane_section(zb), self.plane_section(zt));
+        exact_error(self.sectioner, &rulings, &bottom, &top, limit, scope)
+    }
+
+    /// The exact section at a layer plane, kept for the next candidates.
+    fn plane_section(&self, z: f64) -> std::sync::Arc<Section> {
+        if let Ok(kept) = self.plane_sections.lock() {
+            if let Some((_, s)) = kept.iter().find(|(h, _)| *h == z) {
+                return s.clone();
+            }
+        }
+        let s = std::sync::Arc::new(self.sectioner.section(z));
+        if let Ok(mut kept) = self.plane_sections.lock() {
+            if kept.len() >= PLANE_SECTIONS_KEPT {
+                kept.remove(0);
+            }
+            kept.push((z, s.clone()));
+        }
+        s
     }
 
     /// The exact errors of the layer `[z0, z0 + t]`, on the rulings the
@@ -777,7 +811,7 @@ impl<'s, 'm> Planner<'s, 'm> {
     ) -> Result<(ExactError, f64), PlanError> {
         let refined = self.settings.points.is_none();
         let c = self.contour_near_ends(z0 + 0.5 * t, refined)?;
-        let e = self.exact_of(z0, t, &c.points, &c.per_loop, limit);
+        let e = self.exact_of(z0, t, &c.points, &c.per_loop, limit, Scope::Full);
         Ok((e, e.judged))
     }
 
