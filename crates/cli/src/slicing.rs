@@ -155,6 +155,11 @@ pub struct SliceArgs {
     /// Write the plan as JSON to this file, or `-` for stdout.
     #[arg(long, value_name = "PATH|-")]
     json: Option<PathBuf>,
+    /// Plot each layer's predicted (and, with --verify or --guarantee,
+    /// exact) error against height with the tolerance, above the layer
+    /// thickness against height: an .svg or .png file.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    plot: Option<PathBuf>,
     /// Judge each layer at this many points per loop (default: every exact
     /// point the tracer finds; junctions and creases are always kept).
     #[arg(long, value_name = "N", conflicts_with = "spacing")]
@@ -492,6 +497,24 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     }
     if let Some(b) = bar {
         b.finish_and_clear();
+    }
+    if let Some(p) = &a.plot {
+        let name = std::path::Path::new(&model.info.source)
+            .file_name()
+            .map_or(model.info.source.clone(), |n| {
+                n.to_string_lossy().to_string()
+            });
+        let title = format!(
+            "{name}: {} layers, tolerance {} mm, inflection {}",
+            plan.layers.len(),
+            a.tol,
+            serde_json::to_value(settings.inflection)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default()
+        );
+        trusurf_output::plot_plan(&plan, a.tol, &title, p)?;
+        eprintln!("wrote {}", p.display());
     }
     let bbox = s.bbox();
     let j = PlanJson {
