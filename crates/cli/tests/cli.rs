@@ -190,7 +190,9 @@ fn slice_the_built_in_sample_writes_a_plan() {
     ] {
         assert!(layers[0].get(key).is_some(), "layer key {key}");
     }
+    // Without --verify the exact error is not measured.
     assert!(layers[0]["actual_error"].is_null());
+    assert!(j["summary"]["layers_over_tolerance_actual"].is_null());
     let mut z = 0.0;
     for l in layers {
         assert_eq!(l["z_bottom"].as_f64().unwrap(), z);
@@ -303,4 +305,78 @@ fn slice_and_section_reject_bad_settings() {
             "{args:?}: {err}"
         );
     }
+}
+
+#[test]
+fn the_readme_command_verifies_plots_and_guarantees() {
+    // The README's first command: plan, exact error of every layer, plot.
+    let d = temp_dir("verify");
+    let (plan, plot) = (d.join("plan.json"), d.join("errors.png"));
+    let out = trusurf(&[
+        "slice",
+        "--sample",
+        "case-study",
+        "--tol",
+        "0.05",
+        "--verify",
+        "--json",
+        plan.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        table.contains("exact") && table.contains("OVER (exact)"),
+        "{table}"
+    );
+    let j: Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    let layers = j["layers"].as_array().unwrap();
+    for l in layers {
+        for key in ["actual_error", "actual_inplane", "actual_cusp", "worst_at"] {
+            assert!(!l[key].is_null(), "layer {} has no {key}", l["index"]);
+        }
+    }
+    // The prediction lets layers through that the exact error does not.
+    let over = j["summary"]["layers_over_tolerance_actual"]
+        .as_u64()
+        .unwrap();
+    assert!(over > j["summary"]["layers_over_tolerance"].as_u64().unwrap());
+    assert!(j["summary"]["max_actual_error"].as_f64().unwrap() > 0.05);
+    assert_eq!(&std::fs::read(&plot).unwrap()[..4], b"\x89PNG");
+    // Planned by the exact error: every layer within the tolerance or
+    // marked as beyond the thinnest sheet.
+    let g = ok_json(&[
+        "slice",
+        "--sample",
+        "case-study",
+        "--tol",
+        "0.05",
+        "--guarantee",
+        "--json",
+        "-",
+    ]);
+    assert_eq!(g["settings"]["inflection"], "exact");
+    for l in g["layers"].as_array().unwrap() {
+        let e = l["actual_error"].as_f64();
+        assert!(
+            e.is_some_and(|e| e <= 0.05) || l["limited_by"] == "thinnest_sheet",
+            "{l}"
+        );
+    }
+    // A plot of another kind is refused, and nothing is left behind.
+    let bad = trusurf(&[
+        "slice",
+        "--sample",
+        "case-study",
+        "--plot",
+        d.join("x.pdf").to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains(".svg or .png"));
+    assert!(!d.join("x.pdf").exists());
 }
