@@ -27,6 +27,9 @@ pub const REFINE_STEPS: usize = 40;
 /// ends and evenly between), before the largest is refined; the strip to
 /// the next ruling is measured at its two ends.
 pub const RULING_SAMPLES: usize = 3;
+/// Fraction of a parameter range within which a closest point counts as
+/// on the surface's domain edge (where a neighbouring face may be nearer).
+pub const EDGE_FOOT: f64 = 1e-9;
 /// Smallest vertical component of a cutting vector for a ruling to reach
 /// the layer's planes (a horizontal ruling has no ends there).
 pub const MIN_CUTTING_Z: f64 = 1e-9;
@@ -527,22 +530,52 @@ fn inplane_at(
     (best, judged, at_rulings)
 }
 
-/// The signed distance from `x` to the surface of the face of contour
-/// point `g` (positive outside the part, along the outward normal), by
-/// closest-point projection from the contour point's parameters.
+/// The signed distance from `x` to the CAD surface (positive outside the
+/// part, along the outward normal), by closest-point projection: onto the
+/// face of contour point `g` from its parameters `uv`; where that foot
+/// lands on the face's own domain edge (the ruling runs over onto a
+/// neighbouring face), onto every face that can be nearer.
 fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: DVec2) -> f64 {
-    let s = &sectioner.model().faces[g.at.face].surface;
+    let faces = &sectioner.model().faces;
+    let s = &faces[g.at.face].surface;
     let pr = trusurf_geometry::project::refine(s, x, uv.x, uv.y, &Default::default());
-    let n = s
-        .derivs(pr.u, pr.v)
-        .natural_normal()
-        .map_or(g.normal, |n| n * g.side);
-    let d = x - pr.point;
-    if d.dot(n) >= 0.0 {
-        d.length()
-    } else {
-        -d.length()
+    let signed = |s: &trusurf_geometry::NurbsSurface, u: f64, v: f64, foot: DVec3| {
+        let n = s.derivs(u, v).natural_normal().map_or(g.normal, |n| {
+            if n.dot(g.normal) >= 0.0 {
+                n
+            } else {
+                -n
+            }
+        });
+        let d = x - foot;
+        if d.dot(n) >= 0.0 {
+            d.length()
+        } else {
+            -d.length()
+        }
+    };
+    let own = signed(s, pr.u, pr.v, pr.point);
+    let [(u0, u1), (v0, v1)] = s.domain();
+    let (eu, ev) = (EDGE_FOOT * (u1 - u0), EDGE_FOOT * (v1 - v0));
+    let on_edge = pr.u <= u0 + eu || pr.u >= u1 - eu || pr.v <= v0 + ev || pr.v >= v1 - ev;
+    if !on_edge {
+        return own;
     }
+    let mut best = own;
+    for (fi, f) in faces.iter().enumerate() {
+        if fi == g.at.face {
+            continue;
+        }
+        let b = f.surface.control_bbox();
+        if (b.min - x).max(x - b.max).max(DVec3::ZERO).length() >= best.abs() {
+            continue;
+        }
+        let q = trusurf_geometry::project::closest_point(&f.surface, x, &Default::default());
+        if q.distance < best.abs() {
+            best = signed(&f.surface, q.u, q.v, q.point);
+        }
+    }
+    best
 }
 
 /// The exact cusp height of a layer: the rulings sampled along their

@@ -422,8 +422,9 @@ pub struct Planner<'s, 'm> {
     settings: PlanSettings,
     /// Outward side of each face's natural normal, for screening.
     sides: Vec<f64>,
-    /// Heights where the part is horizontal somewhere, and its bottom and
-    /// top: a layer plane there is measured a hair inside the layer.
+    /// Heights where the part is horizontal somewhere, its joins and
+    /// horizontal edges, and its bottom and top: a layer plane there is
+    /// measured a hair inside the layer.
     flat_heights: Vec<f64>,
     /// The exact sections at the last few layer planes measured (the
     /// candidates of one layer share its bottom plane).
@@ -447,7 +448,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         let sides = face_sides(sectioner, settings.crease_angle);
         let (zmin, zmax) = sectioner.z_range();
         let mut flat_heights = sectioner.horizontal_heights();
-        flat_heights.extend([zmin, zmax]);
+        flat_heights.extend(boundary_heights(sectioner.model(), (zmin, zmax)));
         Ok(Self {
             sectioner,
             settings,

@@ -220,7 +220,7 @@ fn exact_inplane_of_revolved_layers_matches_the_meridian() {
     let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
     let (zmin, zmax) = s.z_range();
     let mut flat = s.horizontal_heights();
-    flat.extend([zmin, zmax]);
+    flat.extend(trusurf_slicer::plan::boundary_heights(&m, (zmin, zmax)));
     for tol in [0.1, 0.01] {
         let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
         settings.measure = Measure::Inplane;
@@ -230,7 +230,8 @@ fn exact_inplane_of_revolved_layers_matches_the_meridian() {
             let (z0, z1, t) = (l.z_bottom, l.z_top, l.thickness);
             let zc = z0 + 0.5 * t;
             // The layer planes, moved a hair inside where the part is
-            // horizontal (the base disc, the apex), as documented.
+            // horizontal or has a join (the base disc, the creases at z =
+            // 60 and 150, the apex), as documented.
             let plane = |z: f64, inward: f64| {
                 if flat.iter().any(|&h| (h - z).abs() <= 1e-6) {
                     z + inward * INSIDE_STEP * t
@@ -271,8 +272,11 @@ fn guaranteed(path: &std::path::Path, tolerances: &[f64]) {
         assert!(plan.summary.layers_over_tolerance_actual.is_some());
         for l in &plan.layers {
             let ok = l.actual_error.is_some_and(|e| e <= tol);
+            // (A layer made to measure closes a gap thinner than any
+            // sheet: no thinner sheet exists to try either.)
+            let beyond = matches!(l.limited_by, LimitedBy::ThinnestSheet | LimitedBy::Custom);
             assert!(
-                ok || l.limited_by == LimitedBy::ThinnestSheet,
+                ok || beyond,
                 "{} at {tol}: layer {} [{}, {}] exact {:?} ({:?})",
                 path.display(),
                 l.index,
@@ -292,12 +296,18 @@ fn planning_by_the_exact_error_meets_the_tolerance() {
     };
     for name in [
         "revolved_3surf_b128.igs",
+        "wavy_vase_b128.igs",
         "sphere_r50_b128.igs",
         "cone_frustum_b128.igs",
         "torus_R60_r20_b128.igs",
         "cylinder_r40_h100_b128.igs",
     ] {
         guaranteed(&dir.join(name), &[0.1, 0.05, 0.01]);
+    }
+    // Trimmed faces with creases, and a loft whose joins twist round the
+    // part under a tilted top.
+    for name in ["filleted_box_nurbs_trimmed.igs", "twisted_loft_b128.igs"] {
+        guaranteed(&dir.join(name), &[0.1]);
     }
 }
 
