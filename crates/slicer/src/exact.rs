@@ -467,10 +467,13 @@ fn inplane_at(
     // The CAD section against the layer's boundary: every exact point,
     // then the local maxima refined along the exact curve (the curve is
     // within the chord tolerance of its chords), most promising first.
+    // A CAD point belongs to the ruling at the nearer end of the nearest
+    // edge of the layer's boundary.
     let nearest_ruling = |q: DVec2| {
-        poly_index.nearest(q).map(|(_, s, _)| {
+        poly_index.nearest(q).map(|(_, s, t)| {
             let (_, _, li, i) = poly_index.segments[s];
-            (li, polys[li][i].1)
+            let n = polys[li].len();
+            (li, polys[li][if t < 0.5 { i } else { (i + 1) % n }].1)
         })
     };
     let take = |d: f64, p: DVec3, best: &mut PlaneError, judged: &mut PlaneError| {

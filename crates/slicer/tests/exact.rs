@@ -2,7 +2,8 @@
 //! and independent computations:
 //! - sphere and cone: the prediction is exact there (the paper: "predicted
 //!   exactly"), so predicted and exact (at the rulings) agree to 1e-9 mm;
-//! - the surfaces of revolution of `revolved_3surf`: the exact in-plane
+//! - the surfaces of revolution of the fixtures (`revolved_3surf`,
+//!   `wavy_vase`, the sphere, the cone, the cylinder): the exact in-plane
 //!   difference of every layer against the meridian alone (the tangent
 //!   line at the cut height against the profile at the layer's bottom and
 //!   top), computed here from the reference's own profile data;
@@ -203,20 +204,17 @@ fn bspline_at(s: &serde_json::Value, z: f64) -> (f64, f64) {
     (r, dr / dz)
 }
 
-#[test]
-fn exact_inplane_of_revolved_layers_matches_the_meridian() {
-    let Some(dir) = fixtures_or_skip("exact_inplane_of_revolved_layers_matches_the_meridian")
-    else {
-        return;
-    };
+/// The exact in-plane difference (at the rulings) of every layer of the
+/// fixture `name`'s plans at 0.1 and 0.01 mm against its meridian.
+fn inplane_matches_the_meridian(dir: &std::path::Path, name: &str) {
     let r: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("revolved_3surf.ref.json")).unwrap(),
+        &std::fs::read_to_string(dir.join(format!("{name}.ref.json"))).unwrap(),
     )
     .unwrap();
     let meridian = Meridian {
         segments: r["meridian"]["segments"].as_array().unwrap().clone(),
     };
-    let m = trusurf_iges::read_file(&dir.join("revolved_3surf_b128.igs")).unwrap();
+    let m = trusurf_iges::read_file(&dir.join(format!("{name}_b128.igs"))).unwrap();
     let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
     let (zmin, zmax) = s.z_range();
     let mut flat = s.horizontal_heights();
@@ -230,8 +228,8 @@ fn exact_inplane_of_revolved_layers_matches_the_meridian() {
             let (z0, z1, t) = (l.z_bottom, l.z_top, l.thickness);
             let zc = z0 + 0.5 * t;
             // The layer planes, moved a hair inside where the part is
-            // horizontal or has a join (the base disc, the creases at z =
-            // 60 and 150, the apex), as documented.
+            // horizontal or has a join (a base disc, a crease, an apex),
+            // as documented.
             let plane = |z: f64, inward: f64| {
                 if flat.iter().any(|&h| (h - z).abs() <= 1e-6) {
                     z + inward * INSIDE_STEP * t
@@ -242,7 +240,7 @@ fn exact_inplane_of_revolved_layers_matches_the_meridian() {
             let (zb, zt) = (plane(z0, 1.0), plane(z1, -1.0));
             let (rc, slope) = meridian.at(zc);
             let line = |z: f64| rc + slope * (z - zc);
-            // (A ruling may cross the axis near the apex: its end is then
+            // (A ruling may cross the axis near an apex: its end is then
             // at radius |line| on the other side.)
             let want = (line(zb).abs() - meridian.at(zb).0)
                 .abs()
@@ -250,11 +248,28 @@ fn exact_inplane_of_revolved_layers_matches_the_meridian() {
             let (e, _) = p.exact_layer(z0, t).unwrap();
             assert!(
                 (e.inplane_rulings - want).abs() <= 1e-6,
-                "tol {tol} layer {} [{z0}, {z1}]: exact {} against the meridian's {want}",
+                "{name} tol {tol} layer {} [{z0}, {z1}]: exact {} against the meridian's {want}",
                 l.index,
                 e.inplane_rulings
             );
         }
+    }
+}
+
+#[test]
+fn exact_inplane_of_revolved_layers_matches_the_meridian() {
+    let Some(dir) = fixtures_or_skip("exact_inplane_of_revolved_layers_matches_the_meridian")
+    else {
+        return;
+    };
+    for name in [
+        "revolved_3surf",
+        "wavy_vase",
+        "sphere_r50",
+        "cone_frustum",
+        "cylinder_r40_h100",
+    ] {
+        inplane_matches_the_meridian(&dir, name);
     }
 }
 
