@@ -351,3 +351,27 @@ fn verification_flags_what_the_prediction_lets_through() {
     assert!(over >= 1 && plan.summary.layers_over_tolerance == 0);
     assert!(plan.summary.max_actual_error.unwrap() >= exact);
 }
+
+#[test]
+fn planning_real_closed_models_by_the_exact_error_meets_the_tolerance() {
+    let Some(dir) =
+        fixtures_or_skip("planning_real_closed_models_by_the_exact_error_meets_the_tolerance")
+    else {
+        return;
+    };
+    // The closed models of the real corpus but the 38 m hammer (947
+    // layers: minutes by the exact error), at 0.1 mm.
+    for name in [
+        "OCC8842_cone_CATIA.igs",
+        "OCC8842_cone_Ideas.igs",
+        "OCC8842_cylinder_CATIA.igs",
+        "OCC8842_cylinder_Ideas.igs",
+        "UKI60998.igs",
+        "occ22470.igs",
+        "BIGES.igs",
+        "bug22566_test_Bad.igs",
+        "bearing.iges",
+    ] {
+        guaranteed(&dir.join("real/occt").join(name), &[0.1]);
+    }
+}
