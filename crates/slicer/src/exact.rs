@@ -23,10 +23,11 @@ use crate::section::{Section, SectionPoint, Sectioner};
 
 /// Golden-section steps refining one local maximum of a distance.
 pub const REFINE_STEPS: usize = 40;
-/// Points at which each ruling is measured against the surface (its two
-/// ends and evenly between), before the largest is refined; the strip to
-/// the next ruling is measured at its two ends.
-pub const RULING_SAMPLES: usize = 3;
+/// Where along each ruling (a fraction of its length, bottom to top) it is
+/// measured against the surface before the largest is refined: its ends
+/// and its quarter points (its middle is the contour point, on the
+/// surface). The strip to the next ruling is measured at its two ends.
+pub const RULING_SAMPLES: [f64; 4] = [0.0, 0.25, 0.75, 1.0];
 /// Fraction of a parameter range within which a closest point counts as
 /// on the surface's domain edge (where a neighbouring face may be nearer).
 pub const EDGE_FOOT: f64 = 1e-9;
@@ -614,8 +615,20 @@ fn cusp(
                 }
                 _ => None,
             };
-            // Along the ruling (and the strip's middle), by height.
-            let on_ruling = |t: f64| surface_distance(sectioner, g, b0.lerp(b1, t), g.at.uv);
+            // Along the ruling (and the strip's middle), by height; each
+            // projection starts where the ruling's own direction takes the
+            // contour point's parameters.
+            let d1 = sectioner.model().faces[g.at.face]
+                .surface
+                .derivs1(g.at.uv.x, g.at.uv.y);
+            let (du, dv) = d1.tangent_to_param(g.cutting);
+            let step = DVec2::new(du, dv);
+            let step = if step.is_finite() { step } else { DVec2::ZERO };
+            let seed = |x: DVec3| g.at.uv + (x - g.at.xyz).dot(g.cutting) * step;
+            let on_ruling = |t: f64| {
+                let x = b0.lerp(b1, t);
+                surface_distance(sectioner, g, x, seed(x))
+            };
             let on_strip = |t: f64| {
                 strip.map(|(c0, c1)| {
                     let x = 0.5 * (b0.lerp(b1, t) + c0.lerp(c1, t));
@@ -625,11 +638,10 @@ fn cusp(
                 })
             };
             let mut worst = (0.0f64, 0.0f64, b0);
-            for i in 0..RULING_SAMPLES {
-                let t = i as f64 / (RULING_SAMPLES - 1) as f64;
+            for (i, &t) in RULING_SAMPLES.iter().enumerate() {
                 let d = on_ruling(t);
                 on_rulings = on_rulings.max(d.abs());
-                let end = i == 0 || i + 1 == RULING_SAMPLES;
+                let end = i == 0 || i + 1 == RULING_SAMPLES.len();
                 let strip = if end { on_strip(t) } else { None };
                 for d in [Some(d), strip].into_iter().flatten() {
                     outside = outside.max(d);
@@ -640,7 +652,7 @@ fn cusp(
                 }
             }
             // An interior maximum along the ruling: refined.
-            let (t0, w) = (worst.1, 1.0 / (RULING_SAMPLES - 1) as f64);
+            let (t0, w) = (worst.1, 0.25);
             if t0 > 0.0 && t0 < 1.0 {
                 let f = |t: f64| Some(on_ruling(t).abs());
                 if let Some((t, d)) = refine_max(&f, t0, w) {
