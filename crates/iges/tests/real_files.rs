@@ -30,7 +30,7 @@ const BOX_NOT_YET: &[(&str, &str)] = &[
     ("PRO20359-L15.igs", "max x 2.3e-3 mm past the lower bound"),
     (
         "bug22869_Spring.igs",
-        "the plane cut at z = 0.586 is misread: min z 0.68 mm low",
+        "min x 3.4e-3 and min y 1.4e-3 mm past the lower bound (ours equals OCCT's AddOptimal to 1e-8): face 0's loop uses two model-space edges up to 4 mm off its surface, whose projection is not its edge",
     ),
     (
         "occ22470.igs",
