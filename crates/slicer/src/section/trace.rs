@@ -162,13 +162,23 @@ impl<'m> Sectioner<'m> {
         }
         self.carry_over_sewing_gaps(fi, h, &ends, &mut used, &mut out[first..]);
         // Boundary crossings no chain reached: the section cuts a piece of
-        // the face smaller than a grid cell (a corner). Pair them.
+        // the face smaller than a grid cell (a corner). Pair them. A
+        // crossing is reached when a piece passes through it, but where
+        // two crossings coincide (the two sides of a seam: the seam edge
+        // is in the loop twice) each piece reaching the point uses up one.
+        let tol = self.options.join_tolerance;
         for (k, e) in ends.iter().enumerate() {
-            let near_piece = out[first..].iter().any(|c| {
-                c.iter()
-                    .any(|p| (p.xyz - *e).length() <= self.options.join_tolerance)
-            });
-            used[k] |= near_piece;
+            if used[k] {
+                continue;
+            }
+            let reaching = out[first..]
+                .iter()
+                .filter(|c| c.iter().any(|p| (p.xyz - *e).length() <= tol))
+                .count();
+            let twins_used = (0..ends.len())
+                .filter(|&j| j != k && used[j] && (ends[j] - *e).length() <= tol)
+                .count();
+            used[k] = reaching > twins_used;
         }
         self.pair_loose_ends(fi, h, &ends, &mut used, out, first);
     }
