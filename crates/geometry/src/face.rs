@@ -567,6 +567,23 @@ impl Face {
         }
     }
 
+    /// `surface` trimmed by the polygon through `corners` in its parameter
+    /// space (straight parameter-space edges, closed back to the first).
+    pub fn trimmed_by_polygon(surface: NurbsSurface, corners: &[(f64, f64)]) -> Self {
+        let n = corners.len();
+        let uv = (0..n)
+            .map(|i| {
+                let (a, b) = (corners[i], corners[(i + 1) % n]);
+                NurbsCurve::line(DVec3::new(a.0, a.1, 0.0), DVec3::new(b.0, b.1, 0.0))
+            })
+            .collect();
+        let outer = Some(TrimLoop::new(&surface, uv, Vec::new()));
+        Self {
+            outer,
+            ..Self::untrimmed(surface, FaceOrigin::default())
+        }
+    }
+
     /// True when the face has trimming loops.
     pub fn is_trimmed(&self) -> bool {
         self.outer.is_some() || !self.holes.is_empty()
@@ -700,16 +717,7 @@ mod tests {
     /// A unit plane patch trimmed by a polygon given in parameter space.
     fn face_with(corners: &[(f64, f64)]) -> Face {
         let s = NurbsSurface::planar_patch(DVec3::ZERO, DVec3::X, DVec3::Y);
-        let n = corners.len();
-        let uv = (0..n)
-            .map(|i| {
-                let (a, b) = (corners[i], corners[(i + 1) % n]);
-                NurbsCurve::line(DVec3::new(a.0, a.1, 0.0), DVec3::new(b.0, b.1, 0.0))
-            })
-            .collect();
-        let mut f = Face::untrimmed(s.clone(), FaceOrigin::default());
-        f.outer = Some(TrimLoop::new(&s, uv, Vec::new()));
-        f
+        Face::trimmed_by_polygon(s, corners)
     }
 
     #[test]

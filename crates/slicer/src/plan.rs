@@ -845,18 +845,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             let (e, a) = r?;
             fill_actual(l, &e, a, e.judged_at);
         }
-        let tol = self.settings.tolerance;
-        plan.summary.max_actual_error = plan
-            .layers
-            .iter()
-            .map(|l| l.actual_error)
-            .try_fold(0.0f64, |m, e| e.map(|e| m.max(e)));
-        plan.summary.layers_over_tolerance_actual = Some(
-            plan.layers
-                .iter()
-                .filter(|l| l.actual_error.is_none_or(|e| e > tol))
-                .count(),
-        );
+        sum_up_actual(plan, self.settings.tolerance);
         Ok(())
     }
 
@@ -1197,21 +1186,25 @@ impl<'s, 'm> Planner<'s, 'm> {
             summary,
         };
         if exact_mode {
-            let tol = self.settings.tolerance;
-            plan.summary.max_actual_error = plan
-                .layers
-                .iter()
-                .map(|l| l.actual_error)
-                .try_fold(0.0f64, |m, e| e.map(|e| m.max(e)));
-            plan.summary.layers_over_tolerance_actual = Some(
-                plan.layers
-                    .iter()
-                    .filter(|l| l.actual_error.is_none_or(|e| e > tol))
-                    .count(),
-            );
+            sum_up_actual(&mut plan, self.settings.tolerance);
         }
         Ok(plan)
     }
+}
+
+/// The summary's exact-error totals from the layers' exact errors.
+fn sum_up_actual(plan: &mut Plan, tol: f64) {
+    plan.summary.max_actual_error = plan
+        .layers
+        .iter()
+        .map(|l| l.actual_error)
+        .try_fold(0.0f64, |m, e| e.map(|e| m.max(e)));
+    plan.summary.layers_over_tolerance_actual = Some(
+        plan.layers
+            .iter()
+            .filter(|l| l.actual_error.is_none_or(|e| e > tol))
+            .count(),
+    );
 }
 
 /// Puts the exact errors `e` into layer `l`; `actual` is the plan's

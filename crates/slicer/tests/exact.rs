@@ -18,7 +18,7 @@ use trusurf_slicer::{
     Inflection, LimitedBy, Measure, Plan, PlanSettings, Planner, SectionOptions, Sectioner,
     ThicknessDb,
 };
-use trusurf_testkit::fixtures_or_skip;
+use trusurf_testkit::{fixtures_or_skip, REAL_CLOSED_MODELS};
 
 fn plan_of(
     m: &trusurf_geometry::Model,
@@ -361,17 +361,7 @@ fn planning_real_closed_models_by_the_exact_error_meets_the_tolerance() {
     };
     // The closed models of the real corpus but the 38 m hammer (947
     // layers: minutes by the exact error), at 0.1 mm.
-    for name in [
-        "OCC8842_cone_CATIA.igs",
-        "OCC8842_cone_Ideas.igs",
-        "OCC8842_cylinder_CATIA.igs",
-        "OCC8842_cylinder_Ideas.igs",
-        "UKI60998.igs",
-        "occ22470.igs",
-        "BIGES.igs",
-        "bug22566_test_Bad.igs",
-        "bearing.iges",
-    ] {
+    for name in REAL_CLOSED_MODELS.iter().filter(|&&n| n != "hammer.iges") {
         guaranteed(&dir.join("real/occt").join(name), &[0.1]);
     }
 }

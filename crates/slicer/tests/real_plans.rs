@@ -5,21 +5,7 @@
 //! pieces that do not close.
 
 use trusurf_slicer::{PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb};
-use trusurf_testkit::fixtures_or_skip;
-
-/// The closed models of the corpus.
-const CLOSED: &[&str] = &[
-    "OCC8842_cone_CATIA.igs",
-    "OCC8842_cone_Ideas.igs",
-    "OCC8842_cylinder_CATIA.igs",
-    "OCC8842_cylinder_Ideas.igs",
-    "UKI60998.igs",
-    "occ22470.igs",
-    "BIGES.igs",
-    "bug22566_test_Bad.igs",
-    "bearing.iges",
-    "hammer.iges",
-];
+use trusurf_testkit::{fixtures_or_skip, REAL_CLOSED_MODELS};
 
 /// A positive prediction below this (mm) comes from a broken contour.
 const ASTRONOMICALLY_SMALL: f64 = 1e-12;
@@ -30,7 +16,7 @@ fn closed_real_models_plan_at_0_1_mm() {
         return;
     };
     let mut failures = Vec::new();
-    for name in CLOSED {
+    for name in REAL_CLOSED_MODELS {
         let m = trusurf_iges::read_file(&dir.join("real/occt").join(name)).unwrap();
         let (o, _) = SectionOptions::for_model(&m);
         let s = Sectioner::new(&m, o);

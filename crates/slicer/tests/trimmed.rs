@@ -15,15 +15,7 @@ const SIDE: f64 = 100.0;
 /// `corners` given in its parameters (u = x / SIDE, v = y / SIDE).
 fn sloping_face(corners: &[(f64, f64)]) -> Model {
     let s = NurbsSurface::planar_patch(DVec3::ZERO, DVec3::X * SIDE, DVec3::new(0.0, SIDE, SIDE));
-    let n = corners.len();
-    let uv = (0..n)
-        .map(|i| {
-            let (a, b) = (corners[i], corners[(i + 1) % n]);
-            NurbsCurve::line(DVec3::new(a.0, a.1, 0.0), DVec3::new(b.0, b.1, 0.0))
-        })
-        .collect();
-    let mut f = Face::untrimmed(s.clone(), FaceOrigin::default());
-    f.outer = Some(TrimLoop::new(&s, uv, Vec::new()));
+    let f = Face::trimmed_by_polygon(s, corners);
     Model {
         faces: vec![f],
         info: Default::default(),

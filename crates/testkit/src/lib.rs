@@ -11,6 +11,20 @@ use serde_json::Value;
 
 pub mod mutate;
 
+/// The closed models (solids) of the real corpus (`real/occt/`).
+pub const REAL_CLOSED_MODELS: &[&str] = &[
+    "OCC8842_cone_CATIA.igs",
+    "OCC8842_cone_Ideas.igs",
+    "OCC8842_cylinder_CATIA.igs",
+    "OCC8842_cylinder_Ideas.igs",
+    "UKI60998.igs",
+    "occ22470.igs",
+    "BIGES.igs",
+    "bug22566_test_Bad.igs",
+    "bearing.iges",
+    "hammer.iges",
+];
+
 /// The repository root (two levels above this crate).
 pub fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
