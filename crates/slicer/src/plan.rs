@@ -755,26 +755,11 @@ impl<'s, 'm> Planner<'s, 'm> {
         limit: f64,
         scope: Scope,
     ) -> ExactError {
-        let mut loops = Vec::with_capacity(per_loop.len());
-        let mut by_cusp = Vec::with_capacity(per_loop.len());
-        let mut at = 0;
-        for &n in per_loop {
-            let l = &pts[at..at + n];
-            by_cusp.push(l.iter().map(|p| self.judged_by_cusp(p, t)).collect());
-            loops.push(l.to_vec());
-            at += n;
-        }
         let (zb, zt) = (
             self.measured_plane(z0, z0, t),
             self.measured_plane(z0 + t, z0, t),
         );
-        let rulings = LayerRulings {
-            loops,
-            z_cut: z0 + 0.5 * t,
-            z_bottom: zb,
-            z_top: zt,
-            by_cusp,
-        };
+        let rulings = self.rulings_of(z0, t, pts, per_loop, (zb, zt));
         let (bottom, top) = (self.plane_section(zb), self.plane_section(zt));
         exact_error(self.sectioner, &rulings, &bottom, &top, limit, scope)
     }
@@ -794,6 +779,44 @@ impl<'s, 'm> Planner<'s, 'm> {
             kept.push((z, s.clone()));
         }
         s
+    }
+
+    /// The rulings the cutter follows for the layer `[z0, z0 + t]`: the
+    /// contour at mid-height traced to the chord tolerance (or the user's
+    /// points), loop by loop (outer loops counter-clockwise, holes
+    /// clockwise), spanning the layer's own planes.
+    pub fn rulings(&self, z0: f64, t: f64) -> Result<LayerRulings, PlanError> {
+        let refined = self.settings.points.is_none();
+        let c = self.contour_near_ends(z0 + 0.5 * t, refined)?;
+        Ok(self.rulings_of(z0, t, &c.points, &c.per_loop, (z0, z0 + t)))
+    }
+
+    /// The rulings through contour points `pts` (`per_loop` a loop) of the
+    /// layer `[z0, z0 + t]`, reaching the planes `planes`.
+    fn rulings_of(
+        &self,
+        z0: f64,
+        t: f64,
+        pts: &[PointGeometry],
+        per_loop: &[usize],
+        planes: (f64, f64),
+    ) -> LayerRulings {
+        let mut loops = Vec::with_capacity(per_loop.len());
+        let mut by_cusp = Vec::with_capacity(per_loop.len());
+        let mut at = 0;
+        for &n in per_loop {
+            let l = &pts[at..at + n];
+            by_cusp.push(l.iter().map(|p| self.judged_by_cusp(p, t)).collect());
+            loops.push(l.to_vec());
+            at += n;
+        }
+        LayerRulings {
+            loops,
+            z_cut: z0 + 0.5 * t,
+            z_bottom: planes.0,
+            z_top: planes.1,
+            by_cusp,
+        }
     }
 
     /// The exact errors of the layer `[z0, z0 + t]`, on the rulings the

@@ -28,7 +28,7 @@ const NOT_YET: &[(&str, usize, &str)] = &[
     (
         "bug22566_test_Bad.igs",
         3,
-        "z = 0 on the half faces' shared edges: 433.4125 against the closed form 433.398 plus the bridged gap",
+        "z = 0 on the half faces' shared edges: 433.4125, 0.0145 over the closed form 433.398 of the corpus's verdict (a bridged gap); the dense bounds cannot judge a plane through edges",
     ),
     (
         "occ22470.igs",
