@@ -160,6 +160,10 @@ pub struct SliceArgs {
     /// thickness against height: an .svg or .png file.
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     plot: Option<PathBuf>,
+    /// Write the layered part as built (each layer a closed solid through
+    /// its rulings) as binary STL.
+    #[arg(long, value_name = "FILE.stl")]
+    stl: Option<PathBuf>,
     /// Judge each layer at this many points per loop (default: every exact
     /// point the tracer finds; junctions and creases are always kept).
     #[arg(long, value_name = "N", conflicts_with = "spacing")]
@@ -515,6 +519,12 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         );
         trusurf_output::plot_plan(&plan, a.tol, &title, p)?;
         eprintln!("wrote {}", p.display());
+    }
+    if let Some(p) = &a.stl {
+        let mesh = trusurf_output::layered_part(&planner, &plan)?;
+        mesh.write_stl(p, &model.info.source)
+            .with_context(|| format!("cannot write {}", p.display()))?;
+        eprintln!("wrote {} ({} triangles)", p.display(), mesh.triangles.len());
     }
     let bbox = s.bbox();
     let j = PlanJson {

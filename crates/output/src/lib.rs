@@ -8,4 +8,4 @@ pub mod plot;
 pub mod stl;
 
 pub use plot::{plot_plan, PlotError};
-pub use stl::{LayerSolid, Mesh};
+pub use stl::{layered_part, LayerSolid, Mesh};

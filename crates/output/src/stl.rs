@@ -100,6 +100,29 @@ impl Mesh {
     }
 }
 
+/// The layered part of `plan` as built: each layer's rulings (from
+/// `planner`, the rulings the cutter follows) closed into a solid.
+pub fn layered_part(
+    planner: &trusurf_slicer::Planner<'_, '_>,
+    plan: &trusurf_slicer::Plan,
+) -> Result<Mesh, trusurf_slicer::PlanError> {
+    let mut mesh = Mesh::default();
+    for l in &plan.layers {
+        let r = planner.rulings(l.z_bottom, l.z_top - l.z_bottom)?;
+        let loops = r
+            .loops
+            .iter()
+            .filter_map(|lp| {
+                lp.iter()
+                    .map(|g| Some((r.end_at(g, r.z_bottom)?, r.end_at(g, r.z_top)?)))
+                    .collect::<Option<Vec<_>>>()
+            })
+            .collect();
+        mesh.add_layer(&LayerSolid { loops });
+    }
+    Ok(mesh)
+}
+
 /// Signed area (counter-clockwise positive) of a ring.
 fn ring_area(v: &[DVec3], ring: &[u32]) -> f64 {
     let n = ring.len();
