@@ -39,7 +39,10 @@ fn check(dir: &std::path::Path, file: &str, reference: &str) {
     );
     let worst = plan.summary.max_actual_error.unwrap();
     let v = mesh.volume();
-    eprintln!("{file}: volume {v:.1} against {v_cad:.1} ({:.2e} relative)", (v - v_cad) / v_cad);
+    eprintln!(
+        "{file}: volume {v:.1} against {v_cad:.1} ({:.2e} relative)",
+        (v - v_cad) / v_cad
+    );
     assert!(
         (v - v_cad).abs() <= area * worst,
         "{file}: volume {v} against {v_cad} (bound {})",
