@@ -61,17 +61,23 @@ pub fn golden_section_min(f: impl Fn(f64) -> f64, a: f64, b: f64, iters: usize) 
     (t, -v)
 }
 
-/// Distance from `p` to the segment `a`-`b`.
+/// The parameter `t` in `[0, 1]` of the point of the segment `a`-`b`
+/// nearest to `p` (0 for a segment of no length).
 #[inline]
-pub fn dist_point_segment(p: glam::DVec3, a: glam::DVec3, b: glam::DVec3) -> f64 {
+pub fn foot_on_segment(p: glam::DVec3, a: glam::DVec3, b: glam::DVec3) -> f64 {
     let ab = b - a;
     let l2 = ab.length_squared();
-    let t = if l2 > 0.0 {
+    if l2 > 0.0 {
         ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
     } else {
         0.0
-    };
-    (a + t * ab - p).length()
+    }
+}
+
+/// Distance from `p` to the segment `a`-`b`.
+#[inline]
+pub fn dist_point_segment(p: glam::DVec3, a: glam::DVec3, b: glam::DVec3) -> f64 {
+    (a.lerp(b, foot_on_segment(p, a, b)) - p).length()
 }
 
 #[cfg(test)]

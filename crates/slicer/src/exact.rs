@@ -17,6 +17,7 @@
 
 use glam::{DVec2, DVec3};
 use serde::Serialize;
+use trusurf_geometry::numeric::foot_on_segment;
 
 use crate::contour::PointGeometry;
 use crate::section::{Section, SectionPoint, Sectioner};
@@ -224,14 +225,8 @@ impl SegmentIndex {
 
 /// Distance from `q` to the segment `a-b` and the parameter of its foot.
 fn point_segment(q: DVec2, a: DVec2, b: DVec2) -> (f64, f64) {
-    let ab = b - a;
-    let l2 = ab.length_squared();
-    let t = if l2 > 0.0 {
-        ((q - a).dot(ab) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    ((a + t * ab - q).length(), t)
+    let t = foot_on_segment(q.extend(0.0), a.extend(0.0), b.extend(0.0));
+    ((a.lerp(b, t) - q).length(), t)
 }
 
 /// The peak of the parabola through `(0, a)`, `(1/2, m)`, `(1, b)` where

@@ -481,9 +481,7 @@ impl<'m> Sectioner<'m> {
                     }
                     // The curve at the parameter of the chord's nearest
                     // point mostly settles it; else search the piece.
-                    let ab = w[1].1 - w[0].1;
-                    let s = ((p - w[0].1).dot(ab) / ab.length_squared().max(f64::MIN_POSITIVE))
-                        .clamp(0.0, 1.0);
+                    let s = trusurf_geometry::numeric::foot_on_segment(p, w[0].1, w[1].1);
                     if (c.point(w[0].0 + s * (w[1].0 - w[0].0)) - p).length() <= limit {
                         return true;
                     }
