@@ -11,8 +11,8 @@ use trusurf_slicer::contour::{analyse_loop, DEFAULT_CREASE_ANGLE};
 use trusurf_slicer::measures::{cusp_height, in_plane_difference};
 use trusurf_slicer::plan::AUTO_MAX_ALPHA_DEG;
 use trusurf_slicer::{
-    ContourPoints, Edges, Inflection, Measure, Plan, PlanSettings, Planner, SectionOptions,
-    Sectioner, ThicknessDb,
+    ContourPoints, Edges, Inflection, Measure, Placement, Plan, PlanSettings, Planner,
+    SectionOptions, Sectioner, ThicknessDb,
 };
 
 use crate::commands::{BboxJson, ModelArgs, OrientArgs};
@@ -160,6 +160,11 @@ pub struct SliceArgs {
     /// thickness against height: an .svg or .png file.
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     plot: Option<PathBuf>,
+    /// Where the rulings sit across the surface: touching at mid-height
+    /// (the paper), the part always outside the CAD surface (outtol),
+    /// always inside (intol), or half way (minerr).
+    #[arg(long, value_enum, default_value = "mid")]
+    placement: PlacementArg,
     /// Write the layered part as built (each layer a closed solid through
     /// its rulings) as binary STL.
     #[arg(long, value_name = "FILE.stl")]
@@ -177,6 +182,25 @@ pub struct SliceArgs {
     strict: bool,
     #[command(flatten)]
     join: JoinArgs,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum PlacementArg {
+    Mid,
+    Outtol,
+    Intol,
+    Minerr,
+}
+
+impl From<PlacementArg> for Placement {
+    fn from(p: PlacementArg) -> Self {
+        match p {
+            PlacementArg::Mid => Placement::Mid,
+            PlacementArg::Outtol => Placement::Outtol,
+            PlacementArg::Intol => Placement::Intol,
+            PlacementArg::Minerr => Placement::Minerr,
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -425,6 +449,8 @@ struct ModelJson {
 #[derive(Serialize)]
 struct PlanJson<'a> {
     settings: &'a PlanSettings,
+    /// Where the rulings sit across the surface.
+    placement: Placement,
     model: ModelJson,
     #[serde(flatten)]
     plan: &'a Plan,
@@ -493,11 +519,25 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
             b.set_position((f * 1000.0) as u64);
         }
     })?;
-    if a.verify && settings.inflection != Inflection::Exact {
+    let placement = Placement::from(a.placement);
+    // The layers as cut, where anything needs them; verified as cut (a
+    // plan by the exact error was measured at mid placement: moved
+    // rulings are measured again).
+    let placed = placement != Placement::Mid;
+    let verify = a.verify || (placed && settings.inflection == Inflection::Exact);
+    let cut = if verify || a.stl.is_some() {
+        if let Some(b) = &bar {
+            b.set_message("cutting");
+        }
+        planner.cut(&plan, placement)?
+    } else {
+        Vec::new()
+    };
+    if verify && (placed || settings.inflection != Inflection::Exact) {
         if let Some(b) = &bar {
             b.set_message("verifying");
         }
-        planner.verify(&mut plan)?;
+        planner.verify_cut(&mut plan, &cut);
     }
     if let Some(b) = bar {
         b.finish_and_clear();
@@ -521,7 +561,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         eprintln!("wrote {}", p.display());
     }
     if let Some(p) = &a.stl {
-        let mesh = trusurf_output::layered_part(&planner, &plan)?;
+        let mesh = trusurf_output::layered_part(&cut);
         mesh.write_stl(p, &model.info.source)
             .with_context(|| format!("cannot write {}", p.display()))?;
         eprintln!("wrote {} ({} triangles)", p.display(), mesh.triangles.len());
@@ -529,6 +569,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     let bbox = s.bbox();
     let j = PlanJson {
         settings: &settings,
+        placement,
         model: ModelJson {
             source: model.info.source.clone(),
             surfaces: model.faces.len(),

@@ -100,27 +100,25 @@ impl Mesh {
     }
 }
 
-/// The layered part of `plan` as built: each layer's rulings (from
-/// `planner`, the rulings the cutter follows) closed into a solid.
-pub fn layered_part(
-    planner: &trusurf_slicer::Planner<'_, '_>,
-    plan: &trusurf_slicer::Plan,
-) -> Result<Mesh, trusurf_slicer::PlanError> {
+/// The layered part as built: each layer's rulings as cut (from
+/// `trusurf_slicer::Planner::cut`) closed into a solid.
+pub fn layered_part(cut: &[trusurf_slicer::CutLayer]) -> Mesh {
     let mut mesh = Mesh::default();
-    for l in &plan.layers {
-        let r = planner.rulings(l.z_bottom, l.z_top - l.z_bottom)?;
+    for c in cut {
+        let r = &c.rulings;
         let loops = r
             .loops
             .iter()
-            .filter_map(|lp| {
-                lp.iter()
-                    .map(|g| Some((r.end_at(g, r.z_bottom)?, r.end_at(g, r.z_top)?)))
+            .enumerate()
+            .filter_map(|(li, lp)| {
+                (0..lp.len())
+                    .map(|k| r.ends(li, k))
                     .collect::<Option<Vec<_>>>()
             })
             .collect();
         mesh.add_layer(&LayerSolid { loops });
     }
-    Ok(mesh)
+    mesh
 }
 
 /// Signed area (counter-clockwise positive) of a ring.

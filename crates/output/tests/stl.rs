@@ -7,7 +7,7 @@
 use std::collections::HashMap;
 
 use trusurf_output::layered_part;
-use trusurf_slicer::{PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb};
+use trusurf_slicer::{Placement, PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb};
 use trusurf_testkit::fixtures_or_skip;
 
 fn check(dir: &std::path::Path, file: &str, reference: &str) {
@@ -15,8 +15,9 @@ fn check(dir: &std::path::Path, file: &str, reference: &str) {
     let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
     let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
     let mut plan = p.plan(&mut |_| {}).unwrap();
-    p.verify(&mut plan).unwrap();
-    let mesh = layered_part(&p, &plan).unwrap();
+    let cut = p.cut(&plan, Placement::Mid).unwrap();
+    p.verify_cut(&mut plan, &cut);
+    let mesh = layered_part(&cut);
     let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
     for t in &mesh.triangles {
         for k in 0..3 {

@@ -32,13 +32,21 @@ pub const RULING_SAMPLES: [f64; 4] = [0.0, 0.25, 0.75, 1.0];
 /// Fraction of a parameter range within which a closest point counts as
 /// on the surface's domain edge (where a neighbouring face may be nearer).
 pub const EDGE_FOOT: f64 = 1e-9;
+/// A neighbouring face's normal is oriented by the contour point's outward
+/// normal where the two agree at least this well (cosine); else the
+/// distance takes the side of the contour point's own face.
+pub const ORIENTING_COSINE: f64 = 0.5;
+/// A face whose normal is this close to vertical (cosine) is horizontal
+/// where a distance lands on it.
+pub const HORIZONTAL_FACE_COSINE: f64 = 1.0 - 1e-9;
 /// Smallest vertical component of a cutting vector for a ruling to reach
 /// the layer's planes (a horizontal ruling has no ends there).
 pub const MIN_CUTTING_Z: f64 = 1e-9;
 
-/// Where a layer's largest exact error is.
+/// A place on a layer's boundary, by its ruling: where the largest exact
+/// error is, or where two rulings crossed.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct WorstAt {
+pub struct RulingAt {
     /// Loop of the layer's mid-height contour.
     pub contour_loop: usize,
     /// Index of the contour point (ruling) in that loop.
@@ -55,17 +63,17 @@ pub struct ExactError {
     /// cusp ([`LayerRulings::by_cusp`]): the error of the layer's measure.
     pub judged: f64,
     /// Where it is.
-    pub judged_at: Option<WorstAt>,
+    pub judged_at: Option<RulingAt>,
     /// Largest in-plane difference over the bottom and top planes (mm);
     /// infinite where a ruling is horizontal.
     pub inplane: f64,
     /// Where it is.
-    pub inplane_at: Option<WorstAt>,
+    pub inplane_at: Option<RulingAt>,
     /// Largest distance from the rulings and ruled strips to the surface
     /// (mm).
     pub cusp: f64,
     /// Where it is.
-    pub cusp_at: Option<WorstAt>,
+    pub cusp_at: Option<RulingAt>,
     /// The in-plane difference at the rulings alone: the largest distance
     /// of a ruling's end from the CAD section (mm). The rest of
     /// [`Self::inplane`] is the chords between neighbouring rulings, at
@@ -109,13 +117,62 @@ pub struct LayerRulings {
     /// For each ruling of each loop, whether the layer's measure judges
     /// it by the cusp height (else by the in-plane difference).
     pub by_cusp: Vec<Vec<bool>>,
+    /// For each ruling of each loop, how far it is moved horizontally
+    /// along the horizontal part of its outward normal (mm, positive
+    /// outwards; 0 for the paper's placement, touching the surface at
+    /// mid-height): the material tolerance (`crate::placement`).
+    pub shift: Vec<Vec<f64>>,
 }
 
 impl LayerRulings {
-    /// Where ruling `g` meets the plane `z`: `None` for a horizontal one.
-    pub fn end_at(&self, g: &PointGeometry, z: f64) -> Option<DVec3> {
-        (g.cutting.z > MIN_CUTTING_Z)
-            .then(|| g.at.xyz + g.cutting * ((z - self.z_cut) / g.cutting.z))
+    /// Rulings through the contour points `loops` at `z_cut`, unmoved,
+    /// spanning `z_bottom..z_top`.
+    pub fn new(
+        loops: Vec<Vec<PointGeometry>>,
+        by_cusp: Vec<Vec<bool>>,
+        z_cut: f64,
+        (z_bottom, z_top): (f64, f64),
+    ) -> Self {
+        let shift = loops.iter().map(|l| vec![0.0; l.len()]).collect();
+        Self {
+            loops,
+            z_cut,
+            z_bottom,
+            z_top,
+            by_cusp,
+            shift,
+        }
+    }
+
+    /// The unit horizontal direction ruling `g` is moved along (the
+    /// horizontal part of its outward normal; zero where the normal is
+    /// vertical).
+    pub fn shift_direction(g: &PointGeometry) -> DVec3 {
+        g.normal.truncate().normalize_or_zero().extend(0.0)
+    }
+
+    /// Where ruling `k` of loop `li` meets the plane `z`: `None` for a
+    /// horizontal one.
+    pub fn end_at(&self, li: usize, k: usize, z: f64) -> Option<DVec3> {
+        let g = &self.loops[li][k];
+        let origin = g.at.xyz + self.shift[li][k] * Self::shift_direction(g);
+        (g.cutting.z > MIN_CUTTING_Z).then(|| origin + g.cutting * ((z - self.z_cut) / g.cutting.z))
+    }
+
+    /// Ruling `k` of loop `li` as (bottom end, top end), on the layer's
+    /// planes.
+    pub fn ends(&self, li: usize, k: usize) -> Option<(DVec3, DVec3)> {
+        Some((
+            self.end_at(li, k, self.z_bottom)?,
+            self.end_at(li, k, self.z_top)?,
+        ))
+    }
+
+    /// Removes ruling `k` of loop `li`.
+    pub fn remove(&mut self, li: usize, k: usize) {
+        self.loops[li].remove(k);
+        self.by_cusp[li].remove(k);
+        self.shift[li].remove(k);
     }
 }
 
@@ -261,10 +318,10 @@ fn refine_max(f: &dyn Fn(f64) -> Option<f64>, t0: f64, w: f64) -> Option<(f64, f
 fn ruling_polygons(r: &LayerRulings, z: f64) -> Option<Vec<Vec<(DVec3, usize)>>> {
     r.loops
         .iter()
-        .map(|l| {
-            l.iter()
-                .enumerate()
-                .map(|(k, g)| r.end_at(g, z).map(|p| (p, k)))
+        .enumerate()
+        .map(|(li, l)| {
+            (0..l.len())
+                .map(|k| r.end_at(li, k, z).map(|p| (p, k)))
                 .collect()
         })
         .collect()
@@ -274,7 +331,7 @@ fn ruling_polygons(r: &LayerRulings, z: f64) -> Option<Vec<Vec<(DVec3, usize)>>>
 #[derive(Clone, Copy)]
 struct PlaneError {
     value: f64,
-    at: Option<WorstAt>,
+    at: Option<RulingAt>,
 }
 
 impl PlaneError {
@@ -286,7 +343,7 @@ impl PlaneError {
         value: f64::INFINITY,
         at: None,
     };
-    fn consider(&mut self, d: f64, at: WorstAt) {
+    fn consider(&mut self, d: f64, at: RulingAt) {
         if d > self.value {
             *self = Self {
                 value: d,
@@ -417,7 +474,7 @@ fn inplane_at(
             .iter()
             .map(|p| to_cad(p.0.truncate()).unwrap_or(0.0))
             .collect();
-        let at = |k: usize, p: DVec3| WorstAt {
+        let at = |k: usize, p: DVec3| RulingAt {
             contour_loop: li,
             point: l[k].1,
             xyz: p.to_array(),
@@ -475,7 +532,7 @@ fn inplane_at(
     let take = |d: f64, p: DVec3, best: &mut PlaneError, judged: &mut PlaneError| {
         if d > judged.value || d > best.value {
             if let Some((li, point)) = nearest_ruling(p.truncate()) {
-                let at = WorstAt {
+                let at = RulingAt {
                     contour_loop: li,
                     point,
                     xyz: p.to_array(),
@@ -553,10 +610,37 @@ fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: 
             -d.length()
         }
     };
-    let own = signed(s, pr.u, pr.v, pr.point);
     let [(u0, u1), (v0, v1)] = s.domain();
     let (eu, ev) = (EDGE_FOOT * (u1 - u0), EDGE_FOOT * (v1 - v0));
-    let on_edge = pr.u <= u0 + eu || pr.u >= u1 - eu || pr.v <= v0 + ev || pr.v >= v1 - ev;
+    let at_edge = |u: f64, v: f64| [u <= u0 + eu || u >= u1 - eu, v <= v0 + ev || v >= v1 - ev];
+    // A foot on a seam: the nearest point may be just across it.
+    let seams = sectioner.seams(g.at.face);
+    let mut pr = pr;
+    let edge = at_edge(pr.u, pr.v);
+    if (edge[0] && seams[0]) || (edge[1] && seams[1]) {
+        let across = |x: f64, (a, b): (f64, f64), e: bool, closed: bool| {
+            if e && closed {
+                if x - a < b - x {
+                    b
+                } else {
+                    a
+                }
+            } else {
+                x
+            }
+        };
+        let (u, v) = (
+            across(pr.u, (u0, u1), edge[0], seams[0]),
+            across(pr.v, (v0, v1), edge[1], seams[1]),
+        );
+        let other = trusurf_geometry::project::refine(s, x, u, v, &Default::default());
+        if other.distance < pr.distance {
+            pr = other;
+        }
+    }
+    let own = signed(s, pr.u, pr.v, pr.point);
+    let edge = at_edge(pr.u, pr.v);
+    let on_edge = (edge[0] && !seams[0]) || (edge[1] && !seams[1]);
     if !on_edge {
         return own;
     }
@@ -570,11 +654,122 @@ fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: 
             continue;
         }
         let q = trusurf_geometry::project::closest_point(&f.surface, x, &Default::default());
-        if q.distance < best.abs() {
-            best = signed(&f.surface, q.u, q.v, q.point);
+        // (A foot outside the face's trimmed region is no point of the
+        // part: the nearest point of that face is on its boundary, which
+        // it shares with a face already measured.)
+        if q.distance < best.abs() && f.contains_uv(q.u, q.v) {
+            // The other face is oriented by the contour point's normal,
+            // but a horizontal face (the part's base or top, which the
+            // layer's planes run beside) faces away from the contour
+            // point's height where the point is right over it, and across
+            // a sharp edge (or off a horizontal face's rim) the normals
+            // say nothing: the side is the own face's.
+            let n = f.surface.derivs(q.u, q.v).natural_normal();
+            best = match n {
+                Some(n)
+                    if n.z.abs() >= HORIZONTAL_FACE_COSINE
+                        && (x.z - q.point.z).abs() >= HORIZONTAL_FACE_COSINE * q.distance =>
+                {
+                    let outward = if g.at.xyz.z >= q.point.z { -1.0 } else { 1.0 };
+                    q.distance.copysign((x.z - q.point.z) * outward)
+                }
+                Some(n)
+                    if n.z.abs() >= HORIZONTAL_FACE_COSINE
+                        || n.dot(g.normal).abs() < ORIENTING_COSINE =>
+                {
+                    q.distance.copysign(own)
+                }
+                _ => signed(&f.surface, q.u, q.v, q.point),
+            };
         }
     }
     best
+}
+
+/// One ruling of a layer measured against the CAD surface: signed
+/// distances (positive outside the part) along it, and along the ruled
+/// strip to the next ruling.
+pub(crate) struct RulingProbe<'a> {
+    sectioner: &'a Sectioner<'a>,
+    g: &'a PointGeometry,
+    b0: DVec3,
+    b1: DVec3,
+    strip: Option<(DVec3, DVec3)>,
+    step: DVec2,
+}
+
+impl<'a> RulingProbe<'a> {
+    /// Ruling `k` of loop `li`; with `strip`, also the strip to the next
+    /// ruling where both lie on one face. `None` for a horizontal ruling.
+    pub(crate) fn new(
+        sectioner: &'a Sectioner<'a>,
+        r: &'a LayerRulings,
+        li: usize,
+        k: usize,
+        strip: bool,
+    ) -> Option<Self> {
+        let l = &r.loops[li];
+        let g = &l[k];
+        let (b0, b1) = r.ends(li, k)?;
+        let kn = (k + 1) % l.len();
+        let strip = match r.ends(li, kn) {
+            Some(c) if strip && l[kn].at.face == g.at.face => Some(c),
+            _ => None,
+        };
+        // Each projection starts where the ruling's own direction takes
+        // the contour point's parameters.
+        let d1 = sectioner.model().faces[g.at.face]
+            .surface
+            .derivs1(g.at.uv.x, g.at.uv.y);
+        let (du, dv) = d1.tangent_to_param(g.cutting);
+        let step = DVec2::new(du, dv);
+        let step = if step.is_finite() { step } else { DVec2::ZERO };
+        Some(Self {
+            sectioner,
+            g,
+            b0,
+            b1,
+            strip,
+            step,
+        })
+    }
+
+    /// The point of the ruling at fraction `t` of its length (bottom to
+    /// top).
+    pub(crate) fn point(&self, t: f64) -> DVec3 {
+        self.b0.lerp(self.b1, t)
+    }
+
+    /// Signed distance from the ruling's point at `t` to the surface.
+    pub(crate) fn on_ruling(&self, t: f64) -> f64 {
+        let x = self.point(t);
+        let seed = self.g.at.uv + (x - self.g.at.xyz).dot(self.g.cutting) * self.step;
+        surface_distance(self.sectioner, self.g, x, seed)
+    }
+
+    /// Signed distance from the middle of the strip at `t` to the
+    /// surface (`None` without a strip).
+    pub(crate) fn on_strip(&self, t: f64) -> Option<f64> {
+        self.strip.map(|(c0, c1)| {
+            let x = 0.5 * (self.point(t) + c0.lerp(c1, t));
+            // (From the ruling's own parameters: the two neighbours'
+            // mean may lie across a seam.)
+            surface_distance(self.sectioner, self.g, x, self.g.at.uv)
+        })
+    }
+
+    /// Every sampled signed distance with its `t` and whether it is on
+    /// the strip: the ruling at [`RULING_SAMPLES`], the strip at its two
+    /// ends.
+    pub(crate) fn samples(&self) -> impl Iterator<Item = (f64, f64, bool)> + '_ {
+        RULING_SAMPLES.iter().enumerate().flat_map(move |(i, &t)| {
+            let end = i == 0 || i + 1 == RULING_SAMPLES.len();
+            let strip = if end { self.on_strip(t) } else { None };
+            [(Some(self.on_ruling(t)), false), (strip, true)]
+                .into_iter()
+                .filter_map(move |(d, on_strip)| d.map(|d| (d, t, on_strip)))
+        })
+    }
 }
 
 /// The exact cusp height of a layer: the rulings sampled along their
@@ -591,11 +786,8 @@ fn cusp(
     let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
     let (mut outside, mut inside, mut on_rulings) = (0.0f64, 0.0f64, 0.0f64);
     for (li, l) in r.loops.iter().enumerate() {
-        let n = l.len();
-        for k in 0..n {
-            let g = &l[k];
-            let next = &l[(k + 1) % n];
-            let (Some(b0), Some(b1)) = (r.end_at(g, r.z_bottom), r.end_at(g, r.z_top)) else {
+        for k in 0..l.len() {
+            let Some(probe) = RulingProbe::new(sectioner, r, li, k, scope == Scope::Full) else {
                 return (
                     PlaneError::UNBOUNDED,
                     PlaneError::UNBOUNDED,
@@ -604,60 +796,29 @@ fn cusp(
                     f64::INFINITY,
                 );
             };
-            let strip = match (r.end_at(next, r.z_bottom), r.end_at(next, r.z_top)) {
-                (Some(c0), Some(c1)) if next.at.face == g.at.face && scope == Scope::Full => {
-                    Some((c0, c1))
+            let mut worst = (0.0f64, 0.0f64, probe.point(0.0));
+            for (d, t, on_strip) in probe.samples() {
+                outside = outside.max(d);
+                inside = inside.max(-d);
+                if !on_strip {
+                    on_rulings = on_rulings.max(d.abs());
                 }
-                _ => None,
-            };
-            // Along the ruling (and the strip's middle), by height; each
-            // projection starts where the ruling's own direction takes the
-            // contour point's parameters.
-            let d1 = sectioner.model().faces[g.at.face]
-                .surface
-                .derivs1(g.at.uv.x, g.at.uv.y);
-            let (du, dv) = d1.tangent_to_param(g.cutting);
-            let step = DVec2::new(du, dv);
-            let step = if step.is_finite() { step } else { DVec2::ZERO };
-            let seed = |x: DVec3| g.at.uv + (x - g.at.xyz).dot(g.cutting) * step;
-            let on_ruling = |t: f64| {
-                let x = b0.lerp(b1, t);
-                surface_distance(sectioner, g, x, seed(x))
-            };
-            let on_strip = |t: f64| {
-                strip.map(|(c0, c1)| {
-                    let x = 0.5 * (b0.lerp(b1, t) + c0.lerp(c1, t));
-                    // (From the ruling's own parameters: the two
-                    // neighbours' mean may lie across a seam.)
-                    surface_distance(sectioner, g, x, g.at.uv)
-                })
-            };
-            let mut worst = (0.0f64, 0.0f64, b0);
-            for (i, &t) in RULING_SAMPLES.iter().enumerate() {
-                let d = on_ruling(t);
-                on_rulings = on_rulings.max(d.abs());
-                let end = i == 0 || i + 1 == RULING_SAMPLES.len();
-                let strip = if end { on_strip(t) } else { None };
-                for d in [Some(d), strip].into_iter().flatten() {
-                    outside = outside.max(d);
-                    inside = inside.max(-d);
-                    if d.abs() > worst.0 {
-                        worst = (d.abs(), t, b0.lerp(b1, t));
-                    }
+                if d.abs() > worst.0 {
+                    worst = (d.abs(), t, probe.point(t));
                 }
             }
             // An interior maximum along the ruling: refined.
             let (t0, w) = (worst.1, 0.25);
             if t0 > 0.0 && t0 < 1.0 {
-                let f = |t: f64| Some(on_ruling(t).abs());
+                let f = |t: f64| Some(probe.on_ruling(t).abs());
                 if let Some((t, d)) = refine_max(&f, t0, w) {
                     on_rulings = on_rulings.max(d);
                     if d > worst.0 {
-                        worst = (d, t, b0.lerp(b1, t));
+                        worst = (d, t, probe.point(t));
                     }
                 }
             }
-            let at = WorstAt {
+            let at = RulingAt {
                 contour_loop: li,
                 point: k,
                 xyz: worst.2.to_array(),

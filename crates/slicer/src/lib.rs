@@ -5,13 +5,15 @@
 pub mod contour;
 pub mod exact;
 pub mod measures;
+pub mod placement;
 pub mod plan;
 pub mod section;
 pub mod stock;
 
+pub use placement::Placement;
 pub use plan::{
-    ContourPoints, Edges, Inflection, Layer, LimitedBy, Measure, Plan, PlanError, PlanSettings,
-    Planner,
+    ContourPoints, CutLayer, Edges, Inflection, Layer, LimitedBy, Measure, Plan, PlanError,
+    PlanSettings, Planner,
 };
 pub use section::{
     OpenEnd, OpenPiece, Section, SectionLoop, SectionOptions, SectionPoint, Sectioner,

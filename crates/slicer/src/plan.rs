@@ -11,8 +11,9 @@ use trusurf_geometry::Model;
 use crate::contour::{
     analyse_loop, curvature_at_height, face_sides, PointGeometry, DEFAULT_CREASE_ANGLE, KAPPA_ZERO,
 };
-use crate::exact::{exact_error, ExactError, LayerRulings, Scope, WorstAt};
+use crate::exact::{exact_error, ExactError, LayerRulings, RulingAt, Scope};
 use crate::measures::{cusp_height, in_plane_difference, square_edge_cusp};
+use crate::placement::{place, resolve_crossings, Placement};
 use crate::section::Section;
 use crate::section::Sectioner;
 use crate::stock::ThicknessDb;
@@ -166,7 +167,7 @@ pub struct Layer {
     /// The exact cusp height (mm), when verified.
     pub actual_cusp: Option<f64>,
     /// Where the exact error of the plan's measure is largest.
-    pub worst_at: Option<WorstAt>,
+    pub worst_at: Option<RulingAt>,
     /// Most material in excess of the CAD surface, and most missing (mm),
     /// when verified.
     pub actual_outside: Option<f64>,
@@ -190,6 +191,23 @@ pub struct Layer {
     /// The contour pieces at mid-height that could not be closed into a
     /// loop (left out of the layer).
     pub open_pieces: Vec<OpenPieceAt>,
+    /// Where two neighbouring rulings crossed between the layer's planes
+    /// and were merged (when cut: [`Planner::cut`]).
+    pub crossings: Vec<RulingAt>,
+}
+
+/// A layer as it will be cut.
+#[derive(Clone, Debug)]
+pub struct CutLayer {
+    /// Its rulings, placed, spanning the layer's own planes.
+    pub rulings: LayerRulings,
+    /// The planes its exact error is measured at (the layer's own, or
+    /// just inside where one holds a horizontal face or a summit).
+    pub measured: (f64, f64),
+    /// Where neighbouring rulings crossed and were merged.
+    pub crossings: Vec<RulingAt>,
+    /// What the placement could not settle (mm; 0 for [`Placement::Mid`]).
+    pub placement_residual: f64,
 }
 
 /// Where a contour piece that does not close lies.
@@ -810,13 +828,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             loops.push(l.to_vec());
             at += n;
         }
-        LayerRulings {
-            loops,
-            z_cut: z0 + 0.5 * t,
-            z_bottom: planes.0,
-            z_top: planes.1,
-            by_cusp,
-        }
+        LayerRulings::new(loops, by_cusp, z0 + 0.5 * t, planes)
     }
 
     /// The exact errors of the layer `[z0, z0 + t]`, on the rulings the
@@ -855,21 +867,70 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
     }
 
-    /// Measures the exact error of every layer of `plan` (in parallel) and
-    /// fills its `actual_*` fields and the summary's.
+    /// Measures the exact error of every layer of `plan` as the paper
+    /// places its rulings (touching at mid-height; in parallel) and fills
+    /// its `actual_*` fields and the summary's.
     pub fn verify(&self, plan: &mut Plan) -> Result<(), PlanError> {
+        let cut = self.cut(plan, Placement::Mid)?;
+        self.verify_cut(plan, &cut);
+        Ok(())
+    }
+
+    /// Every layer of `plan` as it will be cut (in parallel): its rulings
+    /// moved to `placement` (measured between the planes the exact error
+    /// is measured at), on the layer's own planes, crossing neighbours
+    /// merged.
+    pub fn cut(&self, plan: &Plan, placement: Placement) -> Result<Vec<CutLayer>, PlanError> {
         use rayon::prelude::*;
-        let results: Vec<Result<(ExactError, f64), PlanError>> = plan
-            .layers
+        plan.layers
             .par_iter()
-            .map(|l| self.exact_layer(l.z_bottom, l.z_top - l.z_bottom))
+            .map(|l| {
+                let (z0, t) = (l.z_bottom, l.z_top - l.z_bottom);
+                let c = self.contour_near_ends(z0 + 0.5 * t, self.settings.points.is_none())?;
+                let measured = (
+                    self.measured_plane(z0, z0, t),
+                    self.measured_plane(z0 + t, z0, t),
+                );
+                let mut rulings = self.rulings_of(z0, t, &c.points, &c.per_loop, measured);
+                let residual = place(self.sectioner, &mut rulings, placement);
+                (rulings.z_bottom, rulings.z_top) = (l.z_bottom, l.z_top);
+                let crossings = resolve_crossings(&mut rulings);
+                Ok(CutLayer {
+                    rulings,
+                    measured,
+                    crossings,
+                    placement_residual: residual,
+                })
+            })
+            .collect()
+    }
+
+    /// Measures the exact error of every layer of `plan` on its rulings as
+    /// cut (`cut`, from [`Self::cut`]; in parallel) and fills its
+    /// `actual_*` fields, its crossings and the summary's.
+    pub fn verify_cut(&self, plan: &mut Plan, cut: &[CutLayer]) {
+        use rayon::prelude::*;
+        let results: Vec<ExactError> = cut
+            .par_iter()
+            .map(|c| {
+                let mut r = c.rulings.clone();
+                (r.z_bottom, r.z_top) = c.measured;
+                let (bottom, top) = (self.plane_section(r.z_bottom), self.plane_section(r.z_top));
+                exact_error(
+                    self.sectioner,
+                    &r,
+                    &bottom,
+                    &top,
+                    f64::INFINITY,
+                    Scope::Full,
+                )
+            })
             .collect();
-        for (l, r) in plan.layers.iter_mut().zip(results) {
-            let (e, a) = r?;
-            fill_actual(l, &e, a, e.judged_at);
+        for ((l, e), c) in plan.layers.iter_mut().zip(results).zip(cut) {
+            fill_actual(l, &e, e.judged, e.judged_at);
+            l.crossings = c.crossings.clone();
         }
         sum_up_actual(plan, self.settings.tolerance);
-        Ok(())
     }
 
     /// The tolerance a judged layer must meet.
@@ -911,6 +972,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             creases: j.creases,
             open_gap: j.open_gap,
             open_pieces: j.open.clone(),
+            crossings: Vec::new(),
         };
         if let Some(e) = &j.exact {
             fill_actual(&mut l, e, j.error, e.judged_at);
@@ -1232,7 +1294,7 @@ fn sum_up_actual(plan: &mut Plan, tol: f64) {
 
 /// Puts the exact errors `e` into layer `l`; `actual` is the plan's
 /// measure's, largest at `at`.
-fn fill_actual(l: &mut Layer, e: &ExactError, actual: f64, at: Option<WorstAt>) {
+fn fill_actual(l: &mut Layer, e: &ExactError, actual: f64, at: Option<RulingAt>) {
     let finite = |x: f64| x.is_finite().then_some(x);
     l.actual_error = finite(actual);
     l.actual_inplane = finite(e.inplane);

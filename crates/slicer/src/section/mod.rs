@@ -469,6 +469,12 @@ impl<'m> Sectioner<'m> {
         &self.options
     }
 
+    /// Whether face `f` closes on itself across `u` and across `v` (a
+    /// seam), as measured when it was prepared.
+    pub fn seams(&self, f: usize) -> [bool; 2] {
+        self.grids[f].half_period.map(f64::is_finite)
+    }
+
     /// The exact section at height `h`.
     pub fn section(&self, h: f64) -> Section {
         self.section_with(h, true)

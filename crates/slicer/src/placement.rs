@@ -1,0 +1,235 @@
+//! Material tolerance (DESIGN.md "Material tolerance", the paper's section
+//! of that name): where each ruling sits across the surface, and rulings
+//! that would cross.
+//!
+//! The paper's ruling touches the CAD surface at mid-height: a convex
+//! surface keeps extra material at the layer's top and bottom, a concave
+//! one lacks some. Placement moves each ruling horizontally along the
+//! horizontal part of its outward normal:
+//!
+//! - [`Placement::Mid`]: no move;
+//! - [`Placement::Outtol`] (APT OUTTOL): out until no point of the ruling
+//!   or of its strips to the neighbours is inside the CAD surface (concave
+//!   rulings move out by their in-plane difference, convex ones stay);
+//! - [`Placement::Intol`] (APT INTOL): in until none is outside;
+//! - [`Placement::Minerr`]: by half, so that the most material in excess
+//!   equals the most missing.
+//!
+//! The move is measured, not predicted: the signed distances of the ruling
+//! and of its two strips to the exact surface (closest-point projection,
+//! the exact error's probe) are driven to the placement's target, a few
+//! passes since neighbours share their strips. The local circle's
+//! `in_plane_difference` is what that move comes to on a circle.
+
+use serde::Serialize;
+
+use crate::exact::{LayerRulings, RulingAt, RulingProbe};
+use crate::section::Sectioner;
+
+/// Most passes of measuring and moving every ruling of a layer (each pass
+/// moves by what is still needed, by the secant; neighbours share their
+/// strips).
+pub const PLACEMENT_PASSES: usize = 24;
+/// A pass whose largest residual is below this fraction of the section's
+/// chord tolerance ends the placement: it is as placed as it is measured.
+pub const PLACEMENT_CONVERGED: f64 = 1e-4;
+/// The secant's rate is trusted down to this fraction of the normal's
+/// horizontal part for `minerr` (a ruling near a summit moves its
+/// distances about half as fast as a plane would; below that, neighbours
+/// sharing strips are pulling against each other and the step would run
+/// away).
+pub const SLOWEST_RATE: f64 = 0.25;
+/// The same for `outtol` and `intol`, where going past the target is
+/// safe (more material on the promised side): a ruling whose far end
+/// barely reaches the surface (a dome's top layer, rulings almost flat)
+/// settles only where its distance hardly moves.
+pub const SLOWEST_RATE_ONE_SIDED: f64 = 0.01;
+/// Smallest horizontal part of a normal (`cos alpha`) along which a ruling
+/// is moved: a ruling on a near-horizontal surface lies almost flat and
+/// has no ends on the layer planes to move.
+pub const MIN_SHIFT_COSINE: f64 = 1e-6;
+
+/// Where rulings sit across the surface.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Placement {
+    /// Touching the surface at mid-height (the paper).
+    #[default]
+    Mid,
+    /// The part always outside the CAD surface (APT OUTTOL).
+    Outtol,
+    /// The part always inside the CAD surface (APT INTOL).
+    Intol,
+    /// Half way: the largest excess equals the largest lack.
+    Minerr,
+}
+
+impl Placement {
+    /// The slowest rate of the secant trusted (a fraction of `cos alpha`).
+    fn slowest_rate(self) -> f64 {
+        match self {
+            Self::Minerr => SLOWEST_RATE,
+            _ => SLOWEST_RATE_ONE_SIDED,
+        }
+    }
+
+    /// The move (mm along the measured direction, positive outwards) that
+    /// brings a ruling whose signed distances to the surface span
+    /// `lo..hi` to this placement's target.
+    fn correction(self, lo: f64, hi: f64) -> f64 {
+        match self {
+            Self::Mid => 0.0,
+            Self::Outtol => (-lo).max(0.0),
+            Self::Intol => -hi.max(0.0),
+            Self::Minerr => -0.5 * (lo + hi),
+        }
+    }
+}
+
+/// Moves every ruling of `r` to `placement` (the distances measured
+/// against the exact surface between `r`'s planes). Returns the largest
+/// residual move of the last pass (mm): what the placement could not
+/// settle.
+pub fn place(sectioner: &Sectioner<'_>, r: &mut LayerRulings, placement: Placement) -> f64 {
+    if placement == Placement::Mid {
+        return 0.0;
+    }
+    let settled = PLACEMENT_CONVERGED * sectioner.options().chord_tolerance;
+    // Per ruling: the last (shift, move still needed), for the secant.
+    let mut last: Vec<Vec<Option<(f64, f64)>>> =
+        r.loops.iter().map(|l| vec![None; l.len()]).collect();
+    let mut residual = 0.0;
+    for _ in 0..PLACEMENT_PASSES {
+        // Each ruling's signed range, and its strip's to the next one.
+        let ranges: Vec<Vec<Option<Range>>> = (0..r.loops.len())
+            .map(|li| {
+                (0..r.loops[li].len())
+                    .map(|k| ruling_range(sectioner, r, li, k))
+                    .collect()
+            })
+            .collect();
+        residual = 0.0f64;
+        for (li, l) in ranges.iter().enumerate() {
+            let n = l.len();
+            for k in 0..n {
+                let Some(here) = l[k] else { continue };
+                // With the strip from the previous ruling.
+                let (mut lo, mut hi) = (
+                    here.ruling.0.min(here.strip.0),
+                    here.ruling.1.max(here.strip.1),
+                );
+                if let Some(prev) = l[(k + n - 1) % n].filter(|_| n > 1) {
+                    (lo, hi) = (lo.min(prev.strip.0), hi.max(prev.strip.1));
+                }
+                let c = placement.correction(lo, hi);
+                residual = residual.max(c.abs());
+                if c == 0.0 {
+                    continue;
+                }
+                // How far the distances move per mm of shift: the normal's
+                // horizontal part to start with (exact for a plane), then
+                // as measured (a curved surface, a ruling turning about
+                // its contour point).
+                let h = r.shift[li][k];
+                let rate = match last[li][k] {
+                    Some((h0, c0)) if h != h0 => (c0 - c) / (h - h0),
+                    _ => here.cos,
+                };
+                let rate = if rate.is_finite() {
+                    rate.clamp(placement.slowest_rate() * here.cos, 1.0)
+                } else {
+                    here.cos
+                };
+                last[li][k] = Some((h, c));
+                r.shift[li][k] = h + c / rate;
+            }
+        }
+        if residual <= settled {
+            break;
+        }
+    }
+    residual
+}
+
+/// The signed distances to the surface a ruling spans, and its strip to
+/// the next ruling.
+#[derive(Clone, Copy)]
+struct Range {
+    ruling: (f64, f64),
+    /// Empty (`+inf..-inf`) without a strip.
+    strip: (f64, f64),
+    /// Cosine between the move's direction and the normal.
+    cos: f64,
+}
+
+/// The [`Range`] of ruling `k` of loop `li` (`None` when it cannot move).
+fn ruling_range(sectioner: &Sectioner<'_>, r: &LayerRulings, li: usize, k: usize) -> Option<Range> {
+    let g = &r.loops[li][k];
+    let cos = LayerRulings::shift_direction(g).dot(g.normal);
+    if !(cos > MIN_SHIFT_COSINE) {
+        return None;
+    }
+    let probe = RulingProbe::new(sectioner, r, li, k, true)?;
+    let empty = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut ruling, mut strip) = (empty, empty);
+    for (d, _, on_strip) in probe.samples() {
+        let s = if on_strip { &mut strip } else { &mut ruling };
+        *s = (s.0.min(d), s.1.max(d));
+    }
+    ruling.0.is_finite().then_some(Range { ruling, strip, cos })
+}
+
+/// Finds neighbouring rulings of `r` that cross between the layer's
+/// planes (the horizontal step from one to the next turns round between
+/// the bottom and the top: the ruled strip would fold over and the cutter
+/// run backwards), and resolves each by merging the two: the later one is
+/// dropped, and the test repeats with the next. Returns where each was.
+pub fn resolve_crossings(r: &mut LayerRulings) -> Vec<RulingAt> {
+    let mut found = Vec::new();
+    for li in 0..r.loops.len() {
+        let mut k = 0;
+        while r.loops[li].len() > 3 && k < r.loops[li].len() {
+            let n = r.loops[li].len();
+            let kn = (k + 1) % n;
+            let (Some((b0, t0)), Some((b1, t1))) = (r.ends(li, k), r.ends(li, kn)) else {
+                k += 1;
+                continue;
+            };
+            let (db, dt) = ((b1 - b0).truncate(), (t1 - t0).truncate());
+            if !(db.dot(dt) < 0.0) {
+                k += 1;
+                continue;
+            }
+            // Where the two cross (nearest): the middle of the four ends.
+            found.push(RulingAt {
+                contour_loop: li,
+                point: kn,
+                xyz: (0.25 * (b0 + b1 + t0 + t1)).to_array(),
+            });
+            r.remove(li, kn);
+            if kn < k {
+                k -= 1;
+            }
+        }
+    }
+    found
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn corrections_reach_their_targets() {
+        // A concave ruling (inside by up to 0.3) and a convex one.
+        let (concave, convex) = ((-0.3, 0.0), (0.0, 0.2));
+        let c = |p: Placement, (lo, hi): (f64, f64)| p.correction(lo, hi);
+        assert_eq!(c(Placement::Outtol, concave), 0.3);
+        assert_eq!(c(Placement::Outtol, convex), 0.0);
+        assert_eq!(c(Placement::Intol, convex), -0.2);
+        assert_eq!(c(Placement::Intol, concave), 0.0);
+        assert_eq!(c(Placement::Minerr, concave), 0.15);
+        assert_eq!(c(Placement::Minerr, convex), -0.1);
+        assert_eq!(c(Placement::Mid, convex), 0.0);
+    }
+}

@@ -1,0 +1,123 @@
+//! Material tolerance (`slicer::placement`), checked with the signed exact
+//! error of the layered part as cut:
+//! - `outtol` leaves no point of any layer's boundary inside the CAD
+//!   surface, `intol` none outside, on `revolved_3surf` (a concave spline,
+//!   a cone, a dome) and `wavy_vase` (ten inflections);
+//! - `minerr` is never worse than the paper's placement (each ruling's
+//!   signed range is centred on zero, where the paper's contains zero);
+//! - two neighbouring rulings that cross are found and merged.
+
+use trusurf_slicer::placement::resolve_crossings;
+use trusurf_slicer::{
+    Placement, Plan, PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb,
+};
+use trusurf_testkit::fixtures_or_skip;
+
+/// What a placement may leave on the wrong side: what its passes settle
+/// to, a thousandth of the section's chord tolerance (0.001 mm here).
+const SETTLED: f64 = 1e-6;
+
+/// The plan at 0.1 mm, cut and verified with each placement.
+fn placed(m: &trusurf_geometry::Model) -> Vec<(Placement, Plan)> {
+    let s = Sectioner::new(m, SectionOptions::for_model(m).0);
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    let plan = p.plan(&mut |_| {}).unwrap();
+    [
+        Placement::Mid,
+        Placement::Outtol,
+        Placement::Intol,
+        Placement::Minerr,
+    ]
+    .into_iter()
+    .map(|placement| {
+        let mut plan = plan.clone();
+        let cut = p.cut(&plan, placement).unwrap();
+        p.verify_cut(&mut plan, &cut);
+        (placement, plan)
+    })
+    .collect()
+}
+
+#[test]
+fn outtol_and_intol_keep_the_promised_side_on_every_layer() {
+    let Some(dir) = fixtures_or_skip("outtol_and_intol_keep_the_promised_side_on_every_layer")
+    else {
+        return;
+    };
+    for file in ["revolved_3surf_b128.igs", "wavy_vase_b128.igs"] {
+        let m = trusurf_iges::read_file(&dir.join(file)).unwrap();
+        let plans = placed(&m);
+        let of = |want: Placement| &plans.iter().find(|(p, _)| *p == want).unwrap().1;
+        let (mid, outtol, intol, minerr) = (
+            of(Placement::Mid),
+            of(Placement::Outtol),
+            of(Placement::Intol),
+            of(Placement::Minerr),
+        );
+        // The paper's placement has material on both sides somewhere.
+        let most = |p: &Plan, f: fn(&trusurf_slicer::Layer) -> Option<f64>| {
+            p.layers.iter().filter_map(f).fold(0.0f64, f64::max)
+        };
+        assert!(most(mid, |l| l.actual_inside) > 0.01, "{file}");
+        assert!(most(mid, |l| l.actual_outside) > 0.01, "{file}");
+        for (k, l) in outtol.layers.iter().enumerate() {
+            let inside = l.actual_inside.unwrap();
+            assert!(
+                inside <= SETTLED,
+                "{file} outtol layer {k}: {inside} mm inside"
+            );
+        }
+        for (k, l) in intol.layers.iter().enumerate() {
+            let outside = l.actual_outside.unwrap();
+            assert!(
+                outside <= SETTLED,
+                "{file} intol layer {k}: {outside} mm outside"
+            );
+        }
+        // The move is the in-plane difference: the material on the other
+        // side is what the paper's placement had in all (to what the
+        // strips add).
+        for (k, (m, l)) in mid.layers.iter().zip(&minerr.layers).enumerate() {
+            let worst =
+                |l: &trusurf_slicer::Layer| l.actual_inside.unwrap().max(l.actual_outside.unwrap());
+            assert!(
+                worst(l) <= worst(m) + SETTLED,
+                "{file} minerr layer {k}: {} against {} at mid",
+                worst(l),
+                worst(m)
+            );
+        }
+    }
+}
+
+#[test]
+fn crossing_rulings_are_found_and_merged() {
+    let m = trusurf_geometry::sample::by_name("case-study")
+        .unwrap()
+        .unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    let mut r = p.rulings(100.0, 10.0).unwrap();
+    let n = r.loops[0].len();
+    assert!(r.loops[0].len() > 20);
+    assert!(resolve_crossings(&mut r.clone()).is_empty());
+    // Tilt ruling 10 along the contour until it passes its neighbour:
+    // over the layer's 10 mm its top moves 3 point spacings on.
+    let g = r.loops[0][10];
+    let spacing = (r.loops[0][11].at.xyz - g.at.xyz).length();
+    let tilted = (g.cutting + g.tangent * (6.0 * spacing / 10.0)).normalize();
+    r.loops[0][10].cutting = tilted;
+    let found = resolve_crossings(&mut r);
+    assert!(
+        !found.is_empty(),
+        "the tilted ruling crosses its neighbours"
+    );
+    assert!(found.iter().all(|c| c.contour_loop == 0));
+    let near = |c: &trusurf_slicer::exact::RulingAt| {
+        (glam::DVec3::from_array(c.xyz) - g.at.xyz).length() < 10.0 * spacing + 10.0
+    };
+    assert!(found.iter().all(near), "{found:?}");
+    assert_eq!(r.loops[0].len(), n - found.len());
+    // What is left crosses nowhere.
+    assert!(resolve_crossings(&mut r).is_empty());
+}
