@@ -165,6 +165,15 @@ pub struct SliceArgs {
     /// always inside (intol), or half way (minerr).
     #[arg(long, value_enum, default_value = "mid")]
     placement: PlacementArg,
+    /// Write everything for the shop floor into this folder: plan.json, one
+    /// NC program per layer and nc/index.json, part.stl, a cutting drawing
+    /// per layer, the error plots and report.html.
+    #[arg(long, value_name = "DIR")]
+    emit: Option<PathBuf>,
+    /// The machine the NC programs are for: a shipped profile (hotwire,
+    /// wire-edm, 5axis) or a TOML file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "hotwire")]
+    machine: String,
     /// Write the layered part as built (each layer a closed solid through
     /// its rulings) as binary STL.
     #[arg(long, value_name = "FILE.stl")]
@@ -446,6 +455,16 @@ struct ModelJson {
     bbox: BboxJson,
 }
 
+/// The settings the report shows.
+#[derive(Serialize)]
+struct EmitSettings<'a> {
+    model: &'a str,
+    #[serde(flatten)]
+    settings: &'a PlanSettings,
+    placement: Placement,
+    machine: &'a str,
+}
+
 #[derive(Serialize)]
 struct PlanJson<'a> {
     settings: &'a PlanSettings,
@@ -525,7 +544,11 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     // rulings are measured again).
     let placed = placement != Placement::Mid;
     let verify = a.verify || (placed && settings.inflection == Inflection::Exact);
-    let cut = if verify || a.stl.is_some() {
+    let machine = match &a.emit {
+        Some(_) => Some(trusurf_output::MachineProfile::load(&a.machine)?),
+        None => None,
+    };
+    let cut = if verify || a.stl.is_some() || a.emit.is_some() {
         if let Some(b) = &bar {
             b.set_message("cutting");
         }
@@ -542,21 +565,21 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    let name = std::path::Path::new(&model.info.source)
+        .file_name()
+        .map_or(model.info.source.clone(), |n| {
+            n.to_string_lossy().to_string()
+        });
+    let title = format!(
+        "{name}: {} layers, tolerance {} mm, inflection {}",
+        plan.layers.len(),
+        a.tol,
+        serde_json::to_value(settings.inflection)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default()
+    );
     if let Some(p) = &a.plot {
-        let name = std::path::Path::new(&model.info.source)
-            .file_name()
-            .map_or(model.info.source.clone(), |n| {
-                n.to_string_lossy().to_string()
-            });
-        let title = format!(
-            "{name}: {} layers, tolerance {} mm, inflection {}",
-            plan.layers.len(),
-            a.tol,
-            serde_json::to_value(settings.inflection)
-                .ok()
-                .and_then(|v| v.as_str().map(str::to_string))
-                .unwrap_or_default()
-        );
         trusurf_output::plot_plan(&plan, a.tol, &title, p)?;
         eprintln!("wrote {}", p.display());
     }
@@ -578,6 +601,32 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         plan: &plan,
     };
     let text = serde_json::to_string_pretty(&j)?;
+    if let (Some(dir), Some(machine)) = (&a.emit, &machine) {
+        let written = trusurf_output::emit(
+            dir,
+            &trusurf_output::EmitInput {
+                plan: &plan,
+                cut: &cut,
+                plan_json: &text,
+                settings: &serde_json::to_value(EmitSettings {
+                    model: &name,
+                    settings: &settings,
+                    placement,
+                    machine: &machine.name,
+                })?,
+                machine,
+                model_name: &name,
+                tolerance: a.tol,
+                title: &title,
+            },
+        )?;
+        eprintln!(
+            "wrote {} files into {} (open {})",
+            written.len(),
+            dir.display(),
+            dir.join("report.html").display()
+        );
+    }
     match &a.json {
         Some(p) if p.as_os_str() == "-" => {
             out!("{text}");

@@ -380,3 +380,221 @@ fn the_readme_command_verifies_plots_and_guarantees() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains(".svg or .png"));
     assert!(!d.join("x.pdf").exists());
 }
+
+/// Headless Chromium, if the machine has it: `TRUSURF_CHROMIUM`, else
+/// `chromium` on the path. With `TRUSURF_REQUIRE_CHROMIUM` set (CI), its
+/// absence is a failure.
+fn chromium() -> Option<PathBuf> {
+    let named = std::env::var_os("TRUSURF_CHROMIUM").map(PathBuf::from);
+    let found = named.or_else(|| {
+        ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
+            .iter()
+            .map(PathBuf::from)
+            .find(|p| p.exists())
+    });
+    if found.is_none() {
+        assert!(
+            std::env::var_os("TRUSURF_REQUIRE_CHROMIUM").is_none(),
+            "TRUSURF_REQUIRE_CHROMIUM is set but no chromium was found"
+        );
+        eprintln!("skipped the browser check: no chromium (install Debian's chromium)");
+    }
+    found
+}
+
+/// Runs headless Chromium on `page` with `args` (a fresh profile, no
+/// network).
+fn run_chromium(
+    browser: &std::path::Path,
+    profile: &std::path::Path,
+    args: &[&str],
+    page: &std::path::Path,
+) -> Output {
+    Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            &format!("--user-data-dir={}", profile.display()),
+        ])
+        .args(args)
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .expect("run chromium")
+}
+
+#[test]
+fn the_readme_command_emits_everything_and_the_report_renders() {
+    // The README's first command, into a temporary folder.
+    let d = temp_dir("emit");
+    let out_dir = d.join("out");
+    let out = trusurf(&[
+        "slice",
+        "--sample",
+        "case-study",
+        "--tol",
+        "0.05",
+        "--verify",
+        "--emit",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("plan.json")).unwrap()).unwrap();
+    let n = j["layers"].as_array().unwrap().len();
+    let index: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("nc/index.json")).unwrap())
+            .unwrap();
+    let programs = index["programs"].as_array().unwrap();
+    assert_eq!(programs.len(), n);
+    for p in programs {
+        let file = out_dir.join("nc").join(p["file"].as_str().unwrap());
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(
+            text.starts_with("(trusurf layer ") && text.contains("G1 X"),
+            "{}",
+            file.display()
+        );
+        assert!(p["rulings"].as_u64().unwrap() > 0);
+    }
+    for k in 1..=n {
+        let svg =
+            std::fs::read_to_string(out_dir.join(format!("drawings/layer_{k:03}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg") && svg.contains("<polygon"));
+    }
+    let stl = std::fs::read(out_dir.join("part.stl")).unwrap();
+    let triangles = u32::from_le_bytes(stl[80..84].try_into().unwrap()) as usize;
+    assert_eq!(stl.len(), 84 + 50 * triangles);
+    assert_eq!(
+        &std::fs::read(out_dir.join("errors.png")).unwrap()[..4],
+        b"\x89PNG"
+    );
+    // Nothing half-written is left.
+    let leftovers: Vec<_> = walk(&out_dir)
+        .into_iter()
+        .filter(|p| p.to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    let report = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
+    assert!(
+        !report.contains("http://") || !report.contains("src=\"http"),
+        "no network"
+    );
+    assert!(report.contains("id=\"layers\"") && report.contains("id=\"plot\""));
+
+    // The report in a real browser: it loads, its script runs without
+    // errors, and it shows the layer table, the plots and every drawing.
+    let Some(browser) = chromium() else { return };
+    let page = out_dir.join("report.html");
+    let dom = run_chromium(&browser, &d.join("profile-dom"), &["--dump-dom"], &page);
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    let body = dom
+        .find("<body")
+        .map(|i| &dom[i..dom[i..].find('>').map_or(dom.len(), |e| i + e)]);
+    let body = body.unwrap_or_else(|| panic!("chromium rendered no page: {dom}"));
+    assert!(!body.contains("data-errors"), "{body}");
+    assert!(body.contains(&format!("data-layers=\"{n}\"")), "{body}");
+    assert!(body.contains("data-plots=\"1\""), "{body}");
+    assert!(body.contains(&format!("data-drawings=\"{n}\"")), "{body}");
+    // And a screenshot, to look at (kept beside the outputs).
+    let shot = d.join("report.png");
+    let _ = run_chromium(
+        &browser,
+        &d.join("profile-shot"),
+        &[
+            "--window-size=1200,2400",
+            &format!("--screenshot={}", shot.display()),
+        ],
+        &page,
+    );
+    assert_eq!(&std::fs::read(&shot).unwrap()[..4], b"\x89PNG");
+}
+
+/// Every file under `dir`.
+fn walk(dir: &std::path::Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}
+
+#[test]
+fn a_real_model_goes_through_emit_end_to_end() {
+    let Some(dir) = trusurf_testkit::fixtures_or_skip("a_real_model_goes_through_emit_end_to_end")
+    else {
+        return;
+    };
+    let model = dir.join("real/occt/OCC8842_cone_CATIA.igs");
+    let d = temp_dir("emit-real");
+    for machine in ["hotwire", "5axis"] {
+        let out_dir = d.join(machine);
+        let out = trusurf(&[
+            "slice",
+            model.to_str().unwrap(),
+            "--tol",
+            "0.1",
+            "--verify",
+            "--placement",
+            "outtol",
+            "--machine",
+            machine,
+            "--emit",
+            out_dir.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let j: Value =
+            serde_json::from_str(&std::fs::read_to_string(out_dir.join("plan.json")).unwrap())
+                .unwrap();
+        assert_eq!(j["placement"], "outtol");
+        for l in j["layers"].as_array().unwrap() {
+            // Outside the CAD surface everywhere, within the tolerance.
+            assert!(l["actual_inside"].as_f64().unwrap() <= 1e-6, "{l}");
+            assert!(l["actual_error"].as_f64().unwrap() <= 0.1, "{l}");
+            assert!(l["crossings"].as_array().unwrap().is_empty(), "{l}");
+        }
+        let ext = if machine == "5axis" { "cl" } else { "nc" };
+        let first = std::fs::read_to_string(out_dir.join(format!("nc/layer_001.{ext}"))).unwrap();
+        assert!(first.contains(if machine == "5axis" { "GOTO/" } else { "G1 X" }));
+        for f in [
+            "part.stl",
+            "report.html",
+            "errors.svg",
+            "drawings/layer_001.svg",
+        ] {
+            assert!(out_dir.join(f).exists(), "{machine}: {f}");
+        }
+    }
+    // A machine that does not exist is a clear error, and nothing is
+    // written.
+    let none = d.join("none");
+    let out = trusurf(&[
+        "slice",
+        model.to_str().unwrap(),
+        "--machine",
+        "laser-cutter",
+        "--emit",
+        none.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no machine named"));
+    assert!(!none.exists());
+}

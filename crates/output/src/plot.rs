@@ -3,6 +3,7 @@
 //! above the layer thickness against height.
 
 use std::path::{Path, PathBuf};
+
 use std::sync::Once;
 
 use plotters::coord::Shift;
@@ -58,7 +59,6 @@ pub fn plot_plan(plan: &Plan, tolerance: f64, title: &str, path: &Path) -> Resul
     if plan.layers.is_empty() {
         return Err(PlotError::Empty);
     }
-    register_font();
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -67,38 +67,46 @@ pub fn plot_plan(plan: &Plan, tolerance: f64, title: &str, path: &Path) -> Resul
         path: path.to_path_buf(),
         message: e.to_string(),
     };
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
-    let name = path
-        .file_name()
-        .map_or("plot".into(), |n| n.to_string_lossy().to_string());
-    let tmp = dir
-        .map_or_else(PathBuf::new, Path::to_path_buf)
-        .join(format!(
-            ".{name}.{}.tmp.{}",
-            std::process::id(),
-            ext.as_deref().unwrap_or("")
-        ));
     match ext.as_deref() {
         Some("svg") => {
-            let mut text = String::new();
-            {
-                let root = SVGBackend::with_string(&mut text, PLOT_SIZE).into_drawing_area();
-                draw(&root, plan, tolerance, title).map_err(|e| fail(&e))?;
-                root.present().map_err(|e| fail(&e))?;
-            }
-            std::fs::write(&tmp, text).map_err(|e| fail(&e))?;
+            let text = plot_svg(plan, tolerance, title)?;
+            crate::files::write_atomic(path, text.as_bytes()).map_err(|e| fail(&e))
         }
         Some("png") => {
-            let root = BitMapBackend::new(&tmp, PLOT_SIZE).into_drawing_area();
-            draw(&root, plan, tolerance, title).map_err(|e| fail(&e))?;
-            root.present().map_err(|e| fail(&e))?;
+            register_font();
+            let tmp = crate::files::temporary_for(path);
+            let drawn = (|| {
+                let root = BitMapBackend::new(&tmp, PLOT_SIZE).into_drawing_area();
+                draw(&root, plan, tolerance, title).map_err(|e| fail(&e))?;
+                root.present().map_err(|e| fail(&e))
+            })();
+            drawn
+                .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| fail(&e)))
+                .inspect_err(|_| {
+                    let _ = std::fs::remove_file(&tmp);
+                })
         }
-        _ => return Err(PlotError::Format(path.to_path_buf())),
+        _ => Err(PlotError::Format(path.to_path_buf())),
     }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        fail(&e)
-    })
+}
+
+/// The plots of `plan` as SVG text.
+pub fn plot_svg(plan: &Plan, tolerance: f64, title: &str) -> Result<String, PlotError> {
+    if plan.layers.is_empty() {
+        return Err(PlotError::Empty);
+    }
+    register_font();
+    let fail = |e: &dyn std::fmt::Display| PlotError::Write {
+        path: PathBuf::from("(svg)"),
+        message: e.to_string(),
+    };
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, PLOT_SIZE).into_drawing_area();
+        draw(&root, plan, tolerance, title).map_err(|e| fail(&e))?;
+        root.present().map_err(|e| fail(&e))?;
+    }
+    Ok(text)
 }
 
 /// The two panels: error against height above thickness against height.

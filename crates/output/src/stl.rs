@@ -2,7 +2,6 @@
 //! its bottom and top outlines (the ruling ends) joined by the ruled strips
 //! between neighbouring rulings, the outlines capped (holes and all).
 
-use std::io::Write;
 use std::path::Path;
 
 use glam::{DVec2, DVec3};
@@ -72,6 +71,11 @@ impl Mesh {
 
     /// Binary STL, written to a temporary file beside `path` and renamed.
     pub fn write_stl(&self, path: &Path, name: &str) -> std::io::Result<()> {
+        crate::files::write_atomic(path, &self.stl_bytes(name))
+    }
+
+    /// Binary STL (`name` in its header).
+    pub fn stl_bytes(&self, name: &str) -> Vec<u8> {
         let mut bytes = Vec::with_capacity(84 + 50 * self.triangles.len());
         let mut header = [0u8; 80];
         let title = format!("trusurf layered part: {name}");
@@ -89,14 +93,7 @@ impl Mesh {
             }
             bytes.extend_from_slice(&0u16.to_le_bytes());
         }
-        let tmp = path.with_extension(format!("stl.tmp.{}", std::process::id()));
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&bytes)?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path).inspect_err(|_| {
-            let _ = std::fs::remove_file(&tmp);
-        })
+        bytes
     }
 }
 

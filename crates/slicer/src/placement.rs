@@ -44,6 +44,9 @@ pub const SLOWEST_RATE: f64 = 0.25;
 /// barely reaches the surface (a dome's top layer, rulings almost flat)
 /// settles only where its distance hardly moves.
 pub const SLOWEST_RATE_ONE_SIDED: f64 = 0.01;
+/// Neighbouring rulings closer than this fraction of the section's chord
+/// tolerance at a plane meet there rather than cross.
+pub const CROSSING_MIN_STEP: f64 = 1e-3;
 /// Smallest horizontal part of a normal (`cos alpha`) along which a ruling
 /// is moved: a ruling on a near-horizontal surface lies almost flat and
 /// has no ends on the layer planes to move.
@@ -184,7 +187,9 @@ fn ruling_range(sectioner: &Sectioner<'_>, r: &LayerRulings, li: usize, k: usize
 /// the bottom and the top: the ruled strip would fold over and the cutter
 /// run backwards), and resolves each by merging the two: the later one is
 /// dropped, and the test repeats with the next. Returns where each was.
-pub fn resolve_crossings(r: &mut LayerRulings) -> Vec<RulingAt> {
+/// Steps shorter than `min_step` (mm) at either plane are no crossing: the
+/// rulings meet there (a cone's apex).
+pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
     let mut found = Vec::new();
     for li in 0..r.loops.len() {
         let mut k = 0;
@@ -196,7 +201,7 @@ pub fn resolve_crossings(r: &mut LayerRulings) -> Vec<RulingAt> {
                 continue;
             };
             let (db, dt) = ((b1 - b0).truncate(), (t1 - t0).truncate());
-            if !(db.dot(dt) < 0.0) {
+            if db.length() <= min_step || dt.length() <= min_step || !(db.dot(dt) < 0.0) {
                 k += 1;
                 continue;
             }

@@ -13,7 +13,7 @@ use crate::contour::{
 };
 use crate::exact::{exact_error, ExactError, LayerRulings, RulingAt, Scope};
 use crate::measures::{cusp_height, in_plane_difference, square_edge_cusp};
-use crate::placement::{place, resolve_crossings, Placement};
+use crate::placement::{place, resolve_crossings, Placement, CROSSING_MIN_STEP};
 use crate::section::Section;
 use crate::section::Sectioner;
 use crate::stock::ThicknessDb;
@@ -894,7 +894,10 @@ impl<'s, 'm> Planner<'s, 'm> {
                 let mut rulings = self.rulings_of(z0, t, &c.points, &c.per_loop, measured);
                 let residual = place(self.sectioner, &mut rulings, placement);
                 (rulings.z_bottom, rulings.z_top) = (l.z_bottom, l.z_top);
-                let crossings = resolve_crossings(&mut rulings);
+                let crossings = resolve_crossings(
+                    &mut rulings,
+                    CROSSING_MIN_STEP * self.sectioner.options().chord_tolerance,
+                );
                 Ok(CutLayer {
                     rulings,
                     measured,

@@ -100,14 +100,14 @@ fn crossing_rulings_are_found_and_merged() {
     let mut r = p.rulings(100.0, 10.0).unwrap();
     let n = r.loops[0].len();
     assert!(r.loops[0].len() > 20);
-    assert!(resolve_crossings(&mut r.clone()).is_empty());
+    assert!(resolve_crossings(&mut r.clone(), 1e-6).is_empty());
     // Tilt ruling 10 along the contour until it passes its neighbour:
     // over the layer's 10 mm its top moves 3 point spacings on.
     let g = r.loops[0][10];
     let spacing = (r.loops[0][11].at.xyz - g.at.xyz).length();
     let tilted = (g.cutting + g.tangent * (6.0 * spacing / 10.0)).normalize();
     r.loops[0][10].cutting = tilted;
-    let found = resolve_crossings(&mut r);
+    let found = resolve_crossings(&mut r, 1e-6);
     assert!(
         !found.is_empty(),
         "the tilted ruling crosses its neighbours"
@@ -119,5 +119,5 @@ fn crossing_rulings_are_found_and_merged() {
     assert!(found.iter().all(near), "{found:?}");
     assert_eq!(r.loops[0].len(), n - found.len());
     // What is left crosses nowhere.
-    assert!(resolve_crossings(&mut r).is_empty());
+    assert!(resolve_crossings(&mut r, 1e-6).is_empty());
 }
