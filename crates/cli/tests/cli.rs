@@ -485,10 +485,11 @@ fn the_readme_command_emits_everything_and_the_report_renders() {
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
     let report = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
-    assert!(
-        !report.contains("http://") || !report.contains("src=\"http"),
-        "no network"
-    );
+    // Self-contained: nothing is fetched (the only URLs are SVG's
+    // namespace names).
+    for fetch in ["src=\"http", "href=\"http", "url(http", "<link", "<img"] {
+        assert!(!report.contains(fetch), "the report fetches: {fetch}");
+    }
     assert!(report.contains("id=\"layers\"") && report.contains("id=\"plot\""));
 
     // The report in a real browser: it loads, its script runs without

@@ -104,13 +104,7 @@ pub fn emit(dir: &Path, input: &EmitInput<'_>) -> Result<Vec<PathBuf>, EmitError
         files.push((Path::new("nc").join(&p.file), p.text.clone().into_bytes()));
     }
     for (k, d) in drawings.iter().enumerate() {
-        let name = job.file_name(k).replace(
-            match input.machine.kind {
-                crate::machine::MachineKind::Xyuv => ".nc",
-                crate::machine::MachineKind::Cl => ".cl",
-            },
-            ".svg",
-        );
+        let name = format!("{}.svg", job.layer_stem(k));
         files.push((Path::new("drawings").join(name), d.clone().into_bytes()));
     }
     let png = PathBuf::from("errors.png");

@@ -57,14 +57,20 @@ impl<'a> NcJob<'a> {
         }
     }
 
+    /// The name every file of layer `index` shares (`layer_001`; layers
+    /// counted from 1, as many digits as the plan needs, at least 3).
+    pub fn layer_stem(&self, index: usize) -> String {
+        let digits = self.layers_total.max(1).to_string().len().max(3);
+        format!("layer_{:0digits$}", index + 1)
+    }
+
     /// The program file name of layer `index`.
     pub fn file_name(&self, index: usize) -> String {
-        let digits = self.layers_total.max(1).to_string().len().max(3);
         let ext = match self.profile.kind {
             MachineKind::Xyuv => "nc",
             MachineKind::Cl => "cl",
         };
-        format!("layer_{:0digits$}.{ext}", index + 1)
+        format!("{}.{ext}", self.layer_stem(index))
     }
 }
 
