@@ -552,7 +552,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         if let Some(b) = &bar {
             b.set_message("cutting");
         }
-        planner.cut(&plan, placement)?
+        planner.cut(&mut plan, placement)?
     } else {
         Vec::new()
     };
@@ -564,6 +564,19 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     }
     if let Some(b) = bar {
         b.finish_and_clear();
+    }
+    for l in plan.layers.iter().filter(|l| !l.crossings.is_empty()) {
+        let c = &l.crossings[0];
+        eprintln!(
+            "trusurf: warning: layer {} (z {:.4}..{:.4}): {} pair(s) of neighbouring rulings crossed and were merged, the first at ({:.4}, {:.4}, {:.4}) (see crossings)",
+            l.index + 1,
+            l.z_bottom,
+            l.z_top,
+            l.crossings.len(),
+            c.xyz[0],
+            c.xyz[1],
+            c.xyz[2]
+        );
     }
     let name = std::path::Path::new(&model.info.source)
         .file_name()

@@ -19,8 +19,8 @@ fn cut_sample(placement: Placement) -> (Plan, Vec<CutLayer>) {
         .unwrap();
     let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
     let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
-    let plan = p.plan(&mut |_| {}).unwrap();
-    let cut = p.cut(&plan, placement).unwrap();
+    let mut plan = p.plan(&mut |_| {}).unwrap();
+    let cut = p.cut(&mut plan, placement).unwrap();
     (plan, cut)
 }
 

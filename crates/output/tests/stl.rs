@@ -15,7 +15,7 @@ fn check(dir: &std::path::Path, file: &str, reference: &str) {
     let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
     let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
     let mut plan = p.plan(&mut |_| {}).unwrap();
-    let cut = p.cut(&plan, Placement::Mid).unwrap();
+    let cut = p.cut(&mut plan, Placement::Mid).unwrap();
     p.verify_cut(&mut plan, &cut);
     let mesh = layered_part(&cut);
     let mut edges: HashMap<(u32, u32), u32> = HashMap::new();

@@ -879,10 +879,11 @@ impl<'s, 'm> Planner<'s, 'm> {
     /// Every layer of `plan` as it will be cut (in parallel): its rulings
     /// moved to `placement` (measured between the planes the exact error
     /// is measured at), on the layer's own planes, crossing neighbours
-    /// merged.
-    pub fn cut(&self, plan: &Plan, placement: Placement) -> Result<Vec<CutLayer>, PlanError> {
+    /// merged (and listed in the plan's layers).
+    pub fn cut(&self, plan: &mut Plan, placement: Placement) -> Result<Vec<CutLayer>, PlanError> {
         use rayon::prelude::*;
-        plan.layers
+        let cut: Vec<CutLayer> = plan
+            .layers
             .par_iter()
             .map(|l| {
                 let (z0, t) = (l.z_bottom, l.z_top - l.z_bottom);
@@ -905,12 +906,16 @@ impl<'s, 'm> Planner<'s, 'm> {
                     placement_residual: residual,
                 })
             })
-            .collect()
+            .collect::<Result<_, PlanError>>()?;
+        for (l, c) in plan.layers.iter_mut().zip(&cut) {
+            l.crossings = c.crossings.clone();
+        }
+        Ok(cut)
     }
 
     /// Measures the exact error of every layer of `plan` on its rulings as
     /// cut (`cut`, from [`Self::cut`]; in parallel) and fills its
-    /// `actual_*` fields, its crossings and the summary's.
+    /// `actual_*` fields and the summary's.
     pub fn verify_cut(&self, plan: &mut Plan, cut: &[CutLayer]) {
         use rayon::prelude::*;
         let results: Vec<ExactError> = cut
@@ -929,9 +934,8 @@ impl<'s, 'm> Planner<'s, 'm> {
                 )
             })
             .collect();
-        for ((l, e), c) in plan.layers.iter_mut().zip(results).zip(cut) {
+        for (l, e) in plan.layers.iter_mut().zip(results) {
             fill_actual(l, &e, e.judged, e.judged_at);
-            l.crossings = c.crossings.clone();
         }
         sum_up_actual(plan, self.settings.tolerance);
     }

@@ -31,7 +31,7 @@ fn placed(m: &trusurf_geometry::Model) -> Vec<(Placement, Plan)> {
     .into_iter()
     .map(|placement| {
         let mut plan = plan.clone();
-        let cut = p.cut(&plan, placement).unwrap();
+        let cut = p.cut(&mut plan, placement).unwrap();
         p.verify_cut(&mut plan, &cut);
         (placement, plan)
     })
