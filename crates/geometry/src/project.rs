@@ -107,6 +107,9 @@ pub fn refine(
     options: &ProjectOptions,
 ) -> Projection {
     let [(u0, u1), (v0, v1)] = s.domain();
+    // The point at (u, v) once converged: the last evaluation moved by
+    // its (tiny) last step, to first order.
+    let mut converged = None;
     for _ in 0..options.max_iterations {
         let d = s.derivs(u, v);
         let r = d.point - p;
@@ -132,12 +135,13 @@ pub fn refine(
         dv = nv - v;
         u = nu;
         v = nv;
-        let moved = (d.su * du + d.sv * dv).length();
-        if moved < options.step_tolerance.max(1e-15 * d.point.length()) {
+        let step = d.su * du + d.sv * dv;
+        if step.length() < options.step_tolerance.max(1e-15 * d.point.length()) {
+            converged = Some(d.point + step);
             break;
         }
     }
-    let point = s.point(u, v);
+    let point = converged.unwrap_or_else(|| s.point(u, v));
     Projection {
         u,
         v,

@@ -32,6 +32,10 @@ pub const RULING_SAMPLES: [f64; 4] = [0.0, 0.25, 0.75, 1.0];
 /// Fraction of a parameter range within which a closest point counts as
 /// on the surface's domain edge (where a neighbouring face may be nearer).
 pub const EDGE_FOOT: f64 = 1e-9;
+/// Newton's last step onto the surface, as a fraction of the chord
+/// tolerance, for a distance (the distance is then right to about this
+/// squared times the curvature: 1e-14 mm on a 0.001 mm chord tolerance).
+pub const FOOT_STEP: f64 = 1e-4;
 /// A neighbouring face's normal is oriented by the contour point's outward
 /// normal where the two agree at least this well (cosine); else the
 /// distance takes the side of the contour point's own face.
@@ -594,7 +598,14 @@ fn inplane_at(
 fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: DVec2) -> f64 {
     let faces = &sectioner.model().faces;
     let s = &faces[g.at.face].surface;
-    let pr = trusurf_geometry::project::refine(s, x, uv.x, uv.y, &Default::default());
+    // Newton's method onto the surface stops once its step is a small
+    // fraction of the chord tolerance: the distance is stationary at the
+    // foot, so what is left of it is of the order of that step squared.
+    let project = trusurf_geometry::project::ProjectOptions {
+        step_tolerance: FOOT_STEP * sectioner.options().chord_tolerance,
+        ..Default::default()
+    };
+    let pr = trusurf_geometry::project::refine(s, x, uv.x, uv.y, &project);
     let signed = |s: &trusurf_geometry::NurbsSurface, u: f64, v: f64, foot: DVec3| {
         let n = s.derivs(u, v).natural_normal().map_or(g.normal, |n| {
             if n.dot(g.normal) >= 0.0 {
@@ -633,7 +644,7 @@ fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: 
             across(pr.u, (u0, u1), edge[0], seams[0]),
             across(pr.v, (v0, v1), edge[1], seams[1]),
         );
-        let other = trusurf_geometry::project::refine(s, x, u, v, &Default::default());
+        let other = trusurf_geometry::project::refine(s, x, u, v, &project);
         if other.distance < pr.distance {
             pr = other;
         }
@@ -653,7 +664,7 @@ fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: 
         if (b.min - x).max(x - b.max).max(DVec3::ZERO).length() >= best.abs() {
             continue;
         }
-        let q = trusurf_geometry::project::closest_point(&f.surface, x, &Default::default());
+        let q = trusurf_geometry::project::closest_point(&f.surface, x, &project);
         // (A foot outside the face's trimmed region is no point of the
         // part: the nearest point of that face is on its boundary, which
         // it shares with a face already measured.)
