@@ -9,6 +9,7 @@ pub mod placement;
 pub mod plan;
 pub mod section;
 pub mod stock;
+pub mod topology;
 
 pub use placement::Placement;
 pub use plan::{

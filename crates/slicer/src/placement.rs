@@ -185,8 +185,9 @@ fn ruling_range(sectioner: &Sectioner<'_>, r: &LayerRulings, li: usize, k: usize
 /// Finds neighbouring rulings of `r` that cross between the layer's
 /// planes (the horizontal step from one to the next turns round between
 /// the bottom and the top: the ruled strip would fold over and the cutter
-/// run backwards), and resolves each by merging the two: the later one is
-/// dropped, and the test repeats with the next. Returns where each was.
+/// run backwards), and resolves each by merging the two: the one that is no
+/// vertex of the section (crease, junction) is dropped, else the later, and
+/// the test repeats with the new neighbours. Returns where each was.
 /// Steps shorter than `min_step` (mm) at either plane are no crossing: the
 /// rulings meet there (a cone's apex).
 pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
@@ -211,9 +212,19 @@ pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
                 point: kn,
                 xyz: (0.25 * (b0 + b1 + t0 + t1)).to_array(),
             });
-            r.remove(li, kn);
-            if kn < k {
-                k -= 1;
+            // A crease or a junction is a vertex of the section: it stays,
+            // and its neighbour goes (then the one before is tested
+            // against it); else the later of the two goes.
+            let vertex = |g: &crate::contour::PointGeometry| g.crease || g.at.junction;
+            let drop_first = vertex(&r.loops[li][kn]) && !vertex(&r.loops[li][k]);
+            if drop_first {
+                r.remove(li, k);
+                k = if k == 0 { 0 } else { k - 1 };
+            } else {
+                r.remove(li, kn);
+                if kn < k {
+                    k -= 1;
+                }
             }
         }
     }

@@ -444,6 +444,9 @@ pub struct Planner<'s, 'm> {
     /// horizontal edges, and its bottom and top: a layer plane there is
     /// measured a hair inside the layer.
     flat_heights: Vec<f64>,
+    /// Heights where a loop is born, dies or merges at a vertex or an
+    /// edge's extreme (`crate::topology`): layer boundaries.
+    topology_events: Vec<f64>,
     /// The exact sections at the last few layer planes measured (the
     /// candidates of one layer share its bottom plane).
     plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<Section>)>>,
@@ -467,11 +470,18 @@ impl<'s, 'm> Planner<'s, 'm> {
         let (zmin, zmax) = sectioner.z_range();
         let mut flat_heights = sectioner.horizontal_heights();
         flat_heights.extend(boundary_heights(sectioner.model(), (zmin, zmax)));
+        let topology_events = if settings.uniform.is_some() {
+            Vec::new()
+        } else {
+            crate::topology::topology_events(sectioner, &flat_heights, BOUNDARY_MERGE)
+        };
+        flat_heights.extend(&topology_events);
         Ok(Self {
             sectioner,
             settings,
             sides,
             flat_heights,
+            topology_events,
             plane_sections: std::sync::Mutex::new(Vec::new()),
         })
     }
@@ -1198,6 +1208,9 @@ impl<'s, 'm> Planner<'s, 'm> {
                     .into_iter()
                     .filter(|&h| h > zmin && h < zmax),
             );
+            // Heights where the section's topology changes at a vertex: a
+            // layer across one would have rulings its planes lack.
+            b.extend(&self.topology_events);
             b.sort_by(f64::total_cmp);
             b.dedup_by(|x, y| (*x - *y).abs() <= BOUNDARY_MERGE);
             b

@@ -48,3 +48,42 @@ fn closed_real_models_plan_at_0_1_mm() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// Where a section loop is born or two merge at a vertex, a layer ends:
+/// `UKI60998.igs` (a block with a pocket of planar and ruled walls) gets a
+/// loop at the pocket's lowest corner, z = -30 - 15 (sqrt 2 - 1), which
+/// merges with the outer loop at z = -15 - 5 sqrt 2 (the design's closed
+/// forms; the file writes its numbers to single precision, 102.49999817
+/// for 102.5, so they hold to that); before, layers ran across both and
+/// their exact error was 28 mm. Every layer's planes (just inside) now cut as
+/// many loops as its mid-height.
+#[test]
+fn layers_end_where_loops_are_born_or_merge() {
+    let Some(dir) = fixtures_or_skip("layers_end_where_loops_are_born_or_merge") else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/UKI60998.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let plan = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db()))
+        .unwrap()
+        .plan(&mut |_| {})
+        .unwrap();
+    let sqrt2 = 2f64.sqrt();
+    // Single precision over the part's 100 mm.
+    let written = f64::from(f32::EPSILON) * 100.0;
+    for event in [-30.0 - 15.0 * (sqrt2 - 1.0), -15.0 - 5.0 * sqrt2] {
+        assert!(
+            plan.boundaries.iter().any(|b| (b - event).abs() < written),
+            "no boundary at {event}: {:?}",
+            plan.boundaries
+        );
+    }
+    for l in &plan.layers {
+        let t = l.z_top - l.z_bottom;
+        let loops = |z: f64| s.section(z).loops.len();
+        let mid = loops(l.z_bottom + 0.5 * t);
+        for z in [l.z_bottom + 1e-3 * t, l.z_top - 1e-3 * t] {
+            assert_eq!(loops(z), mid, "layer {} at z = {z}", l.index);
+        }
+    }
+}

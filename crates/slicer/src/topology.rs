@@ -1,0 +1,108 @@
+//! Heights where the section's topology changes at a vertex or at the top
+//! or bottom of an edge (the paper's open problem of vertices): a loop is
+//! born there (the lowest corner of a pocket), dies, or two loops merge.
+//! A layer across such a height has rulings from a contour that its own
+//! bottom or top plane does not have; so these heights are layer
+//! boundaries, like joins and the heights where the part is horizontal
+//! (which the sectioner finds inside faces).
+//!
+//! Candidates are the heights of every face's boundary-curve ends and of
+//! the interior extremes of z along its boundary curves; a candidate is an
+//! event when the sections just below and just above it have different
+//! numbers of closed loops.
+
+use trusurf_geometry::numeric::golden_section_max;
+
+use crate::section::Sectioner;
+
+/// Samples per boundary curve searched for interior extremes of z.
+pub const EDGE_SAMPLES: usize = 16;
+/// Golden-section steps refining an interior extreme of z on an edge.
+pub const EXTREME_STEPS: usize = 60;
+
+/// Candidate heights: boundary-curve ends and interior z-extremes of the
+/// boundary curves, sorted, within `merge` of each other merged.
+pub fn candidate_heights(sectioner: &Sectioner<'_>, merge: f64) -> Vec<f64> {
+    let mut hs = Vec::new();
+    for f in &sectioner.model().faces {
+        for c in f.boundary() {
+            let samples = c.sample(EDGE_SAMPLES);
+            let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
+                continue;
+            };
+            hs.push(first.1.z);
+            hs.push(last.1.z);
+            for w in samples.windows(3) {
+                let (a, m, b) = (w[0].1.z, w[1].1.z, w[2].1.z);
+                for sign in [1.0, -1.0] {
+                    if sign * m > sign * a && sign * m > sign * b {
+                        let (t, _) = golden_section_max(
+                            |t| sign * c.point(t).z,
+                            w[0].0,
+                            w[2].0,
+                            EXTREME_STEPS,
+                        );
+                        hs.push(c.point(t).z);
+                    }
+                }
+            }
+        }
+    }
+    hs.retain(|h| h.is_finite());
+    hs.sort_by(f64::total_cmp);
+    hs.dedup_by(|a, b| (*a - *b).abs() <= merge);
+    hs
+}
+
+/// What the events change: the number of closed loops; `None` where the
+/// section leaves open pieces or has no loop (it cannot tell). (How many times the loops
+/// pass from one face to another changes too where a face starts or ends
+/// at a vertex, and such a layer's rulings run past their face's end; that
+/// is not a boundary yet.)
+fn signature(sec: &crate::section::Section) -> Option<usize> {
+    // No loop at all inside the part's height is a part thinner there than
+    // the section resolves, not a change of topology.
+    (sec.open_pieces.is_empty() && !sec.loops.is_empty()).then_some(sec.loops.len())
+}
+
+/// The candidate heights strictly inside the part's height (more than
+/// `merge` from every height of `known`: its bottom, top, joins and the
+/// heights where it is horizontal) where the section's number of loops
+/// changes. Between two neighbouring heights of candidates and `known`
+/// nothing changes (every change of topology is at one of them), so each
+/// gap is sectioned once, at its middle (a generic height, away from the
+/// vertices); a candidate is an event when the gaps either side of it
+/// both close and differ.
+pub fn topology_events(sectioner: &Sectioner<'_>, known: &[f64], merge: f64) -> Vec<f64> {
+    use rayon::prelude::*;
+    let (zmin, zmax) = sectioner.z_range();
+    let mut heights: Vec<(f64, bool)> = candidate_heights(sectioner, merge)
+        .into_iter()
+        .filter(|&h| h > zmin + merge && h < zmax - merge)
+        .filter(|&h| known.iter().all(|k| (k - h).abs() > merge))
+        .map(|h| (h, true))
+        .collect();
+    if heights.is_empty() {
+        return Vec::new();
+    }
+    heights.extend(
+        known
+            .iter()
+            .copied()
+            .chain([zmin, zmax])
+            .filter(|&k| k >= zmin && k <= zmax)
+            .map(|k| (k, false)),
+    );
+    heights.sort_by(|a, b| a.0.total_cmp(&b.0));
+    heights.dedup_by(|a, b| (a.0 - b.0).abs() <= merge);
+    // The loops in each gap, at its middle.
+    let gaps: Vec<Option<usize>> = heights
+        .par_windows(2)
+        .map(|w| signature(&sectioner.section_with(0.5 * (w[0].0 + w[1].0), false)))
+        .collect();
+    (1..heights.len().saturating_sub(1))
+        .filter(|&i| heights[i].1)
+        .filter(|&i| matches!((gaps[i - 1], gaps[i]), (Some(a), Some(b)) if a != b))
+        .map(|i| heights[i].0)
+        .collect()
+}
