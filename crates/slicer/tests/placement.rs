@@ -5,7 +5,8 @@
 //!   a cone, a dome) and `wavy_vase` (ten inflections);
 //! - `minerr` is never worse than the paper's placement (each ruling's
 //!   signed range is centred on zero, where the paper's contains zero);
-//! - two neighbouring rulings that cross are found and merged.
+//! - two neighbouring rulings that cross are found and merged, a crease
+//!   ruling kept.
 
 use trusurf_slicer::placement::resolve_crossings;
 use trusurf_slicer::{
@@ -119,5 +120,32 @@ fn crossing_rulings_are_found_and_merged() {
     assert!(found.iter().all(near), "{found:?}");
     assert_eq!(r.loops[0].len(), n - found.len());
     // What is left crosses nowhere.
+    assert!(resolve_crossings(&mut r, 1e-6).is_empty());
+}
+
+#[test]
+fn a_crossing_keeps_the_crease() {
+    let m = trusurf_geometry::sample::by_name("case-study")
+        .unwrap()
+        .unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    let mut r = p.rulings(100.0, 10.0).unwrap();
+    // Ruling 11 is a crease; ruling 10, before it, leans on past it (its
+    // top 1.5 spacings on, its bottom 1.5 back: ruling 9 is taken out so
+    // that only the crease is crossed).
+    r.loops[0][11].crease = true;
+    let crease_at = r.loops[0][11].at.xyz;
+    let g = r.loops[0][10];
+    let spacing = (g.at.xyz - crease_at).length();
+    r.remove(0, 9);
+    r.loops[0][9].cutting = (g.cutting + g.tangent * (3.0 * spacing / 10.0)).normalize();
+    let found = resolve_crossings(&mut r, 1e-6);
+    assert!(!found.is_empty());
+    assert!(
+        r.loops[0].iter().any(|q| q.crease && q.at.xyz == crease_at),
+        "the crease ruling was dropped"
+    );
+    assert!(!r.loops[0].iter().any(|q| q.at.xyz == g.at.xyz));
     assert!(resolve_crossings(&mut r, 1e-6).is_empty());
 }
