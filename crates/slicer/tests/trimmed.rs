@@ -124,3 +124,68 @@ fn a_free_edge_off_its_surface_ends_the_section_where_its_projection_does() {
     let got = sec.open_length();
     assert!((got - (90.0 - want)).abs() < 1e-9, "{got}");
 }
+
+#[test]
+fn a_section_through_a_corner_narrower_than_a_grid_cell_is_found() {
+    // A thin triangle pointing down, its apex at (50, 30), 0.6 mm wide at
+    // y = 90: just above the apex the section is a chord of the triangle
+    // between two grid points that both lie outside it.
+    let m = sloping_face(&[(0.5, 0.3), (0.503, 0.9), (0.497, 0.9)]);
+    for d in [0.5, 5.0, 30.0] {
+        let sec = section_at(&m, 30.0 + d);
+        // The triangle widens by 0.6 mm over its 60 mm.
+        let want = d * 0.6 / 60.0;
+        assert_eq!(sec.open_pieces.len(), 1, "{d}: {:?}", sec.open_pieces);
+        let got = sec.open_length();
+        assert!((got - want).abs() < 1e-9, "{d}: {got} against {want}");
+    }
+}
+
+/// The trimmed cylinder of the fixtures (r = 40, caps at z = 0 and 100)
+/// built along (1, 1, 1): just below the top point of its bottom cap
+/// (z = 40 sqrt(2/3)) the section crosses the cap in a short chord between
+/// two grid points that lie outside the disc. The loop closes, and the
+/// cap's piece of it is the closed-form chord, 2 sqrt(2 r d - d^2) at the
+/// depth d = dz / sin(theta) down the tilted cap.
+#[test]
+fn a_short_chord_across_a_tilted_cap_closes_the_loop() {
+    use trusurf_geometry::BuildOrientation;
+    let Some(dir) =
+        trusurf_testkit::fixtures_or_skip("a_short_chord_across_a_tilted_cap_closes_the_loop")
+    else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("cylinder_r40_h100_trimmed.igs")).unwrap();
+    let o = BuildOrientation::from_up(DVec3::ONE).unwrap();
+    let axis = o.rotation().transform_vector3(DVec3::Z);
+    let m = m.oriented(o);
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let (r, sin) = (40.0, (2.0f64 / 3.0).sqrt());
+    let top = r * sin;
+    for dz in [0.0123, 0.05, 0.3] {
+        let sec = s.section(top - dz);
+        assert!(
+            sec.open_pieces.is_empty(),
+            "{dz}: {:?}",
+            sec.open_pieces.len()
+        );
+        assert_eq!(sec.loops.len(), 1);
+        // The cap's points: on the plane through the origin across the axis.
+        let on_cap: Vec<DVec3> = sec.loops[0]
+            .points
+            .iter()
+            .map(|p| p.xyz)
+            .filter(|p| p.dot(axis).abs() < 1e-6)
+            .collect();
+        let span = on_cap
+            .iter()
+            .flat_map(|a| on_cap.iter().map(move |b| (*a - *b).length()))
+            .fold(0.0, f64::max);
+        let d = dz / sin;
+        let want = 2.0 * (2.0 * r * d - d * d).sqrt();
+        assert!(
+            (span - want).abs() < 1e-6,
+            "{dz}: chord {span} against {want}"
+        );
+    }
+}

@@ -444,6 +444,37 @@ impl<'m> Sectioner<'m> {
                     snapped.push(e);
                 }
                 emit(std::mem::take(&mut cur), &mut snapped, used);
+            } else if k > 0 && !inside[k - 1] && face.boundary_cuts(pts[k - 1].uv, pts[k].uv) == 2 {
+                // Two outside points whose straight way crosses the
+                // trimming boundary: the curve passes through a corner of
+                // the face between them (a short chord across a cap near
+                // its top).
+                if let Some((entry, exit)) = through(&pts[k - 1], &pts[k]) {
+                    let (p, e) = crossing(entry, &pts[k - 1]);
+                    let (q, f) = crossing(exit, &pts[k]);
+                    // The curve's middle (onto the plane from the
+                    // crossings' mean parameters) is kept as the piece's
+                    // inner point: a straight chord on a plane gets none
+                    // from refining, and a piece of edge points alone reads
+                    // as a touch along the edge. (It is not put to the
+                    // inside test: so near the boundary the trimming
+                    // polygon's chords decide wrongly; the single entry and
+                    // exit of the polygon say the face is there.)
+                    let m = 0.5 * (p.uv + q.uv);
+                    let mid = self.onto_plane(&face.surface, h, m.x, m.y);
+                    let fresh = e != f && (q.xyz - p.xyz).length() > self.options.join_tolerance;
+                    if let (Some((u, v, x)), true) = (mid, fresh) {
+                        let mid = SectionPoint {
+                            xyz: DVec3::new(x.x, x.y, h),
+                            face: fi,
+                            uv: DVec2::new(u, v),
+                            junction: false,
+                            alt: None,
+                        };
+                        snapped.extend([e, f]);
+                        emit(vec![p, mid, q], &mut snapped, used);
+                    }
+                }
             }
         }
         if !cur.is_empty() {
