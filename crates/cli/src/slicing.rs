@@ -172,7 +172,12 @@ pub struct SliceArgs {
     emit: Option<PathBuf>,
     /// The machine the NC programs are for: a shipped profile (hotwire,
     /// wire-edm, 5axis) or a TOML file.
-    #[arg(long, value_name = "NAME|FILE", default_value = "hotwire")]
+    #[arg(
+        long,
+        value_name = "NAME|FILE",
+        default_value = "hotwire",
+        requires = "emit"
+    )]
     machine: String,
     /// Write the layered part as built (each layer a closed solid through
     /// its rulings) as binary STL.

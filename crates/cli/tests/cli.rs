@@ -305,6 +305,21 @@ fn slice_and_section_reject_bad_settings() {
             "{args:?}: {err}"
         );
     }
+    // Refused by the argument parser, which says what is wrong.
+    for (line, says) in [
+        ("slice --machine 5axis", "--emit"),
+        ("slice --placement sideways", "sideways"),
+    ] {
+        let mut args: Vec<&str> = line.split_whitespace().collect();
+        args.splice(1..1, ["--sample", "case-study"]);
+        let out = trusurf(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert!(
+            err.contains("error:") && err.contains(says),
+            "{args:?}: {err}"
+        );
+    }
 }
 
 #[test]
