@@ -389,20 +389,16 @@ fn inplane_at(
         .iter()
         .map(|l| l.iter().map(|p| p.0.truncate()).collect())
         .collect();
-    let cad_index = SegmentIndex::new(
-        cad_xy
-            .iter()
-            .enumerate()
-            .flat_map(|(li, l)| segments_of(l).map(move |(a, b, k)| (a, b, li, k)))
-            .collect(),
-    );
-    let poly_index = SegmentIndex::new(
-        poly_xy
-            .iter()
-            .enumerate()
-            .flat_map(|(li, l)| segments_of(l).map(move |(a, b, k)| (a, b, li, k)))
-            .collect(),
-    );
+    let index_of = |loops: &[Vec<DVec2>]| {
+        SegmentIndex::new(
+            loops
+                .iter()
+                .enumerate()
+                .flat_map(|(li, l)| segments_of(l).map(move |(a, b, k)| (a, b, li, k)))
+                .collect(),
+        )
+    };
+    let (cad_index, poly_index) = (index_of(&cad_xy), index_of(&poly_xy));
     if cad_index.segments.is_empty() || poly_index.segments.is_empty() {
         // Nothing to compare with: the whole other side is the error.
         let e = if cad_index.segments.is_empty() == poly_index.segments.is_empty() {

@@ -91,14 +91,19 @@ fn outtol_and_intol_keep_the_promised_side_on_every_layer() {
     }
 }
 
-#[test]
-fn crossing_rulings_are_found_and_merged() {
+/// The built-in sample's rulings for the layer 100..110 mm.
+fn sample_rulings() -> trusurf_slicer::exact::LayerRulings {
     let m = trusurf_geometry::sample::by_name("case-study")
         .unwrap()
         .unwrap();
     let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
     let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
-    let mut r = p.rulings(100.0, 10.0).unwrap();
+    p.rulings(100.0, 10.0).unwrap()
+}
+
+#[test]
+fn crossing_rulings_are_found_and_merged() {
+    let mut r = sample_rulings();
     let n = r.loops[0].len();
     assert!(r.loops[0].len() > 20);
     assert!(resolve_crossings(&mut r.clone(), 1e-6).is_empty());
@@ -125,12 +130,7 @@ fn crossing_rulings_are_found_and_merged() {
 
 #[test]
 fn a_crossing_keeps_the_crease() {
-    let m = trusurf_geometry::sample::by_name("case-study")
-        .unwrap()
-        .unwrap();
-    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
-    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
-    let mut r = p.rulings(100.0, 10.0).unwrap();
+    let mut r = sample_rulings();
     // Ruling 11 is a crease; ruling 10, before it, leans on past it (its
     // top 1.5 spacings on, its bottom 1.5 back: ruling 9 is taken out so
     // that only the crease is crossed).
