@@ -53,6 +53,10 @@ pub struct Projection {
     pub point: DVec3,
     /// Its distance to the query point.
     pub distance: f64,
+    /// Unit natural normal `s_u x s_v` where Newton's method last
+    /// evaluated the surface (at the foot, to within its last step);
+    /// `None` at a degenerate point (a pole).
+    pub normal: Option<DVec3>,
 }
 
 /// A precomputed seed grid for repeated projections onto one surface.
@@ -110,8 +114,10 @@ pub fn refine(
     // The point at (u, v) once converged: the last evaluation moved by
     // its (tiny) last step, to first order.
     let mut converged = None;
+    let mut normal = None;
     for _ in 0..options.max_iterations {
         let d = s.derivs(u, v);
+        normal = d.natural_normal();
         let r = d.point - p;
         let f = r.dot(d.su);
         let g = r.dot(d.sv);
@@ -147,6 +153,7 @@ pub fn refine(
         v,
         point,
         distance: point.distance(p),
+        normal,
     }
 }
 

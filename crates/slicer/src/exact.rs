@@ -17,10 +17,10 @@
 
 use glam::{DVec2, DVec3};
 use serde::Serialize;
-use trusurf_geometry::numeric::foot_on_segment;
 
 use crate::contour::PointGeometry;
-use crate::section::{Section, SectionPoint, Sectioner};
+use crate::section::{Section, SectionPoint, Sectioner, FOOT_STEP};
+use crate::segment_index::SegmentIndex;
 
 /// Golden-section steps refining one local maximum of a distance.
 pub const REFINE_STEPS: usize = 40;
@@ -32,10 +32,6 @@ pub const RULING_SAMPLES: [f64; 4] = [0.0, 0.25, 0.75, 1.0];
 /// Fraction of a parameter range within which a closest point counts as
 /// on the surface's domain edge (where a neighbouring face may be nearer).
 pub const EDGE_FOOT: f64 = 1e-9;
-/// Newton's last step onto the surface, as a fraction of the chord
-/// tolerance, for a distance (the distance is then right to about this
-/// squared times the curvature: 1e-14 mm on a 0.001 mm chord tolerance).
-pub const FOOT_STEP: f64 = 1e-4;
 /// A neighbouring face's normal is oriented by the contour point's outward
 /// normal where the two agree at least this well (cosine); else the
 /// distance takes the side of the contour point's own face.
@@ -180,116 +176,6 @@ impl LayerRulings {
     }
 }
 
-/// Segments of polylines in the plane, bucketed on a uniform grid for
-/// nearest-segment queries.
-struct SegmentIndex {
-    segments: Vec<(DVec2, DVec2, usize, usize)>,
-    origin: DVec2,
-    cell: f64,
-    dims: (usize, usize),
-    cells: Vec<Vec<u32>>,
-}
-
-/// Segments per grid cell aimed at by [`SegmentIndex`].
-const SEGMENTS_PER_CELL: f64 = 2.0;
-
-impl SegmentIndex {
-    /// `segments`: (a, b, loop, index of a in its loop).
-    fn new(segments: Vec<(DVec2, DVec2, usize, usize)>) -> Self {
-        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        let mut total = 0.0;
-        for s in &segments {
-            lo = lo.min(s.0).min(s.1);
-            hi = hi.max(s.0).max(s.1);
-            total += (s.1 - s.0).length();
-        }
-        let n = segments.len().max(1) as f64;
-        let size = (hi - lo).max(DVec2::splat(f64::MIN_POSITIVE));
-        let cell = (SEGMENTS_PER_CELL * total / n)
-            .max((size.x * size.y / n).sqrt())
-            .max(1e-9 * size.max_element());
-        let dims = (
-            ((size.x / cell).ceil() as usize).clamp(1, 4096),
-            ((size.y / cell).ceil() as usize).clamp(1, 4096),
-        );
-        let mut cells = vec![Vec::new(); dims.0 * dims.1];
-        let at = |p: DVec2| {
-            let q = (p - lo) / cell;
-            (
-                (q.x.floor().max(0.0) as usize).min(dims.0 - 1),
-                (q.y.floor().max(0.0) as usize).min(dims.1 - 1),
-            )
-        };
-        for (k, s) in segments.iter().enumerate() {
-            let (a, b) = (at(s.0.min(s.1)), at(s.0.max(s.1)));
-            for j in a.1..=b.1 {
-                for i in a.0..=b.0 {
-                    cells[j * dims.0 + i].push(k as u32);
-                }
-            }
-        }
-        Self {
-            segments,
-            origin: lo,
-            cell,
-            dims,
-            cells,
-        }
-    }
-
-    /// The nearest segment to `q`: (distance, segment index, parameter on
-    /// it).
-    fn nearest(&self, q: DVec2) -> Option<(f64, usize, f64)> {
-        if self.segments.is_empty() {
-            return None;
-        }
-        // From the nearest point of the grid's box: every cell is at least
-        // as far from `q` as from there (the box is convex).
-        let top = self.origin + self.cell * DVec2::new(self.dims.0 as f64, self.dims.1 as f64);
-        let c = (q.clamp(self.origin, top) - self.origin) / self.cell;
-        let (ci, cj) = (
-            (c.x.floor() as i64).min(self.dims.0 as i64 - 1),
-            (c.y.floor() as i64).min(self.dims.1 as i64 - 1),
-        );
-        let mut best: Option<(f64, usize, f64)> = None;
-        let max_ring = self.dims.0.max(self.dims.1) as i64 + 1;
-        for ring in 0..=max_ring {
-            // Everything in this ring is at least (ring - 1) cells away.
-            if let Some(b) = best {
-                if b.0 < (ring - 1) as f64 * self.cell {
-                    break;
-                }
-            }
-            for j in cj - ring..=cj + ring {
-                for i in ci - ring..=ci + ring {
-                    let edge = (j - cj).abs() == ring || (i - ci).abs() == ring;
-                    if !edge || i < 0 || j < 0 {
-                        continue;
-                    }
-                    let (i, j) = (i as usize, j as usize);
-                    if i >= self.dims.0 || j >= self.dims.1 {
-                        continue;
-                    }
-                    for &k in &self.cells[j * self.dims.0 + i] {
-                        let (a, b, _, _) = self.segments[k as usize];
-                        let (d, t) = point_segment(q, a, b);
-                        if best.is_none_or(|x| d < x.0) {
-                            best = Some((d, k as usize, t));
-                        }
-                    }
-                }
-            }
-        }
-        best
-    }
-}
-
-/// Distance from `q` to the segment `a-b` and the parameter of its foot.
-fn point_segment(q: DVec2, a: DVec2, b: DVec2) -> (f64, f64) {
-    let t = foot_on_segment(q.extend(0.0), a.extend(0.0), b.extend(0.0));
-    ((a.lerp(b, t) - q).length(), t)
-}
-
 /// The peak of the parabola through `(0, a)`, `(1/2, m)`, `(1, b)` where
 /// it lies strictly inside and above both ends; `None` otherwise (the
 /// largest value is at an end).
@@ -419,9 +305,18 @@ fn inplane_at(
         let chord = sectioner.options().chord_tolerance;
         if d_poly <= (b - a).length() {
             // Near the curve against its own polyline's spacing: Newton's
-            // method along the curve from the nearer end of the segment.
-            let from = if t < 0.5 { &l[i] } else { &l[(i + 1) % n] };
-            let foot = sectioner.nearest_on_section(from, q);
+            // method along the curve from the polyline's foot (its
+            // parameters interpolated on one face, else the nearer end).
+            let (pa, pb) = (&l[i], &l[(i + 1) % n]);
+            let from = match pb.uv_on(pa.face, pa.uv) {
+                Some(uv) if !pa.junction => SectionPoint {
+                    uv: pa.uv.lerp(uv, t),
+                    ..*pa
+                },
+                _ if t < 0.5 => *pa,
+                _ => *pb,
+            };
+            let foot = sectioner.nearest_on_section(&from, q);
             let d = (foot.xyz.truncate() - q).length();
             // It must stay by the polyline's foot (else the polyline's own
             // distance stands, off by at most what its chords miss).
@@ -602,15 +497,11 @@ fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: 
         ..Default::default()
     };
     let pr = trusurf_geometry::project::refine(s, x, uv.x, uv.y, &project);
-    let signed = |s: &trusurf_geometry::NurbsSurface, u: f64, v: f64, foot: DVec3| {
-        let n = s.derivs(u, v).natural_normal().map_or(g.normal, |n| {
-            if n.dot(g.normal) >= 0.0 {
-                n
-            } else {
-                -n
-            }
-        });
-        let d = x - foot;
+    let signed = |pr: &trusurf_geometry::Projection| {
+        let n = pr
+            .normal
+            .map_or(g.normal, |n| if n.dot(g.normal) >= 0.0 { n } else { -n });
+        let d = x - pr.point;
         if d.dot(n) >= 0.0 {
             d.length()
         } else {
@@ -645,7 +536,7 @@ fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: 
             pr = other;
         }
     }
-    let own = signed(s, pr.u, pr.v, pr.point);
+    let own = signed(&pr);
     let edge = at_edge(pr.u, pr.v);
     let on_edge = (edge[0] && !seams[0]) || (edge[1] && !seams[1]);
     if !on_edge {
@@ -671,8 +562,7 @@ fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: 
             // point's height where the point is right over it, and across
             // a sharp edge (or off a horizontal face's rim) the normals
             // say nothing: the side is the own face's.
-            let n = f.surface.derivs(q.u, q.v).natural_normal();
-            best = match n {
+            best = match q.normal {
                 Some(n)
                     if n.z.abs() >= HORIZONTAL_FACE_COSINE
                         && (x.z - q.point.z).abs() >= HORIZONTAL_FACE_COSINE * q.distance =>
@@ -686,7 +576,7 @@ fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: 
                 {
                     q.distance.copysign(own)
                 }
-                _ => signed(&f.surface, q.u, q.v, q.point),
+                _ => signed(&q),
             };
         }
     }
@@ -702,7 +592,9 @@ pub(crate) struct RulingProbe<'a> {
     b0: DVec3,
     b1: DVec3,
     strip: Option<(DVec3, DVec3)>,
-    step: DVec2,
+    /// The linear map from a displacement at the contour point to the
+    /// parameter step of its part in the tangent plane: rows for u, v.
+    to_param: (DVec3, DVec3),
 }
 
 impl<'a> RulingProbe<'a> {
@@ -723,21 +615,28 @@ impl<'a> RulingProbe<'a> {
             Some(c) if strip && l[kn].at.face == g.at.face => Some(c),
             _ => None,
         };
-        // Each projection starts where the ruling's own direction takes
-        // the contour point's parameters.
+        // Each projection starts where the displacement from the contour
+        // point, in its tangent plane, takes the point's parameters.
         let d1 = sectioner.model().faces[g.at.face]
             .surface
             .derivs1(g.at.uv.x, g.at.uv.y);
-        let (du, dv) = d1.tangent_to_param(g.cutting);
-        let step = DVec2::new(du, dv);
-        let step = if step.is_finite() { step } else { DVec2::ZERO };
+        let ff = d1.first_form();
+        let det = ff.e * ff.g - ff.f * ff.f;
+        let to_param = if det > 0.0 {
+            (
+                (ff.g * d1.su - ff.f * d1.sv) / det,
+                (ff.e * d1.sv - ff.f * d1.su) / det,
+            )
+        } else {
+            (DVec3::ZERO, DVec3::ZERO)
+        };
         Some(Self {
             sectioner,
             g,
             b0,
             b1,
             strip,
-            step,
+            to_param,
         })
     }
 
@@ -747,11 +646,25 @@ impl<'a> RulingProbe<'a> {
         self.b0.lerp(self.b1, t)
     }
 
+    /// Parameters near the foot of `x`, to first order, inside the
+    /// face's domain.
+    fn seed(&self, x: DVec3) -> DVec2 {
+        let d = x - self.g.at.xyz;
+        let uv = self.g.at.uv + DVec2::new(self.to_param.0.dot(d), self.to_param.1.dot(d));
+        let [(u0, u1), (v0, v1)] = self.sectioner.model().faces[self.g.at.face]
+            .surface
+            .domain();
+        if uv.is_finite() {
+            uv.clamp(DVec2::new(u0, v0), DVec2::new(u1, v1))
+        } else {
+            self.g.at.uv
+        }
+    }
+
     /// Signed distance from the ruling's point at `t` to the surface.
     pub(crate) fn on_ruling(&self, t: f64) -> f64 {
         let x = self.point(t);
-        let seed = self.g.at.uv + (x - self.g.at.xyz).dot(self.g.cutting) * self.step;
-        surface_distance(self.sectioner, self.g, x, seed)
+        surface_distance(self.sectioner, self.g, x, self.seed(x))
     }
 
     /// Signed distance from the middle of the strip at `t` to the
@@ -759,9 +672,9 @@ impl<'a> RulingProbe<'a> {
     pub(crate) fn on_strip(&self, t: f64) -> Option<f64> {
         self.strip.map(|(c0, c1)| {
             let x = 0.5 * (self.point(t) + c0.lerp(c1, t));
-            // (From the ruling's own parameters: the two neighbours'
-            // mean may lie across a seam.)
-            surface_distance(self.sectioner, self.g, x, self.g.at.uv)
+            // (From the ruling's own parameters, not the two neighbours'
+            // mean, which may lie across a seam.)
+            surface_distance(self.sectioner, self.g, x, self.seed(x))
         })
     }
 

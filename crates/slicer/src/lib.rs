@@ -8,6 +8,7 @@ pub mod measures;
 pub mod placement;
 pub mod plan;
 pub mod section;
+mod segment_index;
 pub mod stock;
 pub mod topology;
 

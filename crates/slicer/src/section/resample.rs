@@ -1,43 +1,72 @@
 //! Points spaced along a loop, each on the exact section curve.
 
 use glam::{DVec2, DVec3};
-use trusurf_geometry::numeric::{CONVERGED_STEP, SAME_POINT};
+use trusurf_geometry::numeric::SAME_POINT;
 
 use super::*;
 
 impl<'m> Sectioner<'m> {
-    /// The point of the exact section curve through `from` (on its face)
-    /// nearest to the horizontal position `q`: steps along the contour
-    /// tangent, each followed by Newton's method back onto the plane.
+    /// The point of the exact section curve through `from` (on its face,
+    /// from its parameters) nearest to the horizontal position `q`.
     pub fn nearest_on_section(&self, from: &SectionPoint, q: DVec2) -> SectionPoint {
-        let s = &self.model.faces[from.face].surface;
         let h = from.xyz.z;
-        let (mut u, mut v) = (from.uv.x, from.uv.y);
-        let mut p = from.xyz;
-        for _ in 0..NEWTON_ITERATIONS {
-            let d = s.derivs1(u, v);
-            let n = d.su.cross(d.sv);
-            let Some(t) = DVec2::new(-n.y, n.x).try_normalize() else {
-                break;
-            };
-            let step = (q - p.truncate()).dot(t);
-            let (du, dv) = d.tangent_to_param(t.extend(0.0));
-            let Some((nu, nv, np)) = self.onto_plane(s, h, u + step * du, v + step * dv) else {
-                break;
-            };
-            let moved = (np - p).length();
-            (u, v, p) = (nu, nv, np);
-            if moved <= CONVERGED_STEP * (1.0 + p.length()) {
-                break;
-            }
-        }
+        let (uv, p) = self
+            .foot_on_section(from.face, h, from.uv, q)
+            .unwrap_or((from.uv, from.xyz));
         SectionPoint {
             xyz: DVec3::new(p.x, p.y, h),
             face: from.face,
-            uv: DVec2::new(u, v),
+            uv,
             junction: false,
             alt: None,
         }
+    }
+
+    /// The foot of `q` on the section curve of face `face` at height `h`,
+    /// by Newton's method from the parameters `uv`, one surface evaluation
+    /// a step: each step solves the plane's equation to first order and,
+    /// along the curve's tangent that leaves it unchanged, moves to the
+    /// foot of `q` on that tangent. `None` where the surface is horizontal
+    /// (the plane cuts it nowhere near).
+    fn foot_on_section(&self, face: usize, h: f64, uv: DVec2, q: DVec2) -> Option<(DVec2, DVec3)> {
+        let s = &self.model.faces[face].surface;
+        let [(u0, u1), (v0, v1)] = s.domain();
+        let tolerance = FOOT_STEP * self.options.chord_tolerance;
+        let (mut u, mut v) = (uv.x, uv.y);
+        for _ in 0..NEWTON_ITERATIONS {
+            let d = s.derivs1(u, v);
+            let (gu, gv) = (d.su.z, d.sv.z);
+            let g2 = gu * gu + gv * gv;
+            if !(g2 > 0.0) {
+                return None;
+            }
+            // Onto the plane, square to the level lines of the height.
+            let off = (d.point.z - h) / g2;
+            let on_plane = d.point - off * (gu * d.su + gv * d.sv);
+            // The curve's tangent: the parameter direction (-gv, gu),
+            // horizontal to first order.
+            let tangent = (gu * d.sv - gv * d.su).truncate();
+            let t2 = tangent.length_squared();
+            let along = if t2 > 0.0 {
+                (q - on_plane.truncate()).dot(tangent) / t2
+            } else {
+                0.0
+            };
+            let nu = (u - off * gu - along * gv).clamp(u0, u1);
+            let nv = (v - off * gv + along * gu).clamp(v0, v1);
+            let step = d.su * (nu - u) + d.sv * (nv - v);
+            (u, v) = (nu, nv);
+            if step.length() <= tolerance {
+                let p = d.point + step;
+                if (p.z - h).abs() <= self.z_eps {
+                    return Some((DVec2::new(u, v), DVec3::new(p.x, p.y, h)));
+                }
+                // Held at the domain's edge off the plane.
+                break;
+            }
+        }
+        self.onto_plane(s, h, u, v)
+            .map(|(u, v, p)| (DVec2::new(u, v), DVec3::new(p.x, p.y, h)))
     }
 
     /// The point of the exact section curve between two of its points
