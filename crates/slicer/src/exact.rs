@@ -243,14 +243,38 @@ impl PlaneError {
     }
 }
 
+/// The exact CAD section at a layer plane, with its polylines indexed for
+/// nearest-point queries (made once, shared by the layers and candidates
+/// that meet at the plane).
+pub struct PlaneSection {
+    /// The section.
+    pub section: Section,
+    index: SegmentIndex,
+}
+
+impl PlaneSection {
+    /// `section` indexed.
+    pub fn new(section: Section) -> Self {
+        let xy: Vec<Vec<DVec2>> = section
+            .loops
+            .iter()
+            .map(|l| l.points.iter().map(|p| p.xyz.truncate()).collect())
+            .collect();
+        Self {
+            index: SegmentIndex::of_closed_loops(&xy),
+            section,
+        }
+    }
+}
+
 /// The exact in-plane difference at plane `z` between the CAD section
-/// `sec` (exact, traced at `z`) and the layer's boundary there.
+/// `plane` (exact, traced at `z`) and the layer's boundary there.
 /// Returns the largest over all rulings, over those judged in plane, and
 /// at the ruling ends alone.
 fn inplane_at(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
-    sec: &Section,
+    plane: &PlaneSection,
     z: f64,
     limit: f64,
     scope: Scope,
@@ -259,32 +283,19 @@ fn inplane_at(
         return (PlaneError::UNBOUNDED, PlaneError::UNBOUNDED, f64::INFINITY);
     };
     let mut at_rulings = 0.0f64;
-    let cad: Vec<&[SectionPoint]> = sec.loops.iter().map(|l| l.points.as_slice()).collect();
+    let cad: Vec<&[SectionPoint]> = plane
+        .section
+        .loops
+        .iter()
+        .map(|l| l.points.as_slice())
+        .collect();
     let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
     let in_plane = |li: usize, k: usize| !r.by_cusp[li][k];
-    // Polylines as closed segment lists.
-    fn segments_of(pts: &[DVec2]) -> impl Iterator<Item = (DVec2, DVec2, usize)> + '_ {
-        let n = pts.len();
-        (0..n).map(move |k| (pts[k], pts[(k + 1) % n], k))
-    }
-    let cad_xy: Vec<Vec<DVec2>> = cad
-        .iter()
-        .map(|l| l.iter().map(|p| p.xyz.truncate()).collect())
-        .collect();
     let poly_xy: Vec<Vec<DVec2>> = polys
         .iter()
         .map(|l| l.iter().map(|p| p.0.truncate()).collect())
         .collect();
-    let index_of = |loops: &[Vec<DVec2>]| {
-        SegmentIndex::new(
-            loops
-                .iter()
-                .enumerate()
-                .flat_map(|(li, l)| segments_of(l).map(move |(a, b, k)| (a, b, li, k)))
-                .collect(),
-        )
-    };
-    let (cad_index, poly_index) = (index_of(&cad_xy), index_of(&poly_xy));
+    let (cad_index, poly_index) = (&plane.index, SegmentIndex::of_closed_loops(&poly_xy));
     if cad_index.segments.is_empty() || poly_index.segments.is_empty() {
         // Nothing to compare with: the whole other side is the error.
         let e = if cad_index.segments.is_empty() == poly_index.segments.is_empty() {
@@ -763,8 +774,8 @@ fn cusp(
 pub fn exact_error(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
-    bottom: &Section,
-    top: &Section,
+    bottom: &PlaneSection,
+    top: &PlaneSection,
     limit: f64,
     scope: Scope,
 ) -> ExactError {

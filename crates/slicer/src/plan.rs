@@ -11,10 +11,9 @@ use trusurf_geometry::Model;
 use crate::contour::{
     analyse_loop, curvature_at_height, face_sides, PointGeometry, DEFAULT_CREASE_ANGLE, KAPPA_ZERO,
 };
-use crate::exact::{exact_error, ExactError, LayerRulings, RulingAt, Scope};
+use crate::exact::{exact_error, ExactError, LayerRulings, PlaneSection, RulingAt, Scope};
 use crate::measures::{cusp_height, in_plane_difference, square_edge_cusp};
 use crate::placement::{place, resolve_crossings, Placement, CROSSING_MIN_STEP};
-use crate::section::Section;
 use crate::section::Sectioner;
 use crate::stock::ThicknessDb;
 
@@ -449,7 +448,7 @@ pub struct Planner<'s, 'm> {
     topology_events: Vec<f64>,
     /// The exact sections at the last few layer planes measured (the
     /// candidates of one layer share its bottom plane).
-    plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<Section>)>>,
+    plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<PlaneSection>)>>,
 }
 
 /// Layer-plane sections kept by [`Planner`].
@@ -793,13 +792,13 @@ impl<'s, 'm> Planner<'s, 'm> {
     }
 
     /// The exact section at a layer plane, kept for the next candidates.
-    fn plane_section(&self, z: f64) -> std::sync::Arc<Section> {
+    fn plane_section(&self, z: f64) -> std::sync::Arc<PlaneSection> {
         if let Ok(kept) = self.plane_sections.lock() {
             if let Some((_, s)) = kept.iter().find(|(h, _)| *h == z) {
                 return s.clone();
             }
         }
-        let s = std::sync::Arc::new(self.sectioner.section(z));
+        let s = std::sync::Arc::new(PlaneSection::new(self.sectioner.section(z)));
         if let Ok(mut kept) = self.plane_sections.lock() {
             if kept.len() >= PLANE_SECTIONS_KEPT {
                 kept.remove(0);

@@ -26,7 +26,7 @@ pub(crate) struct SegmentIndex {
 pub const CELL_PER_SEGMENT: f64 = 1.0;
 /// Cells per segment at most (the grid's memory): the cells grow where the
 /// segments are few in a large box.
-pub const CELLS_PER_SEGMENT: f64 = 16.0;
+pub const CELLS_PER_SEGMENT: f64 = 4.0;
 /// Cells per side at most.
 pub const MAX_CELLS_PER_SIDE: usize = 4096;
 
@@ -82,6 +82,21 @@ impl SegmentIndex {
         }
         index.members = members;
         index
+    }
+
+    /// The index of the segments of closed polylines (each loop's last
+    /// point joined to its first).
+    pub(crate) fn of_closed_loops(loops: &[Vec<DVec2>]) -> Self {
+        Self::new(
+            loops
+                .iter()
+                .enumerate()
+                .flat_map(|(li, l)| {
+                    let n = l.len();
+                    (0..n).map(move |k| (l[k], l[(k + 1) % n], li, k))
+                })
+                .collect(),
+        )
     }
 
     /// Grid coordinates of `p`, clamped to the grid.
