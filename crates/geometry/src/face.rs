@@ -23,6 +23,10 @@ pub struct TrimLoop {
     /// edge when the loop has several curves: a file's curves need not run
     /// head to tail.
     slabs: EdgeSlabs,
+    /// For each closed direction of the surface, the polygon's range in it
+    /// and the period: a query outside the range is tested a period round
+    /// (a loop across the seam, or once round the surface).
+    windows: [Option<(f64, f64, f64)>; 2],
     /// How the file's two forms of the loop compared, when checked.
     pub check: Option<TrimCheck>,
 }
@@ -181,6 +185,11 @@ pub const TRIM_POLYGON_RELATIVE: f64 = 1e-6;
 /// be followed as a bend of the projection.
 pub const TRIM_POLYGON_BEND_BOX: f64 = 0.5;
 
+/// Share of a closed direction's period, at each end of its range, within
+/// which a projected trimming polygon's two ends must lie for the step
+/// between them to be a crossing of the seam.
+pub const SEAM_STEP_SHARE: f64 = 0.25;
+
 /// Deepest halving of one edge of a projected trimming polygon.
 pub const TRIM_POLYGON_MAX_DEPTH: usize = 12;
 
@@ -201,12 +210,17 @@ impl ProjectedChord<'_> {
         if depth >= TRIM_POLYGON_MAX_DEPTH {
             return;
         }
-        // A step across a seam of a closed surface is the unwrapping's to
-        // judge, not a bend.
+        // A step across a seam of a closed surface (from near one end of
+        // the range to near the other) is the unwrapping's to judge, not a
+        // bend; a long step that only looks like one (a curve into a tiny
+        // apex circle, where the projection swings round) is followed.
         let closed = self.surface.closed_directions();
         let dom = self.surface.domain();
         for k in 0..2 {
-            if closed[k] && (uv1[k] - uv0[k]).abs() > 0.5 * (dom[k].1 - dom[k].0) {
+            let (a, b) = dom[k];
+            let near = SEAM_STEP_SHARE * (b - a);
+            let (lo, hi) = (uv0[k].min(uv1[k]), uv0[k].max(uv1[k]));
+            if closed[k] && lo - a <= near && b - hi <= near && hi - lo > 0.5 * (b - a) {
                 return;
             }
         }
@@ -288,17 +302,21 @@ impl TrimLoop {
         // Parameter-space curves from the file are continuous already;
         // projected points may land on either side of a seam, and a point
         // projected onto a pole has an arbitrary parameter along it.
-        let mut along_poles = Vec::new();
         if uv.is_empty() {
-            (polygon, along_poles) = spread_poles(surface, &polygon);
+            polygon = spread_poles(surface, &polygon);
         }
-        unwrap_periodic(surface, &mut polygon, uv.is_empty(), &along_poles);
+        // (A file's parameter-space curves need not run head to tail: only
+        // a projected polygon, continuous, or a single curve is judged for
+        // going once round.)
+        let continuous = uv.is_empty() || uv.len() == 1;
+        let windows = unwrap_periodic(surface, &mut polygon, uv.is_empty(), continuous);
         let slabs = EdgeSlabs::new(&polygon, &breaks);
         Self {
             uv,
             model,
             polygon,
             slabs,
+            windows,
             check: None,
         }
     }
@@ -399,6 +417,7 @@ impl TrimLoop {
             model: self.model.iter().map(|c| c.transformed(m)).collect(),
             polygon: self.polygon.clone(),
             slabs: self.slabs.clone(),
+            windows: self.windows,
             check: self.check,
         }
     }
@@ -408,9 +427,29 @@ impl TrimLoop {
         &self.polygon
     }
 
+    /// The shift by whole periods that brings `q` into the polygon's range
+    /// in each closed direction (zero where it is in range already or
+    /// nowhere near).
+    fn window_shift(&self, q: DVec2) -> DVec2 {
+        let mut shift = DVec2::ZERO;
+        for (axis, w) in self.windows.iter().enumerate() {
+            if let Some((lo, hi, period)) = *w {
+                let x = q[axis];
+                if x < lo && x + period <= hi {
+                    shift[axis] = period;
+                } else if x > hi && x - period >= lo {
+                    shift[axis] = -period;
+                }
+            }
+        }
+        shift
+    }
+
     /// Number of the polygon's edges that the parameter-space segment
     /// `a-b` crosses.
     fn segment_crossings(&self, a: DVec2, b: DVec2) -> usize {
+        let shift = self.window_shift(a);
+        let (a, b) = (a + shift, b + shift);
         let p = &self.polygon;
         let n = p.len();
         self.slabs
@@ -421,6 +460,7 @@ impl TrimLoop {
 
     /// Number of crossings of the ray from `q` towards +u (even-odd rule).
     fn crossings(&self, q: DVec2) -> usize {
+        let q = q + self.window_shift(q);
         let n = self.polygon.len();
         let mut count = 0;
         for &i in self.slabs.at(q.y) {
@@ -455,12 +495,9 @@ const POLE_DERIVATIVE_RATIO: f64 = 1e-9;
 /// collapses to a point) takes the collapsed parameter of its neighbours:
 /// it becomes two vertices, one with the previous vertex's value and one
 /// with the next's, so the polygon runs along the pole's iso-line.
-/// Also returns the indices of the second vertex of each such pair: the
-/// steps along a pole.
-fn spread_poles(surface: &NurbsSurface, polygon: &[DVec2]) -> (Vec<DVec2>, Vec<usize>) {
+fn spread_poles(surface: &NurbsSurface, polygon: &[DVec2]) -> Vec<DVec2> {
     let n = polygon.len();
     let mut out = Vec::with_capacity(n + 4);
-    let mut along = Vec::new();
     for k in 0..n {
         let q = polygon[k];
         let d = surface.derivs(q.x, q.y);
@@ -468,35 +505,48 @@ fn spread_poles(surface: &NurbsSurface, polygon: &[DVec2]) -> (Vec<DVec2>, Vec<u
         let (prev, next) = (polygon[(k + n - 1) % n], polygon[(k + 1) % n]);
         if d.su.length() <= POLE_DERIVATIVE_RATIO * scale {
             out.push(DVec2::new(prev.x, q.y));
-            along.push(out.len());
             out.push(DVec2::new(next.x, q.y));
         } else if d.sv.length() <= POLE_DERIVATIVE_RATIO * scale {
             out.push(DVec2::new(q.x, prev.y));
-            along.push(out.len());
             out.push(DVec2::new(q.x, next.y));
         } else {
             out.push(q);
         }
     }
-    (out, along)
+    out
 }
 
-/// How close (as a fraction of the period) to half a period a step must be
-/// to count as ambiguous in [`unwrap_periodic`].
-const HALF_PERIOD_AMBIGUITY: f64 = 0.05;
+/// How close (as a fraction of the period) a loop's net travel in a closed
+/// direction must be to one period for it to go once round the surface.
+const ONCE_ROUND: f64 = 0.05;
+
+/// A domain edge shorter than this share of the other closes a loop that
+/// goes once round (see [`unwrap_periodic`]).
+const SHORTER_EDGE: f64 = 0.5;
+
+/// Vertices this close (a share of the parameter range) to the nearest
+/// one count as as near to a domain edge (see [`unwrap_periodic`]).
+const SAME_EDGE: f64 = 1e-9;
+
+/// Samples along a domain edge when its length in model space is
+/// compared (see [`unwrap_periodic`]).
+const EDGE_LENGTH_SAMPLES: usize = 32;
 
 /// Makes a parameter-space polygon continuous across the seams of a closed
-/// surface (a jump of more than half the period is a crossing of the seam,
-/// not a step), then shifts it by whole periods so that it sits over the
-/// parameter domain.
+/// surface (with `unwrap`: a jump of more than half the period is a
+/// crossing of the seam, not a step), closes a `continuous` loop that goes
+/// once round the surface along a domain edge, then shifts it by whole
+/// periods so that it sits over the parameter domain. Returns the polygon's range and the period in each
+/// closed direction.
 fn unwrap_periodic(
     surface: &NurbsSurface,
-    polygon: &mut [DVec2],
+    polygon: &mut Vec<DVec2>,
     unwrap: bool,
-    along_poles: &[usize],
-) {
+    continuous: bool,
+) -> [Option<(f64, f64, f64)>; 2] {
     let closed = surface.closed_directions();
     let dom = surface.domain();
+    let mut windows = [None; 2];
     for axis in 0..2 {
         if !closed[axis] || polygon.is_empty() {
             continue;
@@ -505,10 +555,7 @@ fn unwrap_periodic(
         let period = b - a;
         let mut shift = 0.0;
         let mut prev = polygon[0][axis];
-        // Steps of about half a period (along a pole, where the parameter
-        // of a projected point means nothing) could go either way round.
-        let mut ambiguous = None;
-        for (k, q) in polygon.iter_mut().enumerate().skip(1).filter(|_| unwrap) {
+        for q in polygon.iter_mut().skip(1).filter(|_| unwrap) {
             let raw = q[axis];
             let step = raw + shift - prev;
             if step > 0.5 * period {
@@ -517,29 +564,60 @@ fn unwrap_periodic(
                 shift += period;
             }
             q[axis] = raw + shift;
-            let taken = q[axis] - prev;
-            if (taken.abs() - 0.5 * period).abs() <= HALF_PERIOD_AMBIGUITY * period {
-                ambiguous = Some((k, taken.signum()));
-            }
             prev = q[axis];
         }
-        // A loop that does not close in this direction but winds once round
-        // went the wrong way at an ambiguous step, or along a pole (where
-        // the way round is the loop's to choose): take it the other way.
+        // A loop once round the surface bounds the face together with an
+        // edge of the other parameter's range: the one that is shorter in
+        // model space (a pole, or the tiny circle where a generatrix stops
+        // just short of the axis), which the file need not give as a
+        // curve. The polygon runs along that edge, back by a period, where
+        // the loop comes nearest to it (at a pole, where it passes), so
+        // that it closes in the plane with no cut across the face.
         let n = polygon.len();
         let closure = polygon[n - 1][axis] - polygon[0][axis];
-        let winds_once = (closure.abs() - period).abs() <= HALF_PERIOD_AMBIGUITY * period;
-        if unwrap && n > 2 && winds_once {
-            let sign = closure.signum();
-            let at = along_poles
-                .last()
-                .copied()
-                .or(ambiguous.filter(|a| a.1 == sign).map(|a| a.0));
-            if let Some(k) = at.filter(|&k| k < n) {
-                for q in &mut polygon[k..] {
-                    q[axis] -= sign * period;
-                }
+        if continuous && n > 2 && (closure.abs() - period).abs() <= ONCE_ROUND * period {
+            let other = 1 - axis;
+            let (c0, c1) = dom[other];
+            let (l0, l1) = (
+                edge_length(surface, other, c0),
+                edge_length(surface, other, c1),
+            );
+            // Where the two are alike (two poles), the face is the side on
+            // the right of the loop's way round, as exporters write it
+            // (a SolidWorks quarter torus through both its poles, a CATIA
+            // half cone).
+            let right = if (closure > 0.0) == (axis == 1) {
+                c1
+            } else {
+                c0
+            };
+            let edge = if l0 < SHORTER_EDGE * l1 {
+                c0
+            } else if l1 < SHORTER_EDGE * l0 {
+                c1
+            } else {
+                right
+            };
+            // The nearest vertex; of several as near (a loop along the
+            // edge), the one nearest the seam.
+            let gap = |q: &DVec2| (q[other] - edge).abs();
+            let nearest = polygon.iter().map(gap).fold(f64::INFINITY, f64::min);
+            let seam = |q: &DVec2| {
+                let x = (q[axis] - a).rem_euclid(period);
+                x.min(period - x)
+            };
+            let k = (0..n)
+                .filter(|&k| gap(&polygon[k]) <= nearest + SAME_EDGE * (c1 - c0))
+                .min_by(|&i, &j| seam(&polygon[i]).total_cmp(&seam(&polygon[j])))
+                .unwrap_or(n - 1);
+            let mut on = polygon[k];
+            on[other] = edge;
+            let mut back = on;
+            back[axis] -= closure;
+            for q in &mut polygon[k + 1..] {
+                q[axis] -= closure;
             }
+            polygon.splice(k + 1..k + 1, [on, back]);
         }
         let (lo, hi) = polygon
             .iter()
@@ -552,7 +630,26 @@ fn unwrap_periodic(
                 q[axis] -= k * period;
             }
         }
+        windows[axis] = Some((lo - k * period, hi - k * period, period));
     }
+    windows
+}
+
+/// Length in model space of the domain edge where parameter `axis` is
+/// `value` (the other running over its range), from a polygon of samples.
+fn edge_length(surface: &NurbsSurface, axis: usize, value: f64) -> f64 {
+    let (a, b) = surface.domain()[1 - axis];
+    let at = |k: usize| {
+        let t = a + (b - a) * k as f64 / EDGE_LENGTH_SAMPLES as f64;
+        if axis == 0 {
+            surface.point(value, t)
+        } else {
+            surface.point(t, value)
+        }
+    };
+    (0..EDGE_LENGTH_SAMPLES)
+        .map(|k| (at(k + 1) - at(k)).length())
+        .sum()
 }
 
 impl Face {
@@ -718,6 +815,57 @@ mod tests {
     fn face_with(corners: &[(f64, f64)]) -> Face {
         let s = NurbsSurface::planar_patch(DVec3::ZERO, DVec3::X, DVec3::Y);
         Face::trimmed_by_polygon(s, corners)
+    }
+
+    /// A CATIA-style half cone: a line revolved through 6.28318 (a full
+    /// turn to six digits) whose generatrix stops 0.03 mm short of the
+    /// axis, so its apex is a tiny circle; the trimming loop, given in
+    /// model space only, runs round the base's front half, up one
+    /// generatrix, round the BACK half of the tiny circle and down the
+    /// other. The surface is closed; the loop goes once round it and is
+    /// closed along the tiny circle: the face is the front half, up to the
+    /// circle.
+    #[test]
+    fn a_loop_once_round_a_cone_closes_along_its_apex_circle() {
+        use std::f64::consts::PI;
+        // A full turn as exporters write it, to six digits.
+        #[allow(clippy::approx_constant)]
+        const TRUNCATED_TURN: f64 = 6.28318;
+        let tip = 0.03;
+        let profile = NurbsCurve::line(DVec3::new(10.0, 0.0, 0.0), DVec3::new(tip, 0.0, 6.0));
+        let s =
+            NurbsSurface::revolve(&profile, DVec3::ZERO, DVec3::Z, 0.0, TRUNCATED_TURN).unwrap();
+        assert_eq!(s.closed_directions(), [true, false]);
+        let arc = |r: f64, z: f64, a0: f64, a1: f64| {
+            NurbsCurve::arc(DVec3::new(0.0, 0.0, z), DVec3::X, DVec3::Y, r, a0, a1).unwrap()
+        };
+        let model = vec![
+            arc(10.0, 0.0, 0.0, PI),
+            NurbsCurve::line(DVec3::new(-10.0, 0.0, 0.0), DVec3::new(-tip, 0.0, 6.0)),
+            arc(tip, 6.0, PI, 2.0 * PI),
+            NurbsCurve::line(DVec3::new(tip, 0.0, 6.0), DVec3::new(10.0, 0.0, 0.0)),
+        ];
+        let outer = Some(TrimLoop::new(&s, Vec::new(), model));
+        let f = Face {
+            outer,
+            ..Face::untrimmed(s, FaceOrigin::default())
+        };
+        let [(u0, u1), (v0, v1)] = f.surface.domain();
+        let at = |turn: f64, v: f64| (u0 + turn * (u1 - u0), v0 + v * (v1 - v0));
+        for (turn, v, inside) in [
+            (0.25, 0.5, true),
+            (0.75, 0.5, false),
+            (0.1, 0.02, true),
+            (0.6, 0.02, false),
+            // Up to the apex circle on the front half, where the loop
+            // itself never runs.
+            (0.25, 0.99999, true),
+            (0.25, 1.0, true),
+            (0.45, 0.999, true),
+        ] {
+            let (u, v) = at(turn, v);
+            assert_eq!(f.contains_uv(u, v), inside, "turn {turn}, v {v}");
+        }
     }
 
     #[test]

@@ -111,6 +111,7 @@ pub fn refine(
     options: &ProjectOptions,
 ) -> Projection {
     let [(u0, u1), (v0, v1)] = s.domain();
+    let closed = s.closed_directions();
     // The point at (u, v) once converged: the last evaluation moved by
     // its (tiny) last step, to first order.
     let mut converged = None;
@@ -135,8 +136,8 @@ pub fn refine(
         };
         // Keep the step inside the domain, going round a closed direction
         // (a seam) instead of stopping at it.
-        let nu = wrap_or_clamp(u + du, (u0, u1), |a| s.point(a, v));
-        let nv = wrap_or_clamp(v + dv, (v0, v1), |b| s.point(u, b));
+        let nu = wrap_or_clamp(u + du, (u0, u1), closed[0]);
+        let nv = wrap_or_clamp(v + dv, (v0, v1), closed[1]);
         du = nu - u;
         dv = nv - v;
         u = nu;
@@ -157,19 +158,13 @@ pub fn refine(
     }
 }
 
-/// Largest gap (relative to the model's size) between the two ends of a
-/// parameter direction for it to count as closed (a seam).
-pub const SEAM_CLOSURE: f64 = 1e-9;
-
 /// `t` clamped into `range`, or carried round when the surface is closed
-/// across that range (`at(range.0) == at(range.1)`).
-fn wrap_or_clamp(t: f64, range: (f64, f64), at: impl Fn(f64) -> DVec3) -> f64 {
+/// across that range.
+fn wrap_or_clamp(t: f64, range: (f64, f64), closed: bool) -> f64 {
     let (a, b) = range;
     if t >= a && t <= b {
         return t;
     }
-    let (pa, pb) = (at(a), at(b));
-    let closed = pa.distance(pb) <= SEAM_CLOSURE * (1.0 + pa.length());
     if closed {
         let len = b - a;
         let w = (t - a).rem_euclid(len) + a;

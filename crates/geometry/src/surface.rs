@@ -10,9 +10,11 @@ use crate::curve::{clamp_domain, homogeneous, NurbsCurve};
 use crate::differential::SurfaceDerivs;
 use crate::GeometryError;
 
-/// Largest gap, relative to the surface's size, between two boundary
-/// iso-curves that still counts as a seam.
-pub const SEAM_TOLERANCE: f64 = 1e-9;
+/// Largest gap, relative to the surface's size (its control net's box
+/// diagonal), between two boundary iso-curves that still counts as a seam:
+/// exporters write a full turn as 6.28318 (six digits, a gap of 5e-6 of
+/// the radius), and such a surface of revolution is closed.
+pub const SEAM_TOLERANCE: f64 = 1e-5;
 
 /// A tensor-product NURBS surface. Control points are homogeneous
 /// `(w x, w y, w z, w)`, stored with `u` running fastest (IGES order):
@@ -29,6 +31,9 @@ pub struct NurbsSurface {
     rational: bool,
     domain: [(f64, f64); 2],
     periodic: [bool; 2],
+    /// Whether it closes across `u` and across `v` (a seam), measured once
+    /// ([`Self::closed_directions`]).
+    closed: [bool; 2],
     /// Offset distance (mm) along the unit natural normal (IGES 140): the
     /// surface is `base + offset * n / |n|`, `n = s_u x s_v` of the NURBS
     /// net above; 0 for a plain NURBS surface.
@@ -77,7 +82,7 @@ impl NurbsSurface {
             clamp_domain(spec.domain.map(|d| d[1]), full_v)?,
         ];
         let rational = spec.weights.iter().any(|&w| w != spec.weights[0]);
-        Ok(Self {
+        let mut s = Self {
             degree_u: pu,
             degree_v: pv,
             n_u: nu,
@@ -88,8 +93,11 @@ impl NurbsSurface {
             rational,
             domain,
             periodic: spec.periodic,
+            closed: [false; 2],
             offset: 0.0,
-        })
+        };
+        s.closed = s.measure_closed();
+        Ok(s)
     }
 
     /// The surface offset by `distance` (mm) along its unit natural normal
@@ -140,17 +148,17 @@ impl NurbsSurface {
     }
 
     /// Whether the surface closes on itself across `u` and across `v`
-    /// (a seam: the two boundary iso-curves coincide), checked at a few
-    /// points to [`SEAM_TOLERANCE`] relative to the surface's size.
+    /// (a seam: the two boundary iso-curves coincide, to
+    /// [`SEAM_TOLERANCE`] relative to the surface's size).
     pub fn closed_directions(&self) -> [bool; 2] {
+        self.closed
+    }
+
+    /// [`Self::closed_directions`], checked at a few points.
+    fn measure_closed(&self) -> [bool; 2] {
         let [(u0, u1), (v0, v1)] = self.domain;
-        let size = self
-            .control
-            .iter()
-            .map(|c| (c.truncate() / c.w).length())
-            .fold(0.0, f64::max)
-            .max(1e-9);
-        let tol = SEAM_TOLERANCE * size;
+        let b = self.control_bbox();
+        let tol = SEAM_TOLERANCE * (b.max - b.min).length();
         let probes = [0.0, 0.23, 0.5, 0.77, 1.0];
         let along_u = probes.iter().all(|&t| {
             let v = v0 + t * (v1 - v0);
@@ -450,6 +458,7 @@ impl NurbsSurface {
             rational: self.rational,
             domain: [self.domain[1], self.domain[0]],
             periodic: [self.periodic[1], self.periodic[0]],
+            closed: [self.closed[1], self.closed[0]],
             // Swapping u and v turns the natural normal round.
             offset: -self.offset,
         }
@@ -548,6 +557,7 @@ impl NurbsSurface {
             rational: false,
             domain: [(0.0, 1.0), (0.0, 1.0)],
             periodic: [false, false],
+            closed: [false, false],
             offset: 0.0,
         }
     }

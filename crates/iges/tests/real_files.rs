@@ -23,10 +23,6 @@ const BOX_NOT_YET: &[(&str, &str)] = &[
         "OCC131-3.igs",
         "min y 8.5e-4 mm inside the lower bound (resolution 7.5e-4): trimming edge",
     ),
-    (
-        "PRO19800.igs",
-        "the apex circle 0.034 mm off the axis: max z 0.009 mm short",
-    ),
     ("PRO20359-L15.igs", "max x 2.3e-3 mm past the lower bound"),
     (
         "bug22869_Spring.igs",
