@@ -133,7 +133,7 @@ fn curve_extremes(c: &BoundaryCurve<'_>, opts: &BboxOptions, bb: &mut Aabb) {
 /// Tight bounding box of the real part of a face.
 pub fn face_bbox(face: &Face, opts: &BboxOptions) -> Aabb {
     let mut bb = Aabb::EMPTY;
-    for c in face.boundary() {
+    for c in face.boundary_and_seams() {
         curve_extremes(&c, opts, &mut bb);
     }
     let s = &face.surface;

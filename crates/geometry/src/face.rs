@@ -732,8 +732,24 @@ impl Face {
 
     /// The boundary as 3-D curves: each trimming curve (its model-space form
     /// when present, else its parameter-space form mapped by the surface),
-    /// and the four domain edges when there is no outer loop.
+    /// and the four domain edges when there is no outer loop. A curve along
+    /// a seam of a closed surface with the face on both sides of it (the
+    /// domain edges of a whole torus, a loop that runs up and down a
+    /// cylinder's seam) is no boundary of the part and is left out.
     pub fn boundary(&self) -> Vec<BoundaryCurve<'_>> {
+        let mut out = self.boundary_and_seams();
+        let closed = self.surface.closed_directions();
+        if closed.contains(&true) {
+            let grid = SeedGrid::new(&self.surface, &ProjectOptions::default());
+            out.retain(|c| !self.is_seam_interior(c, closed, &grid));
+        }
+        out
+    }
+
+    /// [`Self::boundary`] with the seams inside the face kept: every curve
+    /// the file bounds the face by, or its domain's four edges (where a
+    /// box looks for extremes on the face's edges, a seam counts).
+    pub fn boundary_and_seams(&self) -> Vec<BoundaryCurve<'_>> {
         let mut out = Vec::new();
         let s = &self.surface;
         if self.outer.is_none() {
@@ -756,7 +772,55 @@ impl Face {
         }
         out
     }
+
+    /// Whether boundary curve `c` runs along a seam (its parameters, at
+    /// [`SEAM_CURVE_SAMPLES`] points, all at one end of a closed direction)
+    /// with the face on both sides of it.
+    fn is_seam_interior(&self, c: &BoundaryCurve<'_>, closed: [bool; 2], grid: &SeedGrid) -> bool {
+        let s = &self.surface;
+        let dom = s.domain();
+        let (t0, t1) = c.domain();
+        let opts = ProjectOptions::default();
+        let uvs: Vec<DVec2> = (0..SEAM_CURVE_SAMPLES)
+            .map(|k| {
+                let t = t0 + (t1 - t0) * (k as f64 + 0.5) / SEAM_CURVE_SAMPLES as f64;
+                match c {
+                    BoundaryCurve::OnSurface(_, pc) => pc.point(t).truncate(),
+                    BoundaryCurve::Model(mc) => {
+                        let pr = closest_point_with(s, grid, mc.point(t), &opts);
+                        DVec2::new(pr.u, pr.v)
+                    }
+                }
+            })
+            .collect();
+        (0..2).any(|axis| {
+            let (a, b) = dom[axis];
+            let near = SAME_PARAMETER_SHARE * (b - a);
+            let on = |end: f64| uvs.iter().all(|q| (q[axis] - end).abs() <= near);
+            if !closed[axis] || !(on(a) || on(b)) {
+                return false;
+            }
+            // Both sides of the seam at the curve's middle.
+            let m = uvs[uvs.len() / 2];
+            let step = SEAM_SIDE_STEP * (b - a);
+            let side = |x: f64| {
+                let mut q = m;
+                q[axis] = x;
+                self.contains_uv(q.x, q.y)
+            };
+            side(a + step) && side(b - step)
+        })
+    }
 }
+
+/// Points at which a boundary curve is tested for running along a seam.
+pub const SEAM_CURVE_SAMPLES: usize = 5;
+/// How near (a share of the parameter range) a boundary curve's parameters
+/// must be to a seam to run along it.
+pub const SAME_PARAMETER_SHARE: f64 = 1e-6;
+/// How far (a share of the parameter range) either side of a seam the face
+/// is looked for.
+pub const SEAM_SIDE_STEP: f64 = 1e-4;
 
 /// A boundary curve of a face in model space.
 #[derive(Clone, Debug)]

@@ -383,15 +383,9 @@ pub fn boundary_heights(model: &Model, z_range: (f64, f64)) -> Vec<f64> {
     let flat = FLAT_EDGE * size;
     let mut hs = vec![z_range.0, z_range.1];
     for f in &model.faces {
-        let closed = f.surface.closed_directions();
         let mut edges: Vec<(f64, trusurf_geometry::glam::DVec3)> = Vec::new();
-        for (k, c) in f.boundary().iter().enumerate() {
-            // Domain edges of an untrimmed face: 0, 2 run along u (closed
-            // in v makes them a seam), 1, 3 along v.
-            if !f.is_trimmed() && k < 4 && ((k % 2 == 0 && closed[1]) || (k % 2 == 1 && closed[0]))
-            {
-                continue;
-            }
+        // (Seams inside a face are no boundary: `boundary` leaves them out.)
+        for c in f.boundary().iter() {
             let (a, b) = c.domain();
             let pts: Vec<_> = (0..=16)
                 .map(|i| c.point(a + (b - a) * i as f64 / 16.0))

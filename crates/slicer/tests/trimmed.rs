@@ -189,3 +189,43 @@ fn a_short_chord_across_a_tilted_cap_closes_the_loop() {
         );
     }
 }
+
+/// A whole torus trimmed by the four edges of its parameter domain (its
+/// two seams, each given twice): no edge of the part. Laid on its side,
+/// a plane just inside its outermost point cuts a small oval round the
+/// corner where both seams meet; the trimmed encoding must section as the
+/// untrimmed one (the same surface) does, there and elsewhere. (The seams
+/// were once taken for trimming edges: the oval lost a quarter of its
+/// length to a chord.)
+#[test]
+fn seams_given_as_trimming_edges_are_no_boundary() {
+    use trusurf_geometry::BuildOrientation;
+    let Some(dir) =
+        trusurf_testkit::fixtures_or_skip("seams_given_as_trimming_edges_are_no_boundary")
+    else {
+        return;
+    };
+    let read = |name: &str| trusurf_iges::read_file(&dir.join(name)).unwrap();
+    let o = BuildOrientation::from_up(DVec3::X).unwrap();
+    let whole = read("torus_R60_r20_b128.igs").oriented(o);
+    let trimmed = read("torus_R60_r20_trimmed.igs").oriented(o);
+    for z in [79.9, 79.0, 75.0, 60.0, 0.0, -79.9] {
+        let (a, b) = (section_at(&whole, z), section_at(&trimmed, z));
+        assert_eq!(a.loops.len(), b.loops.len(), "z = {z}");
+        assert!(b.open_pieces.is_empty(), "z = {z}: open pieces");
+        let rel = (a.total_length() - b.total_length()).abs() / a.total_length();
+        assert!(
+            rel < 1e-6,
+            "z = {z}: length {} against {}",
+            b.total_length(),
+            a.total_length()
+        );
+        let rel = (a.net_area() - b.net_area()).abs() / a.net_area().abs();
+        assert!(
+            rel < 1e-5,
+            "z = {z}: area {} against {}",
+            b.net_area(),
+            a.net_area()
+        );
+    }
+}
