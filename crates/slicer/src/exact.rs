@@ -497,7 +497,14 @@ fn inplane_at(
 /// face of contour point `g` from its parameters `uv`; where that foot
 /// lands on the face's own domain edge (the ruling runs over onto a
 /// neighbouring face), onto every face that can be nearer.
-fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: DVec2) -> f64 {
+/// Also returns the foot's parameters on the contour point's own face where
+/// that face decides the distance.
+fn surface_distance(
+    sectioner: &Sectioner<'_>,
+    g: &PointGeometry,
+    x: DVec3,
+    uv: DVec2,
+) -> (f64, Option<DVec2>) {
     let faces = &sectioner.model().faces;
     let s = &faces[g.at.face].surface;
     // Newton's method onto the surface stops once its step is a small
@@ -548,10 +555,11 @@ fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: 
         }
     }
     let own = signed(&pr);
+    let own_foot = Some(DVec2::new(pr.u, pr.v));
     let edge = at_edge(pr.u, pr.v);
     let on_edge = (edge[0] && !seams[0]) || (edge[1] && !seams[1]);
     if !on_edge {
-        return own;
+        return (own, own_foot);
     }
     let mut best = own;
     for (fi, f) in faces.iter().enumerate() {
@@ -591,7 +599,7 @@ fn surface_distance(sectioner: &Sectioner<'_>, g: &PointGeometry, x: DVec3, uv: 
             };
         }
     }
-    best
+    (best, if best == own { own_foot } else { None })
 }
 
 /// One ruling of a layer measured against the CAD surface: signed
@@ -675,32 +683,79 @@ impl<'a> RulingProbe<'a> {
     /// Signed distance from the ruling's point at `t` to the surface.
     pub(crate) fn on_ruling(&self, t: f64) -> f64 {
         let x = self.point(t);
-        surface_distance(self.sectioner, self.g, x, self.seed(x))
+        surface_distance(self.sectioner, self.g, x, self.seed(x)).0
     }
 
-    /// Signed distance from the middle of the strip at `t` to the
-    /// surface (`None` without a strip).
-    pub(crate) fn on_strip(&self, t: f64) -> Option<f64> {
-        self.strip.map(|(c0, c1)| {
-            let x = 0.5 * (self.point(t) + c0.lerp(c1, t));
-            // (From the ruling's own parameters, not the two neighbours'
-            // mean, which may lie across a seam.)
-            surface_distance(self.sectioner, self.g, x, self.seed(x))
-        })
+    /// The middle of the strip at `t` (`None` without a strip).
+    fn strip_point(&self, t: f64) -> Option<DVec3> {
+        self.strip
+            .map(|(c0, c1)| 0.5 * (self.point(t) + c0.lerp(c1, t)))
     }
 
     /// Every sampled signed distance with its `t` and whether it is on
     /// the strip: the ruling at [`RULING_SAMPLES`], the strip at its two
     /// ends.
     pub(crate) fn samples(&self) -> impl Iterator<Item = (f64, f64, bool)> + '_ {
-        RULING_SAMPLES.iter().enumerate().flat_map(move |(i, &t)| {
-            let end = i == 0 || i + 1 == RULING_SAMPLES.len();
-            let strip = if end { self.on_strip(t) } else { None };
-            [(Some(self.on_ruling(t)), false), (strip, true)]
-                .into_iter()
-                .filter_map(move |(d, on_strip)| d.map(|d| (d, t, on_strip)))
-        })
+        self.samples_hinted(&mut FootHints::default())
+            .into_iter()
+            .flatten()
     }
+
+    /// [`Self::samples`], each projection started where the same sample's
+    /// foot of the previous ruling of the loop lay relative to its contour
+    /// point (`hints`, updated): along a contour the feet move with the
+    /// contour points, so Newton's method mostly needs one step.
+    pub(crate) fn samples_hinted(
+        &self,
+        hints: &mut FootHints,
+    ) -> [Option<(f64, f64, bool)>; SAMPLES] {
+        let face = self.g.at.face;
+        let [(u0, u1), (v0, v1)] = self.sectioner.model().faces[face].surface.domain();
+        let span = HINT_SPAN * DVec2::new(u1 - u0, v1 - v0);
+        let mut out = [None; SAMPLES];
+        let slots = RULING_SAMPLES
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| (i, t, Some(self.point(t)), false))
+            .chain([
+                (4, 0.0, self.strip_point(0.0), true),
+                (5, 1.0, self.strip_point(1.0), true),
+            ]);
+        for (slot, t, x, on_strip) in slots {
+            let Some(x) = x else {
+                hints.offsets[slot] = None;
+                continue;
+            };
+            let seed = match hints.offsets[slot] {
+                Some(o) if hints.face == Some(face) && o.abs().cmplt(span).all() => {
+                    (self.g.at.uv + o).clamp(DVec2::new(u0, v0), DVec2::new(u1, v1))
+                }
+                _ => self.seed(x),
+            };
+            let (d, foot) = surface_distance(self.sectioner, self.g, x, seed);
+            hints.offsets[slot] = foot.map(|f| f - self.g.at.uv);
+            out[slot] = Some((d, t, on_strip));
+        }
+        hints.face = Some(face);
+        out
+    }
+}
+
+/// Samples of a ruling and its strip: the ruling at [`RULING_SAMPLES`], the
+/// strip at its two ends.
+pub(crate) const SAMPLES: usize = RULING_SAMPLES.len() + 2;
+
+/// Largest offset (a share of the face's parameter ranges) of a previous
+/// ruling's foot from its contour point that still starts the next
+/// ruling's projection (a larger one went round a seam).
+pub const HINT_SPAN: f64 = 0.25;
+
+/// Where the previous ruling's feet lay (see
+/// [`RulingProbe::samples_hinted`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct FootHints {
+    face: Option<usize>,
+    offsets: [Option<DVec2>; SAMPLES],
 }
 
 /// The exact cusp height of a layer: the rulings sampled along their
@@ -717,6 +772,7 @@ fn cusp(
     let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
     let (mut outside, mut inside, mut on_rulings) = (0.0f64, 0.0f64, 0.0f64);
     for (li, l) in r.loops.iter().enumerate() {
+        let mut hints = FootHints::default();
         for k in 0..l.len() {
             let Some(probe) = RulingProbe::new(sectioner, r, li, k, scope == Scope::Full) else {
                 return (
@@ -728,7 +784,7 @@ fn cusp(
                 );
             };
             let mut worst = (0.0f64, 0.0f64, probe.point(0.0));
-            for (d, t, on_strip) in probe.samples() {
+            for (d, t, on_strip) in probe.samples_hinted(&mut hints).into_iter().flatten() {
                 outside = outside.max(d);
                 inside = inside.max(-d);
                 if !on_strip {
