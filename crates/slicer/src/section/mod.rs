@@ -129,10 +129,10 @@ pub fn model_size(model: &Model) -> f64 {
 /// Newton iterations at most when refining a point onto the section.
 pub const NEWTON_ITERATIONS: usize = 50;
 /// Newton's last step onto the surface or the section curve, as a
-/// fraction of the chord tolerance, for a closest point: the distance to
-/// it is then right to about this squared times the curvature (1e-14 mm on
-/// a 0.001 mm chord tolerance), as Newton's method converges
-/// quadratically.
+/// fraction of the chord tolerance, for a closest point: as Newton's
+/// method converges quadratically, the foot is then right to about the
+/// curvature times the step squared (2e-12 mm for a 0.001 mm chord
+/// tolerance on a 50 mm radius), and the distance better still.
 pub const FOOT_STEP: f64 = 1e-2;
 /// Height residual (relative to the part size) at which a point counts as
 /// on the plane.
