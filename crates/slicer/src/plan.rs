@@ -780,7 +780,12 @@ impl<'s, 'm> Planner<'s, 'm> {
             self.measured_plane(z0, z0, t),
             self.measured_plane(z0 + t, z0, t),
         );
-        let rulings = self.rulings_of(z0, t, pts, per_loop, (zb, zt));
+        // Judged as it will be cut: crossing neighbours merged.
+        let mut rulings = self.rulings_of(z0, t, pts, per_loop, (zb, zt));
+        resolve_crossings(
+            &mut rulings,
+            CROSSING_MIN_STEP * self.sectioner.options().chord_tolerance,
+        );
         let (bottom, top) = (self.plane_section(zb), self.plane_section(zt));
         exact_error(self.sectioner, &rulings, &bottom, &top, limit, scope)
     }

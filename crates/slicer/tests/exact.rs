@@ -277,13 +277,32 @@ fn exact_inplane_of_revolved_layers_matches_the_meridian() {
 /// that not even the thinnest sheet could.
 fn guaranteed(path: &std::path::Path, tolerances: &[f64]) {
     let m = trusurf_iges::read_file(path).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
     for &tol in tolerances {
-        let plan = plan_of(
-            &m,
-            tol,
-            PlanSettings::new(tol, ThicknessDb::default_db()).measure,
-            Inflection::Exact,
-        );
+        let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
+        settings.inflection = Inflection::Exact;
+        let planner = Planner::new(&s, settings).unwrap();
+        let plan = planner.plan(&mut |_| {}).unwrap();
+        // What the planner judged is the layer as it is cut (crossing
+        // rulings merged, as `cut` merges them): measured again on the cut
+        // rulings, every layer's exact error is the same, up to the chord
+        // tolerance (each pass traces its contour anew, to that tolerance;
+        // unmerged crossings made 0.84 mm of 0.05).
+        let chord = s.options().chord_tolerance;
+        let mut again = plan.clone();
+        planner.verify(&mut again).unwrap();
+        for (l, c) in plan.layers.iter().zip(&again.layers) {
+            // (A layer made to measure, never judged, has none.)
+            let (Some(a), Some(b)) = (l.actual_error, c.actual_error) else {
+                continue;
+            };
+            assert!(
+                (a - b).abs() <= chord,
+                "{} at {tol}: layer {} judged {a}, as cut {b}",
+                path.display(),
+                l.index
+            );
+        }
         assert!(plan.summary.layers_over_tolerance_actual.is_some());
         for l in &plan.layers {
             let ok = l.actual_error.is_some_and(|e| e <= tol);
