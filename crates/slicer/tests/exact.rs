@@ -15,26 +15,9 @@
 
 use trusurf_slicer::plan::INSIDE_STEP;
 use trusurf_slicer::{
-    Inflection, LimitedBy, Measure, Plan, PlanSettings, Planner, SectionOptions, Sectioner,
-    ThicknessDb,
+    Inflection, LimitedBy, Measure, PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb,
 };
 use trusurf_testkit::{fixtures_or_skip, REAL_CLOSED_MODELS};
-
-fn plan_of(
-    m: &trusurf_geometry::Model,
-    tol: f64,
-    measure: Measure,
-    inflection: Inflection,
-) -> Plan {
-    let s = Sectioner::new(m, SectionOptions::for_model(m).0);
-    let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
-    settings.measure = measure;
-    settings.inflection = inflection;
-    Planner::new(&s, settings)
-        .unwrap()
-        .plan(&mut |_| {})
-        .unwrap()
-}
 
 /// Predicted against exact (at the rulings) on every layer with a bounded
 /// prediction, for the in-plane and the cusp measure.
