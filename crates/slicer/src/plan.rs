@@ -319,6 +319,12 @@ fn gcd(a: u64, b: u64) -> u64 {
 /// Relative height step (of the layer's thickness) used to look just
 /// inside a layer's bottom and top where the part is horizontal there.
 pub const INSIDE_STEP: f64 = 1e-6;
+/// How far (a share of the distance from a crease's contour point to where
+/// its tangent meets a layer plane) the edge's point in that plane's
+/// section may lie from the tangent's end to be taken for it
+/// ([`Planner::crease_chord`]): the tangent leaves the edge by second-order
+/// terms only.
+pub const CHORD_REACH: f64 = 1.0;
 /// When planning by the exact error, a candidate is screened out (not
 /// measured) only where its predicted error is over this many times the
 /// tolerance: the prediction may be pessimistic.
@@ -830,13 +836,69 @@ impl<'s, 'm> Planner<'s, 'm> {
         let mut loops = Vec::with_capacity(per_loop.len());
         let mut by_cusp = Vec::with_capacity(per_loop.len());
         let mut at = 0;
+        let z_cut = z0 + 0.5 * t;
         for &n in per_loop {
             let l = &pts[at..at + n];
             by_cusp.push(l.iter().map(|p| self.judged_by_cusp(p, t)).collect());
-            loops.push(l.to_vec());
+            let mut l = l.to_vec();
+            for g in l.iter_mut().filter(|g| g.crease) {
+                self.crease_chord(g, z_cut, planes);
+            }
+            loops.push(l);
             at += n;
         }
-        LayerRulings::new(loops, by_cusp, z0 + 0.5 * t, planes)
+        LayerRulings::new(loops, by_cusp, z_cut, planes)
+    }
+
+    /// A crease's ruling as the chord of its edge between the layer's
+    /// planes `(zb, zt)`: from the edge's point in the exact section at
+    /// the bottom plane (the junction of the same two faces there) to its
+    /// point at the top, instead of the edge's tangent at mid-height. On a
+    /// curved edge (a plane cutting an oblique cylinder) the tangent
+    /// leaves the edge by its curvature at both planes; the chord meets the
+    /// section's own vertices there. Left as it is where either plane's
+    /// section has no such junction within reach (the edge ends inside the
+    /// layer).
+    fn crease_chord(&self, g: &mut PointGeometry, z_cut: f64, (zb, zt): (f64, f64)) {
+        let Some((other, _)) = g.at.alt.filter(|a| a.0 != g.at.face) else {
+            return;
+        };
+        let faces = [g.at.face, other];
+        let end_on = |z: f64| -> Option<trusurf_geometry::glam::DVec3> {
+            if !(g.cutting.z > 0.0) {
+                return None;
+            }
+            let tangent_end = g.at.xyz + g.cutting * ((z - z_cut) / g.cutting.z);
+            let reach = CHORD_REACH * (tangent_end - g.at.xyz).length();
+            let plane = self.plane_section(z);
+            plane
+                .section
+                .loops
+                .iter()
+                .flat_map(|l| &l.points)
+                .filter(|p| {
+                    p.junction
+                        && p.alt.is_some_and(|(f, _)| {
+                            (p.face == faces[0] && f == faces[1])
+                                || (p.face == faces[1] && f == faces[0])
+                        })
+                })
+                .map(|p| p.xyz)
+                .filter(|e| (*e - tangent_end).length() <= reach)
+                .min_by(|a, b| {
+                    (*a - tangent_end)
+                        .length()
+                        .total_cmp(&(*b - tangent_end).length())
+                })
+        };
+        let (Some(eb), Some(et)) = (end_on(zb), end_on(zt)) else {
+            return;
+        };
+        let Some(cutting) = (et - eb).try_normalize().filter(|c| c.z > 0.0) else {
+            return;
+        };
+        g.cutting = cutting;
+        g.at.xyz = eb + (et - eb) * ((z_cut - eb.z) / (et.z - eb.z));
     }
 
     /// The exact errors of the layer `[z0, z0 + t]`, on the rulings the

@@ -87,3 +87,55 @@ fn layers_end_where_loops_are_born_or_merge() {
         }
     }
 }
+
+/// `UKI60998.igs` (I-DEAS): a pocket whose flat 45-degree wall meets an
+/// oblique cylinder along a curved edge that runs through the layers at a
+/// slant. A crease's ruling is the chord of that edge between the layer's
+/// planes: its ends are the vertices of the exact sections there (the
+/// edge's tangent at mid-height missed them by up to 0.8 mm in 0.2 mm
+/// layers), and so are its neighbours' limits.
+#[test]
+fn crease_rulings_meet_the_edge_at_both_planes() {
+    let Some(dir) = fixtures_or_skip("crease_rulings_meet_the_edge_at_both_planes") else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/UKI60998.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let planner = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    let mut creases = 0;
+    for (z0, t) in [(-36.0, 0.2), (-34.5, 2.0), (-25.0, 1.5), (-21.5, 0.5)] {
+        let r = planner.rulings(z0, t).unwrap();
+        let sections = [s.section(z0), s.section(z0 + t)];
+        for (li, l) in r.loops.iter().enumerate() {
+            for (k, g) in l.iter().enumerate() {
+                let Some((other, _)) = g.at.alt.filter(|a| g.crease && a.0 != g.at.face) else {
+                    continue;
+                };
+                let (bottom, top) = r.ends(li, k).unwrap();
+                for (end, sec) in [bottom, top].into_iter().zip(&sections) {
+                    // The nearest junction of the same two faces there.
+                    let d = sec
+                        .loops
+                        .iter()
+                        .flat_map(|l| &l.points)
+                        .filter(|p| {
+                            p.junction
+                                && p.alt.is_some_and(|(f, _)| {
+                                    [p.face, f] == [g.at.face, other]
+                                        || [f, p.face] == [g.at.face, other]
+                                })
+                        })
+                        .map(|p| (p.xyz - end).length())
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(
+                        d <= 1e-9,
+                        "z0 {z0}, t {t}: crease {k} of loop {li} ends {d} mm from the edge at z = {}",
+                        sec.z
+                    );
+                    creases += 1;
+                }
+            }
+        }
+    }
+    assert!(creases >= 16, "only {creases} crease ends checked");
+}
