@@ -536,8 +536,8 @@ const EDGE_LENGTH_SAMPLES: usize = 32;
 /// surface (with `unwrap`: a jump of more than half the period is a
 /// crossing of the seam, not a step), closes a `continuous` loop that goes
 /// once round the surface along a domain edge, then shifts it by whole
-/// periods so that it sits over the parameter domain. Returns the polygon's range and the period in each
-/// closed direction.
+/// periods so that it sits over the parameter domain. Returns the
+/// polygon's range and the period in each closed direction.
 fn unwrap_periodic(
     surface: &NurbsSurface,
     polygon: &mut Vec<DVec2>,
@@ -774,7 +774,7 @@ impl Face {
     }
 
     /// Whether boundary curve `c` runs along a seam (its parameters, at
-    /// [`SEAM_CURVE_SAMPLES`] points, all at one end of a closed direction)
+    /// [`SEAM_CURVE_SAMPLES`] points, all at an end of a closed direction)
     /// with the face on both sides of it.
     fn is_seam_interior(&self, c: &BoundaryCurve<'_>, closed: [bool; 2], grid: &SeedGrid) -> bool {
         let s = &self.surface;
@@ -796,8 +796,11 @@ impl Face {
         (0..2).any(|axis| {
             let (a, b) = dom[axis];
             let near = SAME_PARAMETER_SHARE * (b - a);
-            let on = |end: f64| uvs.iter().all(|q| (q[axis] - end).abs() <= near);
-            if !closed[axis] || !(on(a) || on(b)) {
+            // (A projected point on the seam lands at either end.)
+            let on_seam = uvs
+                .iter()
+                .all(|q| (q[axis] - a).abs() <= near || (q[axis] - b).abs() <= near);
+            if !closed[axis] || !on_seam {
                 return false;
             }
             // Both sides of the seam at the curve's middle.
