@@ -228,51 +228,113 @@ fn contains(v: &[DVec3], ring: &[u32], q: DVec2) -> bool {
 /// repeated vertices) into counter-clockwise triangles. Where no proper
 /// ear is left (rounding, a self-touching outline) the most convex
 /// corner is cut, so the cap always closes the solid.
-fn ear_clip(v: &[DVec3], mut poly: Vec<u32>, out: &mut Vec<[u32; 3]>) {
+///
+/// The polygon is a linked ring, searched on from the last ear cut, and a
+/// candidate ear is tested only against the reflex corners (no other
+/// vertex can lie inside it first), which only become fewer as ears are
+/// cut: near linear for the mostly convex outlines of a layer.
+fn ear_clip(v: &[DVec3], poly: Vec<u32>, out: &mut Vec<[u32; 3]>) {
     let xy = |i: u32| v[i as usize].truncate();
-    let cross = |a: u32, b: u32, c: u32| (xy(b) - xy(a)).perp_dot(xy(c) - xy(a));
-    let mut guard = 0usize;
-    while poly.len() > 3 {
-        let n = poly.len();
-        let mut cut = None;
-        for k in 0..n {
-            let (a, b, c) = (poly[(k + n - 1) % n], poly[k], poly[(k + 1) % n]);
-            if cross(a, b, c) <= 0.0 {
-                continue;
-            }
-            let (pa, pb, pc) = (xy(a), xy(b), xy(c));
-            let inside = poly.iter().any(|&p| {
-                if p == a || p == b || p == c {
+    let n = poly.len();
+    if n < 3 {
+        return;
+    }
+    let mut next: Vec<usize> = (0..n).map(|k| (k + 1) % n).collect();
+    let mut prev: Vec<usize> = (0..n).map(|k| (k + n - 1) % n).collect();
+    let corner = |prev: &[usize], next: &[usize], k: usize| {
+        let (a, b, c) = (xy(poly[prev[k]]), xy(poly[k]), xy(poly[next[k]]));
+        (b - a).perp_dot(c - a)
+    };
+    let mut is_reflex: Vec<bool> = (0..n).map(|k| corner(&prev, &next, k) <= 0.0).collect();
+    let mut reflex: Vec<usize> = (0..n).filter(|&k| is_reflex[k]).collect();
+    let mut alive = vec![true; n];
+    let mut stale = 0usize;
+    let mut left = n;
+    let mut k = 0;
+    // Corners tried since the last cut: a whole round with none is the
+    // degenerate case.
+    let mut tried = 0;
+    while left > 3 {
+        let (a, c) = (prev[k], next[k]);
+        let is_ear = corner(&prev, &next, k) > 0.0 && {
+            let (pa, pb, pc) = (xy(poly[a]), xy(poly[k]), xy(poly[c]));
+            !reflex.iter().any(|&r| {
+                if !is_reflex[r] || r == a || r == k || r == c {
+                    return false;
+                }
+                let p = poly[r];
+                if p == poly[a] || p == poly[k] || p == poly[c] {
                     return false;
                 }
                 let q = xy(p);
                 (pb - pa).perp_dot(q - pa) > 0.0
                     && (pc - pb).perp_dot(q - pb) > 0.0
                     && (pa - pc).perp_dot(q - pc) > 0.0
-            });
-            if !inside {
-                cut = Some(k);
-                break;
+            })
+        };
+        let proper = is_ear;
+        let cut = if is_ear {
+            Some(k)
+        } else if tried >= left {
+            // No proper ear in a whole round: the most convex corner.
+            let mut best = (f64::NEG_INFINITY, k);
+            let mut j = k;
+            for _ in 0..left {
+                let c = corner(&prev, &next, j);
+                if c > best.0 {
+                    best = (c, j);
+                }
+                j = next[j];
+            }
+            Some(best.1)
+        } else {
+            None
+        };
+        match cut {
+            Some(e) => {
+                let (a, c) = (prev[e], next[e]);
+                out.push([poly[a], poly[e], poly[c]]);
+                alive[e] = false;
+                stale += usize::from(is_reflex[e]);
+                is_reflex[e] = false;
+                next[a] = c;
+                prev[c] = a;
+                left -= 1;
+                tried = 0;
+                if proper {
+                    // Its neighbours may have turned convex (never the
+                    // other way round).
+                    for j in [a, c] {
+                        if is_reflex[j] && corner(&prev, &next, j) > 0.0 {
+                            is_reflex[j] = false;
+                            stale += 1;
+                        }
+                    }
+                } else {
+                    // Past a forced cut the ring may fold: every corner
+                    // is judged again.
+                    for j in 0..n {
+                        is_reflex[j] = alive[j] && corner(&prev, &next, j) <= 0.0;
+                    }
+                    reflex = (0..n).filter(|&j| is_reflex[j]).collect();
+                    stale = 0;
+                }
+                // (Corners no longer reflex are dropped from the list once
+                // they are half of it.)
+                if 2 * stale > reflex.len() {
+                    reflex.retain(|&j| is_reflex[j]);
+                    stale = 0;
+                }
+                k = a;
+            }
+            None => {
+                tried += 1;
+                k = next[k];
             }
         }
-        let k = cut.unwrap_or_else(|| {
-            (0..n)
-                .max_by(|&x, &y| {
-                    let c = |k: usize| cross(poly[(k + n - 1) % n], poly[k], poly[(k + 1) % n]);
-                    c(x).total_cmp(&c(y))
-                })
-                .unwrap_or(0)
-        });
-        out.push([poly[(k + n - 1) % n], poly[k], poly[(k + 1) % n]]);
-        poly.remove(k);
-        guard += 1;
-        if guard > 10_000_000 {
-            break;
-        }
     }
-    if poly.len() == 3 {
-        out.push([poly[0], poly[1], poly[2]]);
-    }
+    let a = (0..n).find(|&i| alive[i]).unwrap_or(0);
+    out.push([poly[a], poly[next[a]], poly[next[next[a]]]]);
 }
 
 #[cfg(test)]
@@ -291,6 +353,50 @@ mod tests {
             r.reverse();
         }
         r
+    }
+
+    /// Concave outlines with many reflex corners (a star, a comb): every
+    /// triangle counter-clockwise, n - 2 of them, covering the polygon's
+    /// area exactly.
+    #[test]
+    fn ear_clipping_covers_concave_outlines() {
+        let star: Vec<DVec3> = (0..400)
+            .map(|k| {
+                let a = k as f64 / 400.0 * std::f64::consts::TAU;
+                let r = if k % 2 == 0 {
+                    10.0
+                } else {
+                    4.0 + (k % 7) as f64 * 0.5
+                };
+                DVec3::new(r * a.cos(), r * a.sin(), 0.0)
+            })
+            .collect();
+        let mut comb = vec![DVec3::new(0.0, 0.0, 0.0), DVec3::new(100.0, 0.0, 0.0)];
+        for t in (0..50).rev() {
+            // (Every gap's bottom at its own height: no three corners in
+            // line once the teeth are cut.)
+            let (x, y) = (2.0 * t as f64, 1.0 + 0.013 * t as f64);
+            comb.extend([
+                DVec3::new(x + 2.0, 10.0, 0.0),
+                DVec3::new(x + 1.0, 10.0, 0.0),
+                DVec3::new(x + 1.0, y, 0.0),
+                DVec3::new(x, y, 0.0),
+            ]);
+        }
+        for v in [star, comb] {
+            let ring: Vec<u32> = (0..v.len() as u32).collect();
+            let area = ring_area(&v, &ring);
+            let mut out = Vec::new();
+            ear_clip(&v, ring, &mut out);
+            assert_eq!(out.len(), v.len() - 2);
+            let mut sum = 0.0;
+            for t in &out {
+                let a = ring_area(&v, &t.to_vec());
+                assert!(a > 0.0, "a clockwise or flat triangle {t:?}");
+                sum += a;
+            }
+            assert!((sum - area).abs() <= 1e-9 * area, "{sum} against {area}");
+        }
     }
 
     #[test]
