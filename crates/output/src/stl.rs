@@ -391,7 +391,7 @@ mod tests {
             assert_eq!(out.len(), v.len() - 2);
             let mut sum = 0.0;
             for t in &out {
-                let a = ring_area(&v, &t.to_vec());
+                let a = ring_area(&v, t.as_ref());
                 assert!(a > 0.0, "a clockwise or flat triangle {t:?}");
                 sum += a;
             }
