@@ -362,8 +362,8 @@ fn planning_real_closed_models_by_the_exact_error_meets_the_tolerance() {
         return;
     };
     // The closed models of the real corpus but the 38 m hammer (954
-    // layers: minutes by the exact error), at 0.1 mm.
+    // layers: minutes by the exact error), at 0.1 / 0.05 / 0.01 mm.
     for name in REAL_CLOSED_MODELS.iter().filter(|&&n| n != "hammer.iges") {
-        guaranteed(&dir.join("real/occt").join(name), &[0.1]);
+        guaranteed(&dir.join("real/occt").join(name), &[0.1, 0.05, 0.01]);
     }
 }
