@@ -12,13 +12,19 @@ fn trusurf(args: &[&str]) -> Output {
         .expect("run trusurf")
 }
 
-fn ok_json(args: &[&str]) -> Value {
+/// `trusurf args`, which must succeed (else its stderr is the failure).
+fn trusurf_ok(args: &[&str]) -> Output {
     let out = trusurf(args);
     assert!(
         out.status.success(),
         "{args:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
+    out
+}
+
+fn ok_json(args: &[&str]) -> Value {
+    let out = trusurf_ok(args);
     serde_json::from_slice(&out.stdout).expect("JSON on stdout")
 }
 
@@ -64,12 +70,7 @@ fn info_on_the_built_in_sample() {
 fn sample_writes_an_iges_file_that_reads_back() {
     let d = temp_dir("sample");
     let f = d.join("case.igs");
-    let out = trusurf(&["sample", "case-study", "-o", f.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    trusurf_ok(&["sample", "case-study", "-o", f.to_str().unwrap()]);
     let a = ok_json(&["info", "--sample", "case-study", "--json"]);
     let b = ok_json(&["info", f.to_str().unwrap(), "--json"]);
     assert_eq!(a["bbox"], b["bbox"]);
@@ -147,7 +148,7 @@ fn info_on_fixtures() {
 fn slice_the_built_in_sample_writes_a_plan() {
     let d = temp_dir("slice");
     let f = d.join("plan.json");
-    let out = trusurf(&[
+    let out = trusurf_ok(&[
         "slice",
         "--sample",
         "case-study",
@@ -156,11 +157,6 @@ fn slice_the_built_in_sample_writes_a_plan() {
         "--json",
         f.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let table = String::from_utf8(out.stdout).unwrap();
     assert!(
         table.contains("limited_by") && table.contains("layers, build height 200"),
@@ -327,7 +323,7 @@ fn the_readme_command_verifies_plots_and_guarantees() {
     // The README's first command: plan, exact error of every layer, plot.
     let d = temp_dir("verify");
     let (plan, plot) = (d.join("plan.json"), d.join("errors.png"));
-    let out = trusurf(&[
+    let out = trusurf_ok(&[
         "slice",
         "--sample",
         "case-study",
@@ -339,11 +335,6 @@ fn the_readme_command_verifies_plots_and_guarantees() {
         "--plot",
         plot.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let table = String::from_utf8(out.stdout).unwrap();
     assert!(
         table.contains("exact") && table.contains("OVER (exact)"),
@@ -448,7 +439,7 @@ fn the_readme_command_emits_everything_and_the_report_renders() {
     // The README's first command, into a temporary folder.
     let d = temp_dir("emit");
     let out_dir = d.join("out");
-    let out = trusurf(&[
+    trusurf_ok(&[
         "slice",
         "--sample",
         "case-study",
@@ -458,11 +449,6 @@ fn the_readme_command_emits_everything_and_the_report_renders() {
         "--emit",
         out_dir.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let j: Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("plan.json")).unwrap()).unwrap();
     let n = j["layers"].as_array().unwrap().len();
@@ -559,7 +545,7 @@ fn a_real_model_goes_through_emit_end_to_end() {
     let d = temp_dir("emit-real");
     for machine in ["hotwire", "5axis"] {
         let out_dir = d.join(machine);
-        let out = trusurf(&[
+        trusurf_ok(&[
             "slice",
             model.to_str().unwrap(),
             "--tol",
@@ -572,11 +558,6 @@ fn a_real_model_goes_through_emit_end_to_end() {
             "--emit",
             out_dir.to_str().unwrap(),
         ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
         let j: Value =
             serde_json::from_str(&std::fs::read_to_string(out_dir.join("plan.json")).unwrap())
                 .unwrap();

@@ -212,6 +212,21 @@ fn loop_label(k: usize, n: usize, l: &[PathLine], r: &LayerRulings) -> String {
     )
 }
 
+/// The first comment lines of every program: the layer's title, the model
+/// and the machine (cleaned of what a comment cannot hold).
+fn identity(job: &NcJob<'_>, title: &str) -> [String; 2] {
+    let p = job.profile;
+    [
+        clean(title),
+        format!(
+            "model {}; machine {}: {}",
+            clean(job.model_name),
+            clean(&p.name),
+            clean(&p.description)
+        ),
+    ]
+}
+
 fn xyuv(job: &NcJob<'_>, title: &str, r: &LayerRulings, loops: &[Vec<PathLine>]) -> String {
     let p = job.profile;
     let (Some(xy), Some(uv)) = (p.xy_plane, p.uv_plane) else {
@@ -224,14 +239,9 @@ fn xyuv(job: &NcJob<'_>, title: &str, r: &LayerRulings, loops: &[Vec<PathLine>])
     let o = job.offset;
     let d = COORDINATE_DECIMALS;
     let mut s = String::new();
-    let _ = writeln!(s, "({})", clean(title));
-    let _ = writeln!(
-        s,
-        "(model {}; machine {}: {})",
-        clean(job.model_name),
-        clean(&p.name),
-        clean(&p.description)
-    );
+    for line in identity(job, title) {
+        let _ = writeln!(s, "({line})");
+    }
     let _ = writeln!(s, "(units mm; the layer axis z is the wire's axis)");
     let _ = writeln!(
         s,
@@ -326,14 +336,9 @@ fn cl(
     let o = job.offset.extend(0.0);
     let (d, a) = (COORDINATE_DECIMALS, AXIS_DECIMALS);
     let mut s = String::new();
-    let _ = writeln!(s, "$$ {}", clean(title));
-    let _ = writeln!(
-        s,
-        "$$ model {}; machine {}: {}",
-        clean(job.model_name),
-        clean(&p.name),
-        clean(&p.description)
-    );
+    for line in identity(job, title) {
+        let _ = writeln!(s, "$$ {line}");
+    }
     let _ = writeln!(
         s,
         "$$ units mm; MODEL TO MACHINE: X = x + {:.d$}, Y = y + {:.d$}, Z = z",

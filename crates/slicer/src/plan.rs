@@ -863,7 +863,6 @@ impl<'s, 'm> Planner<'s, 'm> {
         let Some((other, _)) = g.at.alt.filter(|a| a.0 != g.at.face) else {
             return;
         };
-        let faces = [g.at.face, other];
         let end_on = |z: f64| -> Option<trusurf_geometry::glam::DVec3> {
             if !(g.cutting.z > 0.0) {
                 return None;
@@ -876,13 +875,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                 .loops
                 .iter()
                 .flat_map(|l| &l.points)
-                .filter(|p| {
-                    p.junction
-                        && p.alt.is_some_and(|(f, _)| {
-                            (p.face == faces[0] && f == faces[1])
-                                || (p.face == faces[1] && f == faces[0])
-                        })
-                })
+                .filter(|p| p.joins(g.at.face, other))
                 .map(|p| p.xyz)
                 .filter(|e| (*e - tangent_end).length() <= reach)
                 .min_by(|a, b| {

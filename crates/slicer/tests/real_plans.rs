@@ -118,13 +118,7 @@ fn crease_rulings_meet_the_edge_at_both_planes() {
                         .loops
                         .iter()
                         .flat_map(|l| &l.points)
-                        .filter(|p| {
-                            p.junction
-                                && p.alt.is_some_and(|(f, _)| {
-                                    [p.face, f] == [g.at.face, other]
-                                        || [f, p.face] == [g.at.face, other]
-                                })
-                        })
+                        .filter(|p| p.joins(g.at.face, other))
                         .map(|p| (p.xyz - end).length())
                         .fold(f64::INFINITY, f64::min);
                     assert!(

@@ -237,6 +237,15 @@ pub struct SectionPoint {
 }
 
 impl SectionPoint {
+    /// True at a junction where the loop passes between faces `a` and `b`
+    /// (either way).
+    pub fn joins(&self, a: usize, b: usize) -> bool {
+        self.junction
+            && self
+                .alt
+                .is_some_and(|(f, _)| (self.face, f) == (a, b) || (self.face, f) == (b, a))
+    }
+
     /// Parameters of this point on face `f` nearest to `near`, if known.
     pub fn uv_on(&self, f: usize, near: DVec2) -> Option<DVec2> {
         let own = (self.face == f).then_some(self.uv);
