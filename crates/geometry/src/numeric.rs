@@ -55,6 +55,16 @@ pub fn golden_section_max(
     (t, f(t))
 }
 
+/// Golden-section steps that shrink a bracket by at least `ratio` (at
+/// most `most`): each step keeps 0.618 of it.
+pub fn golden_steps(ratio: f64, most: usize) -> usize {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    if !(ratio > 1.0) {
+        return 1;
+    }
+    ((ratio.ln() / -g.ln()).ceil() as usize).clamp(1, most)
+}
+
 /// Golden-section search for the minimum of `f` on `[a, b]`.
 pub fn golden_section_min(f: impl Fn(f64) -> f64, a: f64, b: f64, iters: usize) -> (f64, f64) {
     let (t, v) = golden_section_max(|x| -f(x), a, b, iters);
@@ -90,5 +100,21 @@ mod tests {
         assert!((t - 0.3).abs() < 1e-7 && (v - 3.0).abs() < 1e-14);
         let (t, v) = golden_section_min(|x| (x + 0.7).powi(2) + 1.0, -2.0, 1.0, 100);
         assert!((t + 0.7).abs() < 1e-7 && (v - 1.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn golden_steps_shrink_the_bracket_enough() {
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        for ratio in [1.5, 10.0, 1e3, 1e8] {
+            let n = golden_steps(ratio, 200);
+            assert!(g.powi(n as i32) * ratio <= 1.0, "{ratio}: {n}");
+            assert!(
+                g.powi(n as i32 - 1) * ratio > 1.0,
+                "{ratio}: {n} is more than needed"
+            );
+        }
+        assert_eq!(golden_steps(1e30, 60), 60);
+        assert_eq!(golden_steps(0.5, 60), 1);
+        assert_eq!(golden_steps(f64::NAN, 60), 1);
     }
 }

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use trusurf_geometry::numeric::{POLE_NUDGE, VERTICAL_NORMAL};
 use trusurf_geometry::{steepest_ascent, Model};
 
-use crate::section::{loop_contains, SectionLoop, SectionPoint, Sectioner};
+use crate::section::{loop_contains, Section, SectionLoop, SectionPoint, Sectioner};
 
 /// Angle (radians) between the normals of two faces above which their
 /// junction is a crease, where the ruling follows the edge.
@@ -152,18 +152,42 @@ pub fn curvature_at_height(model: &Model, g: &PointGeometry, z: f64) -> Option<f
     None
 }
 
-/// Heights per face at which [`face_sides`] looks at the loops.
+/// Heights per face (shares of its height) at which [`sides_from_votes`] looks
+/// at the loops of a face no vote names.
 const SIDE_PROBES: [f64; 3] = [0.25, 0.5, 0.75];
 
+/// The votes of one section's loops on the sides of the faces they pass
+/// through: `(face, side)` per contour point (the material is on the left
+/// of a loop).
+pub fn side_votes(model: &Model, sec: &Section, crease_angle: f64) -> Vec<(usize, f64)> {
+    sec.loops
+        .iter()
+        .flat_map(|l| {
+            analyse_loop(model, l, crease_angle)
+                .into_iter()
+                .map(|p| (p.at.face, p.side))
+        })
+        .collect()
+}
+
 /// For every face, +1 when its natural normal points out of the solid and
-/// -1 when it points in, decided from the loops of sections through the
-/// face (the material is on the left of a loop). Faces no section shows
-/// (horizontal caps) get +1.
-pub fn face_sides(s: &Sectioner<'_>, crease_angle: f64) -> Vec<f64> {
+/// -1 when it points in, from the votes of sections' loops ([`side_votes`],
+/// those at the part's generic heights: [`crate::topology::survey`]); a face with a height that no vote names is sectioned
+/// at its own [`SIDE_PROBES`]; a face no section shows (a horizontal cap)
+/// is probed just below and above ([`CAP_PROBE`]), else +1.
+pub fn sides_from_votes(
+    s: &Sectioner<'_>,
+    crease_angle: f64,
+    votes: impl IntoIterator<Item = (usize, f64)>,
+) -> Vec<f64> {
     let model = s.model();
     let n = model.faces.len();
+    let mut tally = vec![0.0; n];
+    for (f, side) in votes {
+        tally[f] += side;
+    }
     let mut heights = Vec::new();
-    for fi in 0..n {
+    for fi in (0..n).filter(|&fi| tally[fi] == 0.0) {
         let (lo, hi) = s.face_z_range(fi);
         if hi - lo > WALK_HEIGHT_TOLERANCE * (1.0 + hi.abs()) {
             heights.extend(SIDE_PROBES.iter().map(|f| lo + f * (hi - lo)));
@@ -172,33 +196,52 @@ pub fn face_sides(s: &Sectioner<'_>, crease_angle: f64) -> Vec<f64> {
     heights.sort_by(f64::total_cmp);
     heights.dedup_by(|a, b| (*a - *b).abs() < WALK_HEIGHT_TOLERANCE);
     // Each height's votes are independent: sections in parallel.
-    let per_height: Vec<Vec<(usize, f64)>> = heights
+    let probed: Vec<Vec<(usize, f64)>> = heights
         .par_iter()
-        .map(|&h| {
-            let mut v = Vec::new();
-            for l in &s.section_with(h, false).loops {
-                v.extend(
-                    analyse_loop(model, l, crease_angle)
-                        .iter()
-                        .map(|p| (p.at.face, p.side)),
-                );
-            }
-            v
-        })
+        .map(|&h| side_votes(model, &s.section_with(h, false), crease_angle))
         .collect();
-    let mut votes = vec![0.0; n];
-    for (f, side) in per_height.into_iter().flatten() {
-        votes[f] += side;
+    let unvoted: Vec<bool> = tally.iter().map(|&t| t == 0.0).collect();
+    for (f, side) in probed.into_iter().flatten() {
+        if unvoted[f] {
+            tally[f] += side;
+        }
     }
     let (zmin, zmax) = s.z_range();
     let probe = CAP_PROBE * (zmax - zmin).max(1.0);
-    (0..n)
-        .map(|fi| {
-            if votes[fi] != 0.0 {
-                return if votes[fi] < 0.0 { -1.0 } else { 1.0 };
-            }
-            horizontal_face_side(s, fi, probe).unwrap_or(1.0)
-        })
+    let caps: Vec<(usize, CapSample)> = (0..n)
+        .filter(|&fi| tally[fi] == 0.0)
+        .filter_map(|fi| cap_sample(s, fi).map(|c| (fi, c)))
+        .collect();
+    // Caps at one height share their sections just below and above.
+    let mut cap_heights: Vec<f64> = caps.iter().map(|c| c.1.point.z).collect();
+    cap_heights.sort_by(f64::total_cmp);
+    cap_heights.dedup_by(|a, b| (*a - *b).abs() <= WALK_HEIGHT_TOLERANCE * (1.0 + b.abs()));
+    let beside: Vec<[Section; 2]> = cap_heights
+        .par_iter()
+        .map(|&z| [z - probe, z + probe].map(|h| s.section_with(h, false)))
+        .collect();
+    for (fi, cap) in caps {
+        let k = cap_heights.partition_point(|&z| {
+            z < cap.point.z - WALK_HEIGHT_TOLERANCE * (1.0 + cap.point.z.abs())
+        });
+        let solid = |sec: &Section| {
+            sec.loops
+                .iter()
+                .filter(|l| loop_contains(l, cap.point.truncate()))
+                .count()
+                % 2
+                == 1
+        };
+        let [below, above] = &beside[k.min(beside.len() - 1)];
+        tally[fi] = match (solid(below), solid(above)) {
+            (true, false) => cap.normal_z.signum(),
+            (false, true) => -cap.normal_z.signum(),
+            _ => 0.0,
+        };
+    }
+    tally
+        .iter()
+        .map(|&t| if t < 0.0 { -1.0 } else { 1.0 })
         .collect()
 }
 
@@ -206,10 +249,17 @@ pub fn face_sides(s: &Sectioner<'_>, crease_angle: f64) -> Vec<f64> {
 /// is probed for material just below and just above it.
 pub const CAP_PROBE: f64 = 1e-5;
 
-/// The side of a horizontal face no section shows: its outward normal
-/// points up when the material is just below it and down when it is just
-/// above (point-in-loop of the sections a little below and above).
-fn horizontal_face_side(s: &Sectioner<'_>, fi: usize, probe: f64) -> Option<f64> {
+/// A point of a horizontal face no section shows, and its natural normal's
+/// z: the face's outward normal points up when the material is just below
+/// the point and down when it is just above (point-in-loop of the sections
+/// a little below and above, in [`sides_from_votes`]).
+struct CapSample {
+    point: DVec3,
+    normal_z: f64,
+}
+
+/// A point inside face `fi` where its natural normal is near vertical.
+fn cap_sample(s: &Sectioner<'_>, fi: usize) -> Option<CapSample> {
     let face = &s.model().faces[fi];
     let [(u0, u1), (v0, v1)] = face.surface.domain();
     const GRID: usize = 8;
@@ -232,20 +282,8 @@ fn horizontal_face_side(s: &Sectioner<'_>, fi: usize, probe: f64) -> Option<f64>
     if n.z.abs() < 0.5 {
         return None;
     }
-    let q = d.point.truncate();
-    let solid_at = |z: f64| {
-        s.section_with(z, false)
-            .loops
-            .iter()
-            .filter(|l| loop_contains(l, q))
-            .count()
-            % 2
-            == 1
-    };
-    let (below, above) = (solid_at(d.point.z - probe), solid_at(d.point.z + probe));
-    match (below, above) {
-        (true, false) => Some(n.z.signum()),
-        (false, true) => Some(-n.z.signum()),
-        _ => None,
-    }
+    Some(CapSample {
+        point: d.point,
+        normal_z: n.z,
+    })
 }

@@ -9,7 +9,8 @@ use serde::Serialize;
 use trusurf_geometry::Model;
 
 use crate::contour::{
-    analyse_loop, curvature_at_height, face_sides, PointGeometry, DEFAULT_CREASE_ANGLE, KAPPA_ZERO,
+    analyse_loop, curvature_at_height, side_votes, sides_from_votes, PointGeometry,
+    DEFAULT_CREASE_ANGLE, KAPPA_ZERO,
 };
 use crate::exact::{exact_error, ExactError, LayerRulings, PlaneSection, RulingAt, Scope};
 use crate::measures::{cusp_height, in_plane_difference, square_edge_cusp};
@@ -465,14 +466,23 @@ impl<'s, 'm> Planner<'s, 'm> {
                 return Err(PlanError::Uniform(u));
             }
         }
-        let sides = face_sides(sectioner, settings.crease_angle);
         let (zmin, zmax) = sectioner.z_range();
         let mut flat_heights = sectioner.horizontal_heights();
         flat_heights.extend(boundary_heights(sectioner.model(), (zmin, zmax)));
+        // One section per generic height serves the faces' sides and the
+        // topology events.
+        let survey = crate::topology::survey(sectioner, &flat_heights, BOUNDARY_MERGE, |sec| {
+            side_votes(sectioner.model(), sec, settings.crease_angle)
+        });
+        let sides = sides_from_votes(
+            sectioner,
+            settings.crease_angle,
+            survey.looks().flatten().copied(),
+        );
         let topology_events = if settings.uniform.is_some() {
             Vec::new()
         } else {
-            crate::topology::topology_events(sectioner, &flat_heights, BOUNDARY_MERGE)
+            survey.events()
         };
         flat_heights.extend(&topology_events);
         Ok(Self {
@@ -483,6 +493,13 @@ impl<'s, 'm> Planner<'s, 'm> {
             topology_events,
             plane_sections: std::sync::Mutex::new(Vec::new()),
         })
+    }
+
+    /// Per face, +1 where its natural normal points out of the solid, -1
+    /// where it points in (decided from the loops of the sections, never
+    /// from the parameterisation).
+    pub fn face_sides(&self) -> &[f64] {
+        &self.sides
     }
 
     /// Error of one contour point for a sloped layer of thickness `t`.

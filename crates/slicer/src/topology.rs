@@ -65,15 +65,33 @@ fn signature(sec: &crate::section::Section) -> Option<usize> {
     (sec.open_pieces.is_empty() && !sec.loops.is_empty()).then_some(sec.loops.len())
 }
 
-/// The candidate heights strictly inside the part's height (more than
-/// `merge` from every height of `known`: its bottom, top, joins and the
-/// heights where it is horizontal) where the section's number of loops
-/// changes. Between two neighbouring heights of candidates and `known`
-/// nothing changes (every change of topology is at one of them), so each
-/// gap is sectioned once, at its middle (a generic height, away from the
-/// vertices); a candidate is an event when the gaps either side of it
-/// both close and differ.
-pub fn topology_events(sectioner: &Sectioner<'_>, known: &[f64], merge: f64) -> Vec<f64> {
+/// Sections at the generic heights of a model: the middle of every gap
+/// between neighbouring heights of the candidates (strictly inside the
+/// part's height and more than `merge` from every height of `known`), of
+/// `known` (its joins and the heights where it is horizontal) and of the
+/// part's bottom and top. Between two such heights nothing changes (every
+/// change of topology is at one of them), so each gap is sectioned once,
+/// away from the vertices, and what the sections show there serves every
+/// question asked of the part's generic shape (its topology events, the
+/// sides of its faces).
+#[derive(Clone, Debug)]
+pub struct Survey<T> {
+    /// The heights between the gaps, sorted, each with whether it is a
+    /// candidate (else known, or the bottom or top).
+    heights: Vec<(f64, bool)>,
+    /// Per gap (between `heights[i]` and `heights[i + 1]`): its number of
+    /// closed loops ([`signature`]) and what `look` made of its section.
+    gaps: Vec<(Option<usize>, T)>,
+}
+
+/// Sections every gap of the part's critical heights (in parallel) and
+/// keeps, per gap, the loop count and what `look` makes of the section
+/// (the sections themselves are dropped).
+pub fn survey<T, F>(sectioner: &Sectioner<'_>, known: &[f64], merge: f64, look: F) -> Survey<T>
+where
+    T: Send,
+    F: Fn(&crate::section::Section) -> T + Sync,
+{
     use rayon::prelude::*;
     let (zmin, zmax) = sectioner.z_range();
     let mut heights: Vec<(f64, bool)> = candidate_heights(sectioner, merge)
@@ -82,9 +100,6 @@ pub fn topology_events(sectioner: &Sectioner<'_>, known: &[f64], merge: f64) -> 
         .filter(|&h| known.iter().all(|k| (k - h).abs() > merge))
         .map(|h| (h, true))
         .collect();
-    if heights.is_empty() {
-        return Vec::new();
-    }
     heights.extend(
         known
             .iter()
@@ -95,14 +110,37 @@ pub fn topology_events(sectioner: &Sectioner<'_>, known: &[f64], merge: f64) -> 
     );
     heights.sort_by(|a, b| a.0.total_cmp(&b.0));
     heights.dedup_by(|a, b| (a.0 - b.0).abs() <= merge);
-    // The loops in each gap, at its middle.
-    let gaps: Vec<Option<usize>> = heights
+    let gaps = heights
         .par_windows(2)
-        .map(|w| signature(&sectioner.section_with(0.5 * (w[0].0 + w[1].0), false)))
+        .map(|w| {
+            let sec = sectioner.section_with(0.5 * (w[0].0 + w[1].0), false);
+            (signature(&sec), look(&sec))
+        })
         .collect();
-    (1..heights.len().saturating_sub(1))
-        .filter(|&i| heights[i].1)
-        .filter(|&i| matches!((gaps[i - 1], gaps[i]), (Some(a), Some(b)) if a != b))
-        .map(|i| heights[i].0)
-        .collect()
+    Survey { heights, gaps }
+}
+
+impl<T> Survey<T> {
+    /// The candidate heights where the section's number of loops changes:
+    /// the gaps either side both close and differ.
+    pub fn events(&self) -> Vec<f64> {
+        let (h, g) = (&self.heights, &self.gaps);
+        (1..h.len().saturating_sub(1))
+            .filter(|&i| h[i].1)
+            .filter(|&i| matches!((g[i - 1].0, g[i].0), (Some(a), Some(b)) if a != b))
+            .map(|i| h[i].0)
+            .collect()
+    }
+
+    /// What `look` made of each gap's section, bottom to top.
+    pub fn looks(&self) -> impl Iterator<Item = &T> {
+        self.gaps.iter().map(|g| &g.1)
+    }
+}
+
+/// The candidate heights strictly inside the part's height (more than
+/// `merge` from every height of `known`) where the section's number of
+/// loops changes ([`Survey::events`]).
+pub fn topology_events(sectioner: &Sectioner<'_>, known: &[f64], merge: f64) -> Vec<f64> {
+    survey(sectioner, known, merge, |_| ()).events()
 }

@@ -2,7 +2,7 @@
 //! `BRepAlgoAPI_Section`, refined onto the exact surfaces).
 
 use trusurf_geometry::glam::{DVec2, DVec3};
-use trusurf_slicer::{Section, SectionOptions, Sectioner};
+use trusurf_slicer::{PlanSettings, Planner, Section, SectionOptions, Sectioner, ThicknessDb};
 use trusurf_testkit::{fixtures_or_skip, referenced_iges};
 
 /// Loop count must match; total length and net area within this, relative.
@@ -218,8 +218,9 @@ fn outward_normals_from_the_loops_match_the_reference() {
     for (fname, r) in referenced_iges(&dir) {
         let m = trusurf_iges::read_file(&dir.join(&fname)).unwrap();
         let s = Sectioner::new(&m, SectionOptions::default());
-        let sides =
-            trusurf_slicer::contour::face_sides(&s, trusurf_slicer::contour::DEFAULT_CREASE_ANGLE);
+        let settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+        let planner = Planner::new(&s, settings).unwrap();
+        let sides = planner.face_sides();
         for sample in r["samples"].as_array().unwrap() {
             let v = |k: &str| {
                 let a = sample[k].as_array().unwrap();

@@ -193,6 +193,12 @@ pub const TRIM_SNAP_FACTOR: f64 = 2.0;
 /// that edge: the carry is checked at one point per slack, at most this
 /// many points.
 pub const TRIM_CARRY_CHECKS: usize = 64;
+/// Whether a point is within a distance of a face's boundary is searched
+/// along a boundary chord until the bracket is this share of that
+/// distance long (the nearest distance found to that share) ...
+pub const NEAR_BOUNDARY_RESOLUTION: f64 = 1e-2;
+/// ... in at most this many golden-section steps.
+pub const NEAR_BOUNDARY_STEPS: usize = 60;
 /// A walk along the section curve between two boundary crossings takes
 /// this many steps over the distance to the nearest other crossing.
 pub const WALK_STEPS_PER_GAP: f64 = 16.0;

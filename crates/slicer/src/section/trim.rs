@@ -3,6 +3,7 @@
 //! section curve between crossings no grid chain reached.
 
 use glam::{DVec2, DVec3};
+use trusurf_geometry::numeric::{golden_section_min, golden_steps};
 use trusurf_geometry::BoundaryCurve;
 
 use super::chain::dist_point_segment;
@@ -69,8 +70,10 @@ impl<'m> Sectioner<'m> {
         used: &mut [bool],
         chains: &mut [Vec<SectionPoint>],
     ) {
+        // A disagreement within the on-edge tolerance is no sewing gap (the
+        // forms agree to rounding).
         let slack = TRIM_SNAP_FACTOR * self.grids[fi].trim_slack;
-        if slack > 0.0 {
+        if slack > self.on_boundary {
             for c in chains.iter_mut() {
                 for at_end in [false, true] {
                     let p = if at_end { c[c.len() - 1] } else { c[0] };
@@ -516,12 +519,14 @@ impl<'m> Sectioner<'m> {
                     if (c.point(w[0].0 + s * (w[1].0 - w[0].0)) - p).length() <= limit {
                         return true;
                     }
-                    let (t, _) = trusurf_geometry::numeric::golden_section_min(
-                        |t| (c.point(t) - p).length(),
-                        w[0].0,
-                        w[1].0,
-                        60,
+                    // Searched until the bracket is a small share of the
+                    // limit long (the chord's parameter speed).
+                    let steps = golden_steps(
+                        (w[1].1 - w[0].1).length() / (NEAR_BOUNDARY_RESOLUTION * limit),
+                        NEAR_BOUNDARY_STEPS,
                     );
+                    let (t, _) =
+                        golden_section_min(|t| (c.point(t) - p).length(), w[0].0, w[1].0, steps);
                     if (c.point(t) - p).length() <= limit {
                         return true;
                     }
