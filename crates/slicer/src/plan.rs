@@ -452,6 +452,9 @@ pub struct Planner<'s, 'm> {
     plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<PlaneSection>)>>,
 }
 
+/// The layers of one gap between layer boundaries, with its warnings.
+type FilledGap = (Vec<Layer>, Vec<String>);
+
 /// Layer-plane sections kept by [`Planner`].
 const PLANE_SECTIONS_KEPT: usize = 4;
 
@@ -1241,7 +1244,8 @@ impl<'s, 'm> Planner<'s, 'm> {
     }
 
     /// Builds the plan; `progress` is told the fraction of the height done.
-    pub fn plan(&self, progress: &mut dyn FnMut(f64)) -> Result<Plan, PlanError> {
+    pub fn plan(&self, progress: &mut (dyn FnMut(f64) + Send)) -> Result<Plan, PlanError> {
+        use rayon::prelude::*;
         let (zmin, zmax) = self.sectioner.z_range();
         if !(zmax - zmin > BOUNDARY_MERGE) {
             return Err(PlanError::Flat);
@@ -1301,10 +1305,27 @@ impl<'s, 'm> Planner<'s, 'm> {
                 progress((z - zmin) / (zmax - zmin));
             }
         } else {
-            for w in boundaries.windows(2) {
-                let top_of_part = (w[1] - zmax).abs() <= BOUNDARY_MERGE;
-                layers.extend(self.fill_gap(w[0], w[1], top_of_part, &mut warnings)?);
-                progress((w[1] - zmin) / (zmax - zmin));
+            // Each gap between layer boundaries is filled on its own: in
+            // parallel, joined in order (the first failing gap's error).
+            let done = std::sync::Mutex::new((0.0, progress));
+            let filled: Vec<Result<FilledGap, PlanError>> = boundaries
+                .par_windows(2)
+                .map(|w| {
+                    let top_of_part = (w[1] - zmax).abs() <= BOUNDARY_MERGE;
+                    let mut said = Vec::new();
+                    let gap = self.fill_gap(w[0], w[1], top_of_part, &mut said);
+                    if let Ok(mut d) = done.lock() {
+                        d.0 += w[1] - w[0];
+                        let share = d.0 / (zmax - zmin);
+                        (d.1)(share);
+                    }
+                    gap.map(|l| (l, said))
+                })
+                .collect();
+            for gap in filled {
+                let (l, said) = gap?;
+                layers.extend(l);
+                warnings.extend(said);
             }
         }
         for (k, l) in layers.iter_mut().enumerate() {

@@ -204,6 +204,9 @@ pub const NEAR_BOUNDARY_STEPS: usize = 60;
 pub const WALK_STEPS_PER_GAP: f64 = 16.0;
 /// Most steps of one walk.
 pub const WALK_MAX_STEPS: usize = 4096;
+/// A walk step that moves less than this share of a step is held at the
+/// end of the surface's domain: the walk has left the face there.
+pub const WALK_STALL: f64 = 0.25;
 /// A walk that leaves the face within this many steps of a boundary
 /// crossing has arrived there.
 pub const WALK_ARRIVAL_STEPS: f64 = 2.0;

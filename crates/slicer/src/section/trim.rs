@@ -281,6 +281,7 @@ impl<'m> Sectioner<'m> {
             let (du, dv) = d.tangent_to_param(t);
             (du.is_finite() && dv.is_finite()).then_some((t, DVec2::new(du, dv)))
         };
+        let (dom, closed) = (s.domain(), s.closed_directions());
         let mut cur = (start, uv);
         // The direction that enters the face.
         let (t0, duv) = tangent(uv.x, uv.y)?;
@@ -300,13 +301,18 @@ impl<'m> Sectioner<'m> {
             let (t, duv) = tangent(cur.1.x, cur.1.y)?;
             let sign = if t.dot(dir) < 0.0 { -1.0 } else { 1.0 };
             dir = sign * t;
-            let q = cur.1 + sign * step * duv;
+            // Across a closed surface's seam the walk goes on from the
+            // other end of the range.
+            let q = wrap_closed(cur.1 + sign * step * duv, dom, closed);
             let (u, v, p) = self.onto_plane(s, h, q.x, q.y)?;
-            if (p - cur.0).length() > 2.0 * step {
+            let moved = (p - cur.0).length();
+            if moved > 2.0 * step {
                 return None; // jumped to another branch
             }
             let p = DVec3::new(p.x, p.y, h);
-            if !inside(u, v, p) {
+            // A walk held back at the end of the surface's domain (the
+            // parameters clamped) has left the face there.
+            if !inside(u, v, p) || moved < WALK_STALL * step {
                 return Some((walked, p));
             }
             walked.push((p, DVec2::new(u, v)));
@@ -631,4 +637,16 @@ impl<'m> Sectioner<'m> {
             || (p.uv.y - v0).abs() <= ev
             || (v1 - p.uv.y).abs() <= ev
     }
+}
+
+/// `q` moved by whole periods into the domain `dom` along its closed
+/// directions.
+fn wrap_closed(mut q: DVec2, dom: [(f64, f64); 2], closed: [bool; 2]) -> DVec2 {
+    for k in 0..2 {
+        let (a, b) = dom[k];
+        if closed[k] && b > a {
+            q[k] = a + (q[k] - a).rem_euclid(b - a);
+        }
+    }
+    q
 }
