@@ -62,11 +62,7 @@ fn bezier_over(mut knots: Vec<f64>, mut ctrl: Vec<DVec4>, p: usize, a: f64, b: f
     let mut seg: Vec<DVec4> = ctrl[k - p..=k].to_vec();
     // de Casteljau: keep [a, b] of [lo, hi].
     let len = hi - lo;
-    let (ta, tb) = ((a - lo) / len, (b - lo) / len);
-    split_left(&mut seg, tb);
-    if tb > 0.0 {
-        split_right(&mut seg, ta / tb);
-    }
+    cut(&mut seg, (a - lo) / len, (b - lo) / len);
     seg
 }
 
@@ -93,39 +89,111 @@ fn split_right(seg: &mut [DVec4], t: f64) {
 /// The exact homogeneous Bezier net of `s` over `[ua, ub] x [va, vb]`,
 /// `(p + 1) x (q + 1)` points with `u` fastest; `None` when the rectangle
 /// crosses a knot (it is not one polynomial piece) or the surface is an
-/// offset (its net is its base's).
-pub fn cell_net(
-    s: &NurbsSurface,
-    (ua, ub): (f64, f64),
-    (va, vb): (f64, f64),
-) -> Option<Vec<DVec4>> {
-    if s.offset_distance() != 0.0 || !(ub > ua) || !(vb > va) {
-        return None;
-    }
-    let (p, q) = s.degree();
-    let (nu, nv) = s.control_count();
-    let (ku, kv) = s.knots();
-    let span = |knots: &[f64], deg: usize, n: usize, a: f64, b: f64| {
-        let mid = 0.5 * (a + b);
-        let mut k = deg;
-        while k + 1 < n && knots[k + 1] <= mid {
-            k += 1;
+/// offset (its net is its base's). For many cells of one surface,
+/// [`PieceNets`] extracts each piece once.
+pub fn cell_net(s: &NurbsSurface, cu: (f64, f64), cv: (f64, f64)) -> Option<Vec<DVec4>> {
+    let mut net = Vec::new();
+    PieceNets::new(s).cell_net(cu, cv, &mut net).then_some(net)
+}
+
+/// The Bezier nets of a surface's polynomial pieces, each extracted once
+/// (knot insertion to full multiplicity) and cut to any rectangle inside
+/// it by de Casteljau subdivision, first along `u`, then along `v`.
+#[derive(Debug)]
+pub struct PieceNets<'s> {
+    s: &'s NurbsSurface,
+    /// The nets of the pieces met so far, by their knot spans.
+    pieces: std::collections::HashMap<(usize, usize), Vec<DVec4>>,
+    /// One column of a net, cut along `v`.
+    column: Vec<DVec4>,
+}
+
+impl<'s> PieceNets<'s> {
+    /// No piece extracted yet.
+    pub fn new(s: &'s NurbsSurface) -> Self {
+        Self {
+            s,
+            pieces: std::collections::HashMap::new(),
+            column: Vec::new(),
         }
-        let (lo, hi) = (knots[k], knots[k + 1]);
-        let e = SPAN_EDGE * (hi - lo);
-        (a >= lo - e && b <= hi + e).then_some(k)
-    };
-    let su = span(ku, p, nu, ua, ub)?;
-    let sv = span(kv, q, nv, va, vb)?;
-    let (ua, ub) = (ua.max(ku[su]), ub.min(ku[su + 1]));
-    let (va, vb) = (va.max(kv[sv]), vb.min(kv[sv + 1]));
+    }
+
+    /// The exact net over `[ua, ub] x [va, vb]` into `net` (as
+    /// [`cell_net`]); false (and `net` unspecified) when the rectangle
+    /// crosses a knot or the surface is an offset.
+    pub fn cell_net(
+        &mut self,
+        (ua, ub): (f64, f64),
+        (va, vb): (f64, f64),
+        net: &mut Vec<DVec4>,
+    ) -> bool {
+        let s = self.s;
+        if s.offset_distance() != 0.0 || !(ub > ua) || !(vb > va) {
+            return false;
+        }
+        let (p, q) = s.degree();
+        let (nu, nv) = s.control_count();
+        let (ku, kv) = s.knots();
+        let (Some(su), Some(sv)) = (
+            span_holding(ku, p, nu, ua, ub),
+            span_holding(kv, q, nv, va, vb),
+        ) else {
+            return false;
+        };
+        let piece = self
+            .pieces
+            .entry((su, sv))
+            .or_insert_with(|| piece_net(s, su, sv));
+        net.clear();
+        net.extend_from_slice(piece);
+        let share = |knots: &[f64], k: usize, a: f64, b: f64| {
+            let (lo, hi) = (knots[k], knots[k + 1]);
+            let len = hi - lo;
+            (((a - lo) / len).max(0.0), ((b - lo) / len).min(1.0))
+        };
+        let (ta, tb) = share(ku, su, ua, ub);
+        for row in net.chunks_exact_mut(p + 1) {
+            cut(row, ta, tb);
+        }
+        let (ta, tb) = share(kv, sv, va, vb);
+        for i in 0..=p {
+            self.column.clear();
+            self.column.extend((0..=q).map(|l| net[l * (p + 1) + i]));
+            cut(&mut self.column, ta, tb);
+            for (l, &c) in self.column.iter().enumerate() {
+                net[l * (p + 1) + i] = c;
+            }
+        }
+        true
+    }
+}
+
+/// The knot span (index `k`: `knots[k] <= t < knots[k + 1]`) that holds
+/// `[a, b]`, within [`SPAN_EDGE`] of its ends; `None` when it crosses a
+/// knot.
+fn span_holding(knots: &[f64], deg: usize, n: usize, a: f64, b: f64) -> Option<usize> {
+    let mid = 0.5 * (a + b);
+    let mut k = deg;
+    while k + 1 < n && knots[k + 1] <= mid {
+        k += 1;
+    }
+    let (lo, hi) = (knots[k], knots[k + 1]);
+    let e = SPAN_EDGE * (hi - lo);
+    (a >= lo - e && b <= hi + e).then_some(k)
+}
+
+/// The Bezier net of the polynomial piece of spans `su` x `sv`.
+fn piece_net(s: &NurbsSurface, su: usize, sv: usize) -> Vec<DVec4> {
+    let (p, q) = s.degree();
+    let (nu, _) = s.control_count();
+    let (ku, kv) = s.knots();
     let ctrl = s.control();
     // Each row that bears on the v-span, to Bezier form in u.
     let rows: Vec<Vec<DVec4>> = (sv - q..=sv)
         .map(|j| {
             let local: Vec<DVec4> = (su - p..=su).map(|i| ctrl[j * nu + i]).collect();
             let knots = ku[su - p..=su + p + 1].to_vec();
-            bezier_over(knots, local, p, ua, ub)
+            bezier_over(knots, local, p, ku[su], ku[su + 1])
         })
         .collect();
     // Then each column to Bezier form in v.
@@ -133,11 +201,24 @@ pub fn cell_net(
     for i in 0..=p {
         let col: Vec<DVec4> = rows.iter().map(|r| r[i]).collect();
         let knots = kv[sv - q..=sv + q + 1].to_vec();
-        for (l, c) in bezier_over(knots, col, q, va, vb).into_iter().enumerate() {
+        for (l, c) in bezier_over(knots, col, q, kv[sv], kv[sv + 1])
+            .into_iter()
+            .enumerate()
+        {
             net[l * (p + 1) + i] = c;
         }
     }
-    Some(net)
+    net
+}
+
+/// The part `[ta, tb]` of a Bezier segment over `[0, 1]`, in place.
+fn cut(seg: &mut [DVec4], ta: f64, tb: f64) {
+    if tb < 1.0 {
+        split_left(seg, tb);
+    }
+    if ta > 0.0 && tb > 0.0 {
+        split_right(seg, ta / tb);
+    }
 }
 
 #[cfg(test)]
@@ -179,12 +260,23 @@ mod tests {
             let c = (0..k).fold(1.0, |a, i| a * (n - i) as f64 / (i + 1) as f64);
             c * t.powi(k as i32) * (1.0 - t).powi((n - k) as i32)
         };
+        // One PieceNets for every cell (pieces extracted once, met again
+        // and in another order), besides a fresh extraction per cell.
+        let mut nets = PieceNets::new(&s);
+        let mut shared = Vec::new();
         for (cu, cv) in [
             ((0.31, 0.45), (0.41, 0.69)),
             ((0.0, 0.2), (0.0, 0.4)),
             ((0.6, 1.0), (0.75, 0.9)),
+            ((0.35, 0.5), (0.4, 0.55)),
+            ((0.05, 0.3), (0.1, 0.4)),
+            ((0.3, 0.5), (0.7, 1.0)),
         ] {
             let net = cell_net(&s, cu, cv).unwrap();
+            assert!(nets.cell_net(cu, cv, &mut shared));
+            for (a, b) in net.iter().zip(&shared) {
+                assert!((*a - *b).length() < 1e-12, "{a} vs {b}");
+            }
             for (a, b) in [(0.0, 0.0), (1.0, 1.0), (0.5, 0.25), (0.2, 0.9)] {
                 let mut h = DVec4::ZERO;
                 for l in 0..=q {
@@ -199,5 +291,6 @@ mod tests {
         }
         // A rectangle across a knot is not one piece.
         assert!(cell_net(&s, (0.2, 0.4), (0.0, 0.1)).is_none());
+        assert!(!nets.cell_net((0.1, 0.2), (0.3, 0.5), &mut shared));
     }
 }

@@ -3,6 +3,7 @@
 //! vertices), and the exact crossing of a plane with a grid edge.
 
 use glam::{DVec2, DVec3, DVec4};
+use trusurf_geometry::bezier::PieceNets;
 use trusurf_geometry::numeric::{dist_point_segment, CONVERGED_STEP, POLE_NUDGE, VERTICAL_NORMAL};
 use trusurf_geometry::{BoundaryCurve, Face, NurbsSurface, TrimSource};
 
@@ -71,6 +72,7 @@ fn split_needed(net: &[DVec4], p: usize, q: usize, flat: f64) -> (bool, bool) {
 /// vertices already), that cross a knot or whose net is smaller than
 /// `min_size` are left as they are.
 fn uncertified_cells(
+    nets: &mut PieceNets<'_>,
     s: &NurbsSurface,
     us: &[f64],
     vs: &[f64],
@@ -80,6 +82,7 @@ fn uncertified_cells(
     let (p, q) = s.degree();
     let flat = CERTIFY_FLAT * s.control_bbox().size().length();
     let (mut add_u, mut add_v) = (Vec::new(), Vec::new());
+    let mut net = Vec::new();
     for j in 0..vs.len().saturating_sub(1) {
         for i in 0..us.len().saturating_sub(1) {
             let (cu, cv) = ((us[i], us[i + 1]), (vs[j], vs[j + 1]));
@@ -89,9 +92,9 @@ fn uncertified_cells(
             if holds_critical {
                 continue;
             }
-            let Some(net) = trusurf_geometry::bezier::cell_net(s, cu, cv) else {
+            if !nets.cell_net(cu, cv, &mut net) {
                 continue;
-            };
+            }
             let (in_u, in_v) = split_needed(&net, p, q, flat);
             if !in_u && !in_v {
                 continue;
@@ -321,8 +324,10 @@ impl<'m> Sectioner<'m> {
         // the height is monotone across each one and along each of its
         // edges, so that marching their corners cannot miss a piece of any
         // section (a small loop or a fold inside the cell).
+        let mut nets = PieceNets::new(s);
         for _ in 0..CERTIFY_ROUNDS {
-            let (add_u, add_v) = uncertified_cells(s, &us, &vs, &crit, o.chord_tolerance);
+            let (add_u, add_v) =
+                uncertified_cells(&mut nets, s, &us, &vs, &crit, o.chord_tolerance);
             if (add_u.is_empty() && add_v.is_empty())
                 || us.len() + add_u.len() > o.grid_max + 1
                 || vs.len() + add_v.len() > o.grid_max + 1
