@@ -71,7 +71,9 @@ pub struct BboxOptions {
     pub max_samples: usize,
     /// Boundary-curve samples per polynomial piece.
     pub curve_samples_per_span: usize,
-    /// Golden-section iterations on a bracketed boundary extreme.
+    /// Golden-section iterations on a bracketed boundary extreme (the
+    /// default, 36, leaves 3e-8 of the bracket: at an extreme the value is
+    /// off by the square of that, times the curvature).
     pub golden_iterations: usize,
     /// Newton iterations on an interior critical point.
     pub newton_iterations: usize,
@@ -83,7 +85,7 @@ impl Default for BboxOptions {
             samples_per_span: 8,
             max_samples: 160,
             curve_samples_per_span: 16,
-            golden_iterations: 80,
+            golden_iterations: 36,
             newton_iterations: 40,
         }
     }
@@ -112,7 +114,10 @@ fn curve_extremes(c: &BoundaryCurve<'_>, opts: &BboxOptions, bb: &mut Aabb) {
                 } else {
                     f64::NEG_INFINITY
                 };
-                if here >= left && here >= right {
+                // Three equal samples: the coordinate is constant there
+                // (an edge along an axis), no extreme to refine.
+                let plateau = here == left && here == right;
+                if here >= left && here >= right && !plateau {
                     let a = ts[i.saturating_sub(1)];
                     let b = ts[(i + 1).min(ts.len() - 1)];
                     if b > a {
