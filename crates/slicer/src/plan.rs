@@ -423,15 +423,50 @@ pub fn boundary_heights(model: &Model, z_range: (f64, f64)) -> Vec<f64> {
     hs
 }
 
-/// Which gap lengths (in quanta) sums of sheet thicknesses reach exactly.
-fn fill_table(stock: &[u64], max: u64) -> Vec<bool> {
-    let n = max as usize + 1;
-    let mut ok = vec![false; n];
-    ok[0] = true;
-    for i in 1..n {
-        ok[i] = stock.iter().any(|&t| t as usize <= i && ok[i - t as usize]);
+/// Which gap lengths (in quanta) sums of sheet thicknesses reach exactly:
+/// multiples of the sheets' greatest common divisor `g`; in units of `g`,
+/// every length from Schur's bound `(a_min - 1)(a_max - 1)` on (the
+/// Frobenius number is below it), and below it as a table of sums says.
+struct FillTable {
+    /// The greatest common divisor of the sheets (quanta).
+    g: u64,
+    /// Lengths (in units of `g`) from which on every one is reached.
+    bound: u64,
+    /// Below `bound` (and the longest gap asked for): reached or not.
+    table: Vec<bool>,
+}
+
+impl FillTable {
+    /// The table for sheets `stock` (quanta, none zero) and gaps up to
+    /// `max` quanta.
+    fn new(stock: &[u64], max: u64) -> Self {
+        let g = stock.iter().fold(0, |x, &y| gcd(x, y)).max(1);
+        let units: Vec<u64> = stock.iter().map(|&t| t / g).filter(|&t| t > 0).collect();
+        let (lo, hi) = units
+            .iter()
+            .fold((u64::MAX, 0), |(a, b), &t| (a.min(t), b.max(t)));
+        let bound = if units.is_empty() {
+            u64::MAX
+        } else {
+            (lo - 1).saturating_mul(hi - 1)
+        };
+        let n = bound.min(max / g) as usize + 1;
+        let mut table = vec![false; n];
+        table[0] = true;
+        for i in 1..n {
+            table[i] = units.iter().any(|&t| t as usize <= i && table[i - t as usize]);
+        }
+        Self { g, bound, table }
     }
-    ok
+
+    /// Whether sheets sum to exactly `q` quanta.
+    fn reaches(&self, q: u64) -> bool {
+        if !q.is_multiple_of(self.g) {
+            return false;
+        }
+        let k = q / self.g;
+        k >= self.bound || self.table.get(k as usize).copied().unwrap_or(false)
+    }
 }
 
 /// The planner.
@@ -1163,8 +1198,8 @@ impl<'s, 'm> Planner<'s, 'm> {
             }
             return Ok(out);
         }
-        let fillable = fill_table(&quanta, gap_q);
-        if !fillable[gap_q as usize] {
+        let fillable = FillTable::new(&quanta, gap_q);
+        if !fillable.reaches(gap_q) {
             warnings.push(format!(
                 "z {a:.4}..{b:.4} mm: no combination of sheets fills this {:.4} mm gap exactly",
                 b - a
@@ -1176,10 +1211,10 @@ impl<'s, 'm> Planner<'s, 'm> {
             let rem_q = gap_q - used_q;
             // Sheets that fit and, where the rest can be filled exactly,
             // leave a rest that can.
-            let exact = fillable[rem_q as usize];
+            let exact = fillable.reaches(rem_q);
             let fits: Vec<usize> = (0..sheets.len())
                 .filter(|&i| {
-                    quanta[i] <= rem_q && (!exact || fillable[(rem_q - quanta[i]) as usize])
+                    quanta[i] <= rem_q && (!exact || fillable.reaches(rem_q - quanta[i]))
                 })
                 .collect();
             if fits.is_empty() {
@@ -1420,5 +1455,47 @@ fn fmt_err(e: f64) -> String {
         format!("{e:.4} mm")
     } else {
         "unbounded".into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sums of sheets by brute force: every length up to `max`.
+    fn reached(stock: &[u64], max: u64) -> Vec<bool> {
+        let mut ok = vec![false; max as usize + 1];
+        ok[0] = true;
+        for i in 1..ok.len() {
+            ok[i] = stock.iter().any(|&t| t as usize <= i && ok[i - t as usize]);
+        }
+        ok
+    }
+
+    /// The table with Schur's bound reaches exactly the lengths the sums
+    /// of sheets reach, past the bound too (sheets with a common divisor,
+    /// one sheet, coprime sheets, the default stock in micrometres).
+    #[test]
+    fn the_fill_table_reaches_what_sums_of_sheets_reach() {
+        for stock in [
+            vec![200, 500, 1000, 2000, 5000, 10000],
+            vec![7, 11],
+            vec![6, 10, 15],
+            vec![4],
+            vec![1, 9],
+            vec![12, 18, 30],
+        ] {
+            let max = 4 * stock.iter().max().unwrap() * stock.iter().min().unwrap() + 37;
+            let want = reached(&stock, max);
+            let table = FillTable::new(&stock, max);
+            for (q, &w) in want.iter().enumerate() {
+                assert_eq!(table.reaches(q as u64), w, "{stock:?}: {q}");
+            }
+            // A table for a short gap answers the same.
+            let short = FillTable::new(&stock, max / 3);
+            for (q, &w) in want.iter().enumerate().take(max as usize / 3 + 1) {
+                assert_eq!(short.reaches(q as u64), w, "{stock:?}: {q} (short)");
+            }
+        }
     }
 }
