@@ -134,14 +134,35 @@ fn one_sided(
     // Each point's nearest sample (an upper bound of its distance), then
     // refinement on the curve from the farthest down: a point whose bound
     // is already below the largest refined distance cannot raise it.
+    // The samples by x: a point's nearest one is searched outwards from
+    // its own x until x alone is farther than the nearest found.
+    let mut by_x: Vec<usize> = (0..to_pts.len()).collect();
+    by_x.sort_by(|&a, &b| to_pts[a].1.x.total_cmp(&to_pts[b].1.x));
     let mut coarse: Vec<(f64, usize, DVec3)> = from
         .iter()
         .map(|&(_, p, _)| {
             let mut best = (f64::INFINITY, 0usize);
-            for (i, q) in to_pts.iter().enumerate() {
-                let d = (q.1 - p).length_squared();
+            let start = by_x.partition_point(|&i| to_pts[i].1.x < p.x);
+            let mut look = |i: usize| {
+                let q = to_pts[i].1;
+                let dx = q.x - p.x;
+                if dx * dx > best.0 {
+                    return false;
+                }
+                let d = (q - p).length_squared();
                 if d < best.0 {
                     best = (d, i);
+                }
+                true
+            };
+            for &i in &by_x[start..] {
+                if !look(i) {
+                    break;
+                }
+            }
+            for &i in by_x[..start].iter().rev() {
+                if !look(i) {
+                    break;
                 }
             }
             (best.0.sqrt(), best.1, p)
