@@ -149,8 +149,11 @@ fn one_sided(
                 if dx * dx > best.0 {
                     return false;
                 }
+                // (Of equally near ones the first in order, as every pair
+                // in order would find: at a join of two curves the end of
+                // the first.)
                 let d = (q - p).length_squared();
-                if d < best.0 {
+                if d < best.0 || (d == best.0 && i < best.1) {
                     best = (d, i);
                 }
                 true
