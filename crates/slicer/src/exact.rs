@@ -249,7 +249,7 @@ impl PlaneError {
 pub struct PlaneSection {
     /// The section.
     pub section: Section,
-    index: SegmentIndex,
+    pub(crate) index: SegmentIndex,
 }
 
 impl PlaneSection {

@@ -454,7 +454,9 @@ impl FillTable {
         let mut table = vec![false; n];
         table[0] = true;
         for i in 1..n {
-            table[i] = units.iter().any(|&t| t as usize <= i && table[i - t as usize]);
+            table[i] = units
+                .iter()
+                .any(|&t| t as usize <= i && table[i - t as usize]);
         }
         Self { g, bound, table }
     }
@@ -482,6 +484,9 @@ pub struct Planner<'s, 'm> {
     /// Heights where a loop is born, dies or merges at a vertex or an
     /// edge's extreme (`crate::topology`): layer boundaries.
     topology_events: Vec<f64>,
+    /// The vertices and edge extremes at the topology events, each with
+    /// the face whose boundary it is on.
+    vertex_points: Vec<(trusurf_geometry::glam::DVec3, usize)>,
     /// The exact sections at the last few layer planes measured (the
     /// candidates of one layer share its bottom plane).
     plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<PlaneSection>)>>,
@@ -489,6 +494,11 @@ pub struct Planner<'s, 'm> {
 
 /// The layers of one gap between layer boundaries, with its warnings.
 type FilledGap = (Vec<Layer>, Vec<String>);
+
+/// A ruling end at a topology event's plane, off the section there by `d`,
+/// is moved onto the event's vertex where that is within this many times
+/// `d` of it (else onto the section's nearest point).
+pub const VERTEX_SNAP_RATIO: f64 = 2.0;
 
 /// Layer-plane sections kept by [`Planner`].
 const PLANE_SECTIONS_KEPT: usize = 4;
@@ -517,10 +527,10 @@ impl<'s, 'm> Planner<'s, 'm> {
             settings.crease_angle,
             survey.looks().flatten().copied(),
         );
-        let topology_events = if settings.uniform.is_some() {
-            Vec::new()
+        let (topology_events, vertex_points) = if settings.uniform.is_some() {
+            (Vec::new(), Vec::new())
         } else {
-            survey.events()
+            (survey.events(), survey.event_points())
         };
         flat_heights.extend(&topology_events);
         Ok(Self {
@@ -529,6 +539,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             sides,
             flat_heights,
             topology_events,
+            vertex_points,
             plane_sections: std::sync::Mutex::new(Vec::new()),
         })
     }
@@ -841,12 +852,15 @@ impl<'s, 'm> Planner<'s, 'm> {
             self.measured_plane(z0, z0, t),
             self.measured_plane(z0 + t, z0, t),
         );
-        // Judged as it will be cut: crossing neighbours merged.
+        // Judged as it will be cut: crossing neighbours merged between the
+        // layer's own planes (as `cut` merges them), measured at (zb, zt).
         let mut rulings = self.rulings_of(z0, t, pts, per_loop, (zb, zt));
+        (rulings.z_bottom, rulings.z_top) = (z0, z0 + t);
         resolve_crossings(
             &mut rulings,
             CROSSING_MIN_STEP * self.sectioner.options().chord_tolerance,
         );
+        (rulings.z_bottom, rulings.z_top) = (zb, zt);
         let (bottom, top) = (self.plane_section(zb), self.plane_section(zt));
         exact_error(self.sectioner, &rulings, &bottom, &top, limit, scope)
     }
@@ -897,12 +911,122 @@ impl<'s, 'm> Planner<'s, 'm> {
             by_cusp.push(l.iter().map(|p| self.judged_by_cusp(p, t)).collect());
             let mut l = l.to_vec();
             for g in l.iter_mut().filter(|g| g.crease) {
-                self.crease_chord(g, z_cut, planes);
+                self.crease_chord(g, z_cut, planes, (z0, z0 + t));
             }
             loops.push(l);
             at += n;
         }
-        LayerRulings::new(loops, by_cusp, z_cut, planes)
+        let mut r = LayerRulings::new(loops, by_cusp, z_cut, planes);
+        self.converge_at_vertices(&mut r, z0, t);
+        r
+    }
+
+    /// At a plane of the layer `[z0, z0 + t]` through a topology event (a
+    /// loop born or dying at a vertex or at an edge's lowest or highest
+    /// point, two loops merging there: `crate::topology`), the rulings
+    /// through the contour at mid-height cannot meet the section there: a
+    /// loop that grows from a point like the square root of the height has,
+    /// at mid-height, tangents that end far from the point at both planes.
+    /// Each end there of a ruling judged in plane that is farther than the
+    /// tolerance from the exact section (measured a hair inside the layer)
+    /// is moved onto the event's vertex, or onto the section's nearest
+    /// point where the vertex is farther ([`VERTEX_SNAP_RATIO`]), its other
+    /// end kept: the rulings fan out of the vertex, or close the neck where
+    /// loops merge. A moved ruling no longer touches the surface at
+    /// mid-height and is judged by the cusp height. (Summits and saddles,
+    /// horizontal points where loops are born or merge on a smooth surface,
+    /// keep the paper's rulings.)
+    fn converge_at_vertices(&self, r: &mut LayerRulings, z0: f64, t: f64) {
+        let at_vertex = |z: f64| {
+            self.topology_events
+                .iter()
+                .any(|&e| (e - z).abs() <= BOUNDARY_MERGE)
+        };
+        if !at_vertex(z0) && !at_vertex(z0 + t) {
+            return;
+        }
+        let mut moved: Vec<Vec<bool>> = r.loops.iter().map(|l| vec![false; l.len()]).collect();
+        for (at_bottom, z) in [(true, z0), (false, z0 + t)] {
+            if !at_vertex(z) {
+                continue;
+            }
+            let zm = self.measured_plane(z, z0, t);
+            let plane = self.plane_section(zm);
+            for li in 0..r.loops.len() {
+                for k in 0..r.loops[li].len() {
+                    // A ruling judged by the cusp height is judged along
+                    // its length already.
+                    if !r.by_cusp[li][k]
+                        && self.onto_plane_section(r, li, k, &plane, (z, zm), at_bottom)
+                    {
+                        moved[li][k] = true;
+                    }
+                }
+            }
+        }
+        // A moved ruling no longer touches the surface at mid-height, where
+        // the in-plane difference assumes it does: it is judged along its
+        // length (the cusp height) instead.
+        for (judged, moved) in r.by_cusp.iter_mut().zip(&moved) {
+            for (j, &m) in judged.iter_mut().zip(moved) {
+                *j |= m;
+            }
+        }
+    }
+
+    /// Moves the end of ruling `k` of loop `li` at the layer plane `z`
+    /// (its bottom end if `at_bottom`), where it is farther than the
+    /// tolerance from the exact section `plane` (taken at `zm`, `z` or a
+    /// hair inside), onto the event's vertex or the section's nearest
+    /// point at `z`, keeping its other end; true when it moved. (At `z`
+    /// itself: the rulings that fan out of a vertex meet there, not a hair
+    /// inside, where they would cross.)
+    fn onto_plane_section(
+        &self,
+        r: &mut LayerRulings,
+        li: usize,
+        k: usize,
+        plane: &PlaneSection,
+        (z, zm): (f64, f64),
+        at_bottom: bool,
+    ) -> bool {
+        let far_plane = if at_bottom { r.z_top } else { r.z_bottom };
+        let (Some(end), Some(other)) = (r.end_at(li, k, zm), r.end_at(li, k, far_plane)) else {
+            return false;
+        };
+        let Some((d, s, u)) = plane.index.nearest(end.truncate()) else {
+            return false;
+        };
+        if d <= self.settings.tolerance {
+            return false;
+        }
+        let (a, b, _, _) = plane.index.segments[s];
+        // The event's vertex (a loop's birth or death point, the point where
+        // two loops merge) where it is about as near as the section: the
+        // rulings that fan out of it meet there exactly (no crossing).
+        let vertex = self
+            .vertex_points
+            .iter()
+            .filter(|(v, _)| (v.z - z).abs() <= BOUNDARY_MERGE)
+            .map(|(v, _)| v.truncate().extend(z))
+            .filter(|v| (*v - end).truncate().length() <= VERTEX_SNAP_RATIO * d)
+            .min_by(|x, y| (*x - end).length().total_cmp(&(*y - end).length()));
+        let onto = vertex.unwrap_or_else(|| a.lerp(b, u).extend(z));
+        let up = if at_bottom {
+            other - onto
+        } else {
+            onto - other
+        };
+        let Some(cutting) = up
+            .try_normalize()
+            .filter(|c| c.z > crate::exact::MIN_CUTTING_Z)
+        else {
+            return false;
+        };
+        let g = &mut r.loops[li][k];
+        g.cutting = cutting;
+        g.at.xyz = onto + cutting * ((r.z_cut - z) / cutting.z);
+        true
     }
 
     /// A crease's ruling as the chord of its edge between the layer's
@@ -911,10 +1035,18 @@ impl<'s, 'm> Planner<'s, 'm> {
     /// point at the top, instead of the edge's tangent at mid-height. On a
     /// curved edge (a plane cutting an oblique cylinder) the tangent
     /// leaves the edge by its curvature at both planes; the chord meets the
-    /// section's own vertices there. Left as it is where either plane's
-    /// section has no such junction within reach (the edge ends inside the
+    /// section's own vertices there. At a topology event's plane whose
+    /// section has no such junction (the edge's lowest or highest point is
+    /// there), the edge's end is the event's vertex. Left as it is where
+    /// either plane has neither within reach (the edge ends inside the
     /// layer).
-    fn crease_chord(&self, g: &mut PointGeometry, z_cut: f64, (zb, zt): (f64, f64)) {
+    fn crease_chord(
+        &self,
+        g: &mut PointGeometry,
+        z_cut: f64,
+        (zb, zt): (f64, f64),
+        layer: (f64, f64),
+    ) {
         let Some((other, _)) = g.at.alt.filter(|a| a.0 != g.at.face) else {
             return;
         };
@@ -939,7 +1071,32 @@ impl<'s, 'm> Planner<'s, 'm> {
                         .total_cmp(&(*b - tangent_end).length())
                 })
         };
-        let (Some(eb), Some(et)) = (end_on(zb), end_on(zt)) else {
+        // Where the edge ends at a vertex of a topology event at that plane
+        // (the section there has no junction of the two faces), the edge's
+        // end is that vertex (on either face's boundary, the nearest).
+        // (On the layer's own plane, where the rulings fanning out of the
+        // vertex meet too, not a hair inside.)
+        let vertex_on = |z: f64| {
+            let near_plane = BOUNDARY_MERGE + INSIDE_STEP * (zt - zb);
+            let own = if (z - layer.0).abs() <= (z - layer.1).abs() {
+                layer.0
+            } else {
+                layer.1
+            };
+            self.vertex_points
+                .iter()
+                .filter(|(v, f)| (*f == g.at.face || *f == other) && (v.z - z).abs() <= near_plane)
+                .map(|(v, _)| v.truncate().extend(own))
+                .min_by(|x, y| {
+                    (*x - g.at.xyz)
+                        .length()
+                        .total_cmp(&(*y - g.at.xyz).length())
+                })
+        };
+        let (Some(eb), Some(et)) = (
+            end_on(zb).or_else(|| vertex_on(zb)),
+            end_on(zt).or_else(|| vertex_on(zt)),
+        ) else {
             return;
         };
         let Some(cutting) = (et - eb).try_normalize().filter(|c| c.z > 0.0) else {
@@ -1213,9 +1370,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             // leave a rest that can.
             let exact = fillable.reaches(rem_q);
             let fits: Vec<usize> = (0..sheets.len())
-                .filter(|&i| {
-                    quanta[i] <= rem_q && (!exact || fillable.reaches(rem_q - quanta[i]))
-                })
+                .filter(|&i| quanta[i] <= rem_q && (!exact || fillable.reaches(rem_q - quanta[i])))
                 .collect();
             if fits.is_empty() {
                 // Less than the thinnest sheet is left: the last layer of

@@ -11,6 +11,7 @@
 //! event when the sections just below and just above it have different
 //! numbers of closed loops.
 
+use trusurf_geometry::glam::DVec3;
 use trusurf_geometry::numeric::golden_section_max;
 
 use crate::section::Sectioner;
@@ -20,18 +21,20 @@ pub const EDGE_SAMPLES: usize = 16;
 /// Golden-section steps refining an interior extreme of z on an edge.
 pub const EXTREME_STEPS: usize = 60;
 
-/// Candidate heights: boundary-curve ends and interior z-extremes of the
-/// boundary curves, sorted, within `merge` of each other merged.
-pub fn candidate_heights(sectioner: &Sectioner<'_>, merge: f64) -> Vec<f64> {
-    let mut hs = Vec::new();
-    for f in &sectioner.model().faces {
+/// Candidate points: boundary-curve ends and interior z-extremes of the
+/// boundary curves (the vertices and edge extremes where a loop can be
+/// born, die or merge), unsorted, each with the face whose boundary it
+/// is on.
+pub fn candidate_points(sectioner: &Sectioner<'_>) -> Vec<(DVec3, usize)> {
+    let mut ps = Vec::new();
+    for (fi, f) in sectioner.model().faces.iter().enumerate() {
         for c in f.boundary() {
             let samples = c.sample(EDGE_SAMPLES);
             let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
                 continue;
             };
-            hs.push(first.1.z);
-            hs.push(last.1.z);
+            ps.push((first.1, fi));
+            ps.push((last.1, fi));
             for w in samples.windows(3) {
                 let (a, m, b) = (w[0].1.z, w[1].1.z, w[2].1.z);
                 for sign in [1.0, -1.0] {
@@ -42,13 +45,24 @@ pub fn candidate_heights(sectioner: &Sectioner<'_>, merge: f64) -> Vec<f64> {
                             w[2].0,
                             EXTREME_STEPS,
                         );
-                        hs.push(c.point(t).z);
+                        ps.push((c.point(t), fi));
                     }
                 }
             }
         }
     }
-    hs.retain(|h| h.is_finite());
+    ps.retain(|p| p.0.is_finite());
+    ps
+}
+
+/// Candidate heights: the heights of [`candidate_points`], sorted, within
+/// `merge` of each other merged.
+pub fn candidate_heights(sectioner: &Sectioner<'_>, merge: f64) -> Vec<f64> {
+    heights_of(&candidate_points(sectioner), merge)
+}
+
+fn heights_of(points: &[(DVec3, usize)], merge: f64) -> Vec<f64> {
+    let mut hs: Vec<f64> = points.iter().map(|p| p.0.z).collect();
     hs.sort_by(f64::total_cmp);
     hs.dedup_by(|a, b| (*a - *b).abs() <= merge);
     hs
@@ -79,6 +93,10 @@ pub struct Survey<T> {
     /// The heights between the gaps, sorted, each with whether it is a
     /// candidate (else known, or the bottom or top).
     heights: Vec<(f64, bool)>,
+    /// The candidate points (vertices, edge extremes), with their faces.
+    points: Vec<(DVec3, usize)>,
+    /// The merge distance of heights.
+    merge: f64,
     /// Per gap (between `heights[i]` and `heights[i + 1]`): its number of
     /// closed loops ([`signature`]) and what `look` made of its section.
     gaps: Vec<(Option<usize>, T)>,
@@ -94,7 +112,8 @@ where
 {
     use rayon::prelude::*;
     let (zmin, zmax) = sectioner.z_range();
-    let mut heights: Vec<(f64, bool)> = candidate_heights(sectioner, merge)
+    let points = candidate_points(sectioner);
+    let mut heights: Vec<(f64, bool)> = heights_of(&points, merge)
         .into_iter()
         .filter(|&h| h > zmin + merge && h < zmax - merge)
         .filter(|&h| known.iter().all(|k| (k - h).abs() > merge))
@@ -117,7 +136,12 @@ where
             (signature(&sec), look(&sec))
         })
         .collect();
-    Survey { heights, gaps }
+    Survey {
+        heights,
+        points,
+        merge,
+        gaps,
+    }
 }
 
 impl<T> Survey<T> {
@@ -129,6 +153,18 @@ impl<T> Survey<T> {
             .filter(|&i| h[i].1)
             .filter(|&i| matches!((g[i - 1].0, g[i].0), (Some(a), Some(b)) if a != b))
             .map(|i| h[i].0)
+            .collect()
+    }
+
+    /// The candidate points at the events' heights: the vertices and edge
+    /// extremes where loops are born, die or merge, each with the face
+    /// whose boundary it is on.
+    pub fn event_points(&self) -> Vec<(DVec3, usize)> {
+        let events = self.events();
+        self.points
+            .iter()
+            .copied()
+            .filter(|p| events.iter().any(|&e| (p.0.z - e).abs() <= self.merge))
             .collect()
     }
 

@@ -133,3 +133,59 @@ fn crease_rulings_meet_the_edge_at_both_planes() {
     }
     assert!(creases >= 16, "only {creases} crease ends checked");
 }
+
+/// `UKI60998.igs` (a block with oblique cylindrical pockets) has a pocket
+/// born at the lowest point of an oblique edge, (15 - 5 sqrt 2, -50,
+/// -15 (1 + sqrt 2)), and a pocket that breaks through into the outside at
+/// the lowest point of another, (15 + 5 sqrt 2, -50, -(15 + 5 sqrt 2)).
+/// The loops grow from those points like the square root of the height,
+/// so the paper's rulings (tangents at mid-height) end far from them at
+/// the event's plane (0.84 mm in the thinnest sheet, 0.2 mm): the rulings
+/// that miss the section there by more than the tolerance are moved onto
+/// it and judged along their length, and the crease ruling runs down its
+/// edge into the vertex. With the exact error guaranteed, the layer
+/// above the birth then meets the tolerance with a sheet thicker than the
+/// thinnest, and the crease of the merge layer ends on its vertex.
+#[test]
+fn rulings_converge_to_the_vertex_where_a_pocket_is_born_or_breaks_through() {
+    use trusurf_slicer::{Inflection, LimitedBy};
+    let Some(dir) =
+        fixtures_or_skip("rulings_converge_to_the_vertex_where_a_pocket_is_born_or_breaks_through")
+    else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/UKI60998.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let root2 = std::f64::consts::SQRT_2;
+    let (birth, merge) = (-15.0 * (1.0 + root2), -(15.0 + 5.0 * root2));
+    let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+    settings.inflection = Inflection::Exact;
+    let planner = Planner::new(&s, settings).unwrap();
+    let plan = planner.plan(&mut |_| {}).unwrap();
+    let born = plan
+        .layers
+        .iter()
+        .find(|l| (l.z_bottom - birth).abs() < 1e-6)
+        .expect("a layer starts where the pocket is born");
+    assert!(
+        born.within_tolerance && born.limited_by != LimitedBy::ThinnestSheet,
+        "the layer above the birth: {:?}, {:?} mm, {:?}",
+        born.limited_by,
+        born.actual_error,
+        born.thickness
+    );
+    // The crease that rises from the merge vertex: its ruling's bottom end
+    // is the vertex.
+    let vertex = trusurf_geometry::glam::DVec2::new(15.0 + 5.0 * root2, -50.0);
+    let r = planner.rulings(merge, 0.2).unwrap();
+    let nearest = (0..r.loops.len())
+        .flat_map(|li| (0..r.loops[li].len()).map(move |k| (li, k)))
+        .filter(|&(li, k)| r.loops[li][k].crease)
+        .filter_map(|(li, k)| r.ends(li, k))
+        .map(|(bottom, _)| (bottom.truncate() - vertex).length())
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        nearest <= 1e-6,
+        "no crease ruling ends at the merge vertex: nearest {nearest} mm"
+    );
+}
