@@ -59,6 +59,14 @@ pub enum EmitError {
     },
 }
 
+/// What one output file holds.
+enum Content<'a> {
+    /// Its bytes.
+    Bytes(&'a [u8]),
+    /// The layered part's mesh, written as binary STL.
+    Stl(&'a crate::Mesh),
+}
+
 /// Writes every output of `input` into `dir` (made if missing); returns
 /// the files written, relative to `dir`.
 pub fn emit(dir: &Path, input: &EmitInput<'_>) -> Result<Vec<PathBuf>, EmitError> {
@@ -91,21 +99,35 @@ pub fn emit(dir: &Path, input: &EmitInput<'_>) -> Result<Vec<PathBuf>, EmitError
     let plot_svg = crate::plot::plot_svg(plan, input.tolerance, input.title)?;
     let mesh = layered_part(input.cut);
 
-    let mut files: Vec<(PathBuf, Vec<u8>)> = vec![
-        ("plan.json".into(), input.plan_json.as_bytes().to_vec()),
-        ("part.stl".into(), mesh.stl_bytes(input.model_name)),
-        ("errors.svg".into(), plot_svg.clone().into_bytes()),
+    // Every file's content by reference (nothing copied), the mesh
+    // streamed into its file.
+    let nc_index = index_json(&job, &plan.layers, &programs);
+    let mut files: Vec<(PathBuf, Content<'_>)> = vec![
+        (
+            "plan.json".into(),
+            Content::Bytes(input.plan_json.as_bytes()),
+        ),
+        ("part.stl".into(), Content::Stl(&mesh)),
+        ("errors.svg".into(), Content::Bytes(plot_svg.as_bytes())),
         (
             Path::new("nc").join("index.json"),
-            index_json(&job, &plan.layers, &programs).into_bytes(),
+            Content::Bytes(nc_index.as_bytes()),
         ),
     ];
     for p in &programs {
-        files.push((Path::new("nc").join(&p.file), p.text.clone().into_bytes()));
+        files.push((
+            Path::new("nc").join(&p.file),
+            Content::Bytes(p.text.as_bytes()),
+        ));
     }
-    for (k, d) in drawings.iter().enumerate() {
-        let name = format!("{}.svg", job.layer_stem(k));
-        files.push((Path::new("drawings").join(name), d.clone().into_bytes()));
+    let drawing_names: Vec<String> = (0..drawings.len())
+        .map(|k| format!("{}.svg", job.layer_stem(k)))
+        .collect();
+    for (name, d) in drawing_names.iter().zip(&drawings) {
+        files.push((
+            Path::new("drawings").join(name),
+            Content::Bytes(d.as_bytes()),
+        ));
     }
     let png = PathBuf::from("errors.png");
     let listed: Vec<String> = files
@@ -125,7 +147,7 @@ pub fn emit(dir: &Path, input: &EmitInput<'_>) -> Result<Vec<PathBuf>, EmitError
         programs: &programs,
         files: &listed,
     });
-    files.push(("report.html".into(), report.into_bytes()));
+    files.push(("report.html".into(), Content::Bytes(report.as_bytes())));
 
     let write_err = |path: &Path| {
         let path = path.to_path_buf();
@@ -136,9 +158,13 @@ pub fn emit(dir: &Path, input: &EmitInput<'_>) -> Result<Vec<PathBuf>, EmitError
         std::fs::create_dir_all(&d).map_err(write_err(&d))?;
     }
     let mut written = Vec::with_capacity(files.len() + 1);
-    for (rel, bytes) in &files {
+    for (rel, content) in &files {
         let path = dir.join(rel);
-        crate::files::write_atomic(&path, bytes).map_err(write_err(&path))?;
+        match content {
+            Content::Bytes(bytes) => crate::files::write_atomic(&path, bytes),
+            Content::Stl(mesh) => mesh.write_stl(&path, input.model_name),
+        }
+        .map_err(write_err(&path))?;
         written.push(rel.clone());
     }
     plot_plan(plan, input.tolerance, input.title, &dir.join(&png))?;

@@ -2,6 +2,7 @@
 //! its bottom and top outlines (the ruling ends) joined by the ruled strips
 //! between neighbouring rulings, the outlines capped (holes and all).
 
+use std::io::Write;
 use std::path::Path;
 
 use glam::{DVec2, DVec3};
@@ -71,29 +72,40 @@ impl Mesh {
 
     /// Binary STL, written to a temporary file beside `path` and renamed.
     pub fn write_stl(&self, path: &Path, name: &str) -> std::io::Result<()> {
-        crate::files::write_atomic(path, &self.stl_bytes(name))
+        crate::files::write_atomic_with(path, |w| self.write_stl_to(w, name))
     }
 
     /// Binary STL (`name` in its header).
     pub fn stl_bytes(&self, name: &str) -> Vec<u8> {
         let mut bytes = Vec::with_capacity(84 + 50 * self.triangles.len());
+        // (Writing into a Vec does not fail.)
+        let _ = self.write_stl_to(&mut bytes, name);
+        bytes
+    }
+
+    /// Binary STL (`name` in its header) into `w`, triangle by triangle.
+    pub fn write_stl_to(&self, w: &mut dyn Write, name: &str) -> std::io::Result<()> {
         let mut header = [0u8; 80];
         let title = format!("trusurf layered part: {name}");
         let t = title.as_bytes();
         header[..t.len().min(80)].copy_from_slice(&t[..t.len().min(80)]);
-        bytes.extend_from_slice(&header);
-        bytes.extend_from_slice(&(self.triangles.len() as u32).to_le_bytes());
+        w.write_all(&header)?;
+        w.write_all(&(self.triangles.len() as u32).to_le_bytes())?;
+        let mut record = [0u8; 50];
         for tri in &self.triangles {
             let [a, b, c] = tri.map(|i| self.vertices[i as usize]);
             let n = (b - a).cross(c - a).normalize_or_zero();
+            let mut at = 0;
             for v in [n, a, b, c] {
                 for x in [v.x, v.y, v.z] {
-                    bytes.extend_from_slice(&(x as f32).to_le_bytes());
+                    record[at..at + 4].copy_from_slice(&(x as f32).to_le_bytes());
+                    at += 4;
                 }
             }
-            bytes.extend_from_slice(&0u16.to_le_bytes());
+            record[48..50].copy_from_slice(&0u16.to_le_bytes());
+            w.write_all(&record)?;
         }
-        bytes
+        Ok(())
     }
 }
 
