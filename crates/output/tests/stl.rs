@@ -49,13 +49,15 @@ fn check(dir: &std::path::Path, file: &str, reference: &str) {
         "{file}: volume {v} against {v_cad} (bound {})",
         area * worst
     );
-    // Written whole, and read back the size it says.
+    // Written, and read back the size it says.
     let out = std::env::temp_dir().join(format!("trusurf-stl-{}-{file}.stl", std::process::id()));
     mesh.write_stl(&out, file).unwrap();
     let bytes = std::fs::read(&out).unwrap();
     let n = u32::from_le_bytes(bytes[80..84].try_into().unwrap()) as usize;
     assert_eq!(n, mesh.triangles.len());
     assert_eq!(bytes.len(), 84 + 50 * n);
+    // The file streamed triangle by triangle is the mesh's bytes.
+    assert!(bytes == mesh.stl_bytes(file), "{file}: streamed STL differs");
     let _ = std::fs::remove_file(&out);
 }
 
