@@ -57,7 +57,10 @@ fn check(dir: &std::path::Path, file: &str, reference: &str) {
     assert_eq!(n, mesh.triangles.len());
     assert_eq!(bytes.len(), 84 + 50 * n);
     // The file streamed triangle by triangle is the mesh's bytes.
-    assert!(bytes == mesh.stl_bytes(file), "{file}: streamed STL differs");
+    assert!(
+        bytes == mesh.stl_bytes(file),
+        "{file}: streamed STL differs"
+    );
     let _ = std::fs::remove_file(&out);
 }
 
