@@ -15,7 +15,7 @@ use crate::contour::{
 use crate::exact::{exact_error, ExactError, LayerRulings, PlaneSection, RulingAt, Scope};
 use crate::measures::{cusp_height, in_plane_difference, square_edge_cusp};
 use crate::placement::{place, resolve_crossings, Placement, CROSSING_MIN_STEP};
-use crate::section::Sectioner;
+use crate::section::{SectionPoint, Sectioner};
 use crate::stock::ThicknessDb;
 
 /// Which error measure judges a layer.
@@ -500,7 +500,9 @@ type FilledGap = (Vec<Layer>, Vec<String>);
 /// `d` of it (else onto the section's nearest point).
 pub const VERTEX_SNAP_RATIO: f64 = 2.0;
 
-/// Layer-plane sections kept by [`Planner`].
+/// Layer-plane sections kept by [`Planner`] per worker thread (the gaps
+/// between layer boundaries are planned in parallel, each trying its
+/// candidates from one bottom plane).
 const PLANE_SECTIONS_KEPT: usize = 4;
 
 impl<'s, 'm> Planner<'s, 'm> {
@@ -874,7 +876,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
         let s = std::sync::Arc::new(PlaneSection::new(self.sectioner.section(z)));
         if let Ok(mut kept) = self.plane_sections.lock() {
-            if kept.len() >= PLANE_SECTIONS_KEPT {
+            if kept.len() >= PLANE_SECTIONS_KEPT * rayon::current_num_threads() {
                 kept.remove(0);
             }
             kept.push((z, s.clone()));
@@ -906,12 +908,29 @@ impl<'s, 'm> Planner<'s, 'm> {
         let mut by_cusp = Vec::with_capacity(per_loop.len());
         let mut at = 0;
         let z_cut = z0 + 0.5 * t;
+        // The junctions of the exact sections at both planes, where crease
+        // rulings end (fetched once for all of them).
+        let junctions = if pts.iter().any(|p| p.crease) {
+            [planes.0, planes.1].map(|z| {
+                let plane = self.plane_section(z);
+                plane
+                    .section
+                    .loops
+                    .iter()
+                    .flat_map(|l| &l.points)
+                    .filter(|p| p.junction)
+                    .copied()
+                    .collect()
+            })
+        } else {
+            [Vec::new(), Vec::new()]
+        };
         for &n in per_loop {
             let l = &pts[at..at + n];
             by_cusp.push(l.iter().map(|p| self.judged_by_cusp(p, t)).collect());
             let mut l = l.to_vec();
             for g in l.iter_mut().filter(|g| g.crease) {
-                self.crease_chord(g, z_cut, planes, (z0, z0 + t));
+                self.crease_chord(g, z_cut, planes, (z0, z0 + t), &junctions);
             }
             loops.push(l);
             at += n;
@@ -1046,6 +1065,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         z_cut: f64,
         (zb, zt): (f64, f64),
         layer: (f64, f64),
+        junctions: &[Vec<SectionPoint>; 2],
     ) {
         let Some((other, _)) = g.at.alt.filter(|a| a.0 != g.at.face) else {
             return;
@@ -1056,12 +1076,8 @@ impl<'s, 'm> Planner<'s, 'm> {
             }
             let tangent_end = g.at.xyz + g.cutting * ((z - z_cut) / g.cutting.z);
             let reach = CHORD_REACH * (tangent_end - g.at.xyz).length();
-            let plane = self.plane_section(z);
-            plane
-                .section
-                .loops
+            junctions[usize::from(z != zb)]
                 .iter()
-                .flat_map(|l| &l.points)
                 .filter(|p| p.joins(g.at.face, other))
                 .map(|p| p.xyz)
                 .filter(|e| (*e - tangent_end).length() <= reach)
