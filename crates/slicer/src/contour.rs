@@ -154,7 +154,7 @@ pub fn curvature_at_height(model: &Model, g: &PointGeometry, z: f64) -> Option<f
 
 /// Heights per face (shares of its height) at which [`sides_from_votes`] looks
 /// at the loops of a face no vote names.
-const SIDE_PROBES: [f64; 3] = [0.25, 0.5, 0.75];
+pub const SIDE_PROBES: [f64; 3] = [0.25, 0.5, 0.75];
 
 /// The votes of one section's loops on the sides of the faces they pass
 /// through: `(face, side)` per contour point (the material is on the left
@@ -171,10 +171,11 @@ pub fn side_votes(model: &Model, sec: &Section, crease_angle: f64) -> Vec<(usize
 }
 
 /// For every face, +1 when its natural normal points out of the solid and
-/// -1 when it points in, from the votes of sections' loops ([`side_votes`],
-/// those at the part's generic heights: [`crate::topology::survey`]); a face with a height that no vote names is sectioned
-/// at its own [`SIDE_PROBES`]; a face no section shows (a horizontal cap)
-/// is probed just below and above ([`CAP_PROBE`]), else +1.
+/// -1 when it points in, from the votes of sections' loops ([`side_votes`]:
+/// those at the part's generic heights, [`crate::topology::survey`]). A
+/// face with a height that no vote names is sectioned at its own
+/// [`SIDE_PROBES`]; a face no section shows (a horizontal cap) is probed
+/// just below and above ([`CAP_PROBE`]), else +1.
 pub fn sides_from_votes(
     s: &Sectioner<'_>,
     crease_angle: f64,

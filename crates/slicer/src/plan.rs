@@ -323,7 +323,7 @@ pub const INSIDE_STEP: f64 = 1e-6;
 /// How far (a share of the distance from a crease's contour point to where
 /// its tangent meets a layer plane) the edge's point in that plane's
 /// section may lie from the tangent's end to be taken for it
-/// ([`Planner::crease_chord`]): the tangent leaves the edge by second-order
+/// (for a crease ruling's chord): the tangent leaves the edge by second-order
 /// terms only.
 pub const CHORD_REACH: f64 = 1.0;
 /// When planning by the exact error, a candidate is screened out (not
