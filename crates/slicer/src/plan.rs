@@ -487,6 +487,11 @@ pub struct Planner<'s, 'm> {
     /// The vertices and edge extremes at the topology events, each with
     /// the face whose boundary it is on.
     vertex_points: Vec<(trusurf_geometry::glam::DVec3, usize)>,
+    /// The heights of every vertex and edge extreme inside the part that is
+    /// no layer boundary (a face's edge ending or turning there without the
+    /// loops changing: a slot's top): where a layer that not even the
+    /// thinnest sheet makes within the tolerance is split.
+    inner_vertices: Vec<f64>,
     /// The exact sections at the last few layer planes measured (the
     /// candidates of one layer share its bottom plane).
     plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<PlaneSection>)>>,
@@ -534,6 +539,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         } else {
             (survey.events(), survey.event_points())
         };
+        let inner_vertices = survey.candidates();
         flat_heights.extend(&topology_events);
         Ok(Self {
             sectioner,
@@ -542,6 +548,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             flat_heights,
             topology_events,
             vertex_points,
+            inner_vertices,
             plane_sections: std::sync::Mutex::new(Vec::new()),
         })
     }
@@ -1398,11 +1405,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                 };
                 let t = b - z0;
                 let j = self.judge(z0, t, false)?;
-                let from = sheets
-                    .iter()
-                    .rev()
-                    .find(|s| s.thickness >= t)
-                    .map(|s| s.name.clone());
+                let from = self.cut_from(t);
                 warnings.push(format!(
                     "z {z0:.4}..{b:.4} mm: this layer needs a sheet made to {t:.4} mm{} (predicted error {})",
                     from.as_ref().map_or(String::new(), |f| format!(", cut from {f}")),
@@ -1437,6 +1440,23 @@ impl<'s, 'm> Planner<'s, 'm> {
                 None => {
                     let i = *fits.last().unwrap_or(&0);
                     let j = self.judge(z, sheets[i].thickness, false)?;
+                    // Judged by its exact error, such a layer is split at a
+                    // vertex inside it where the part below is nearer the
+                    // tolerance (a sheet made to measure).
+                    if let Some((q, js)) = self.split_at_vertex(z, a, sheets[i].thickness, &j)? {
+                        used_q = q.clamp(used_q + 1, gap_q);
+                        let z1 = at(used_q);
+                        let from = self.cut_from(z1 - z);
+                        warnings.push(format!(
+                            "z {z:.4}..{z1:.4} mm: split at a vertex inside the thinnest sheet: this layer needs a sheet made to {:.4} mm{} (exact error {})",
+                            z1 - z,
+                            from.as_ref().map_or(String::new(), |f| format!(", cut from {f}")),
+                            fmt_err(js.error)
+                        ));
+                        out.push(self.layer(z, z1, from, LimitedBy::Custom, &js));
+                        z = z1;
+                        continue;
+                    }
                     (i, j, LimitedBy::ThinnestSheet)
                 }
             };
@@ -1447,6 +1467,48 @@ impl<'s, 'm> Planner<'s, 'm> {
             z = z1;
         }
         Ok(out)
+    }
+
+    /// The thinnest sheet a layer `t` thick can be cut from.
+    fn cut_from(&self, t: f64) -> Option<String> {
+        self.settings
+            .stock
+            .sheets()
+            .iter()
+            .rev()
+            .find(|s| s.thickness >= t)
+            .map(|s| s.name.clone())
+    }
+
+    /// For a layer from `z` (in a gap from `a`) that not even the
+    /// thinnest sheet, `t`, makes within the tolerance by its exact error
+    /// (`j`): the lowest vertex height strictly inside it
+    /// ([`Self::inner_vertices`]) as a count of fill quanta from `a`, with
+    /// the layer up to it judged, where that layer's error is below `j`'s.
+    fn split_at_vertex(
+        &self,
+        z: f64,
+        a: f64,
+        t: f64,
+        j: &Judged,
+    ) -> Result<Option<(u64, Judged)>, PlanError> {
+        if self.settings.inflection != Inflection::Exact || j.error <= self.allowed(j) {
+            return Ok(None);
+        }
+        let floor = crate::stock::MIN_SHEET.max(FILL_QUANTUM);
+        let Some(h) = self
+            .inner_vertices
+            .iter()
+            .copied()
+            .filter(|&h| h - z >= floor && z + t - h >= floor)
+            .min_by(f64::total_cmp)
+        else {
+            return Ok(None);
+        };
+        let q = ((h - a) / FILL_QUANTUM).round() as u64;
+        let z1 = a + q as f64 * FILL_QUANTUM;
+        let js = self.judge(z, z1 - z, false)?;
+        Ok((js.error < j.error).then_some((q, js)))
     }
 
     /// Builds the plan; `progress` is told the fraction of the height done.

@@ -145,6 +145,13 @@ where
 }
 
 impl<T> Survey<T> {
+    /// The candidate heights strictly inside the part's height, more than
+    /// `merge` from the known ones: every vertex or edge extreme, event or
+    /// not.
+    pub fn candidates(&self) -> Vec<f64> {
+        self.heights.iter().filter(|h| h.1).map(|h| h.0).collect()
+    }
+
     /// The candidate heights where the section's number of loops changes:
     /// the gaps either side both close and differ.
     pub fn events(&self) -> Vec<f64> {

@@ -189,3 +189,43 @@ fn rulings_converge_to_the_vertex_where_a_pocket_is_born_or_breaks_through() {
         "no crease ruling ends at the merge vertex: nearest {nearest} mm"
     );
 }
+
+/// `bug22566_test_Bad.igs` has a slot whose walls end at z = 7.49996 (an
+/// edge's highest point) while the loop count stays one, so no topology
+/// event makes it a layer boundary: the thinnest sheet across it, its
+/// rulings from a contour without the slot, misses the slot's 18 mm by
+/// 7.3 mm. Planned by the exact error, that layer is split at the vertex
+/// (made to measure) where the part below it is nearer the tolerance.
+#[test]
+fn a_layer_no_sheet_makes_is_split_at_a_vertex_inside_it() {
+    use trusurf_slicer::{Inflection, LimitedBy};
+    let Some(dir) = fixtures_or_skip("a_layer_no_sheet_makes_is_split_at_a_vertex_inside_it")
+    else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/bug22566_test_Bad.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    // The slot's top: the file's edge extreme near 7.5.
+    let top = trusurf_slicer::topology::candidate_heights(&s, 1e-6)
+        .into_iter()
+        .find(|h| (h - 7.5).abs() < 0.01)
+        .expect("the slot's top is a candidate height");
+    let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+    settings.inflection = Inflection::Exact;
+    let planner = Planner::new(&s, settings).unwrap();
+    let plan = planner.plan(&mut |_| {}).unwrap();
+    let quantum = trusurf_slicer::plan::FILL_QUANTUM;
+    let split = plan
+        .layers
+        .iter()
+        .find(|l| (l.z_top - top).abs() <= quantum)
+        .expect("a layer ends at the slot's top");
+    assert_eq!(split.limited_by, LimitedBy::Custom);
+    let (across, _) = planner.exact_layer(split.z_bottom, 0.2).unwrap();
+    let below = split.actual_error.unwrap();
+    assert!(
+        below < across.judged,
+        "split {below} mm against the thinnest sheet across the slot's top {} mm",
+        across.judged
+    );
+}
