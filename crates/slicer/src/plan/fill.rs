@@ -1,0 +1,323 @@
+//! Filling the gap between two layer boundaries with sheets: exactly where
+//! a combination exists (the fewest layers for a short gap, the greedy
+//! choice otherwise), a layer made to measure where none does.
+
+use super::*;
+
+fn gcd(a: u64, b: u64) -> u64 {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+/// Which gap lengths (in quanta) sums of sheet thicknesses reach exactly:
+/// multiples of the sheets' greatest common divisor `g`; in units of `g`,
+/// every length from Schur's bound `(a_min - 1)(a_max - 1)` on (the
+/// Frobenius number is below it), and below it as a table of sums says.
+struct FillTable {
+    /// The greatest common divisor of the sheets (quanta).
+    g: u64,
+    /// Lengths (in units of `g`) from which on every one is reached.
+    bound: u64,
+    /// Below `bound` (and the longest gap asked for): reached or not.
+    table: Vec<bool>,
+}
+
+impl FillTable {
+    /// The table for sheets `stock` (quanta, none zero) and gaps up to
+    /// `max` quanta.
+    pub(super) fn new(stock: &[u64], max: u64) -> Self {
+        let g = stock.iter().fold(0, |x, &y| gcd(x, y)).max(1);
+        let units: Vec<u64> = stock.iter().map(|&t| t / g).filter(|&t| t > 0).collect();
+        let (lo, hi) = units
+            .iter()
+            .fold((u64::MAX, 0), |(a, b), &t| (a.min(t), b.max(t)));
+        let bound = if units.is_empty() {
+            u64::MAX
+        } else {
+            (lo - 1).saturating_mul(hi - 1)
+        };
+        let n = bound.min(max / g) as usize + 1;
+        let mut table = vec![false; n];
+        table[0] = true;
+        for i in 1..n {
+            table[i] = units
+                .iter()
+                .any(|&t| t as usize <= i && table[i - t as usize]);
+        }
+        Self { g, bound, table }
+    }
+
+    /// Whether sheets sum to exactly `q` quanta.
+    pub(super) fn reaches(&self, q: u64) -> bool {
+        if !q.is_multiple_of(self.g) {
+            return false;
+        }
+        let k = q / self.g;
+        k >= self.bound || self.table.get(k as usize).copied().unwrap_or(false)
+    }
+}
+
+impl Planner<'_, '_> {
+    /// The fewest layers, each within the tolerance, that fill `[a, b]`
+    /// exactly (breadth-first over the lattice of sheet sums); `None` when
+    /// the gap is too long for this search or no such fill exists.
+    pub(super) fn fill_gap_optimal(
+        &self,
+        a: f64,
+        gap_q: u64,
+        quanta: &[u64],
+    ) -> Result<Option<Vec<FillStep>>, PlanError> {
+        let g = quanta.iter().fold(gap_q, |x, &y| gcd(x, y)).max(1);
+        if !gap_q.is_multiple_of(g) || gap_q / g > DP_MAX_STATES {
+            return Ok(None);
+        }
+        let n = (gap_q / g) as usize;
+        let mut prev: Vec<Option<(usize, usize, Judged)>> = vec![None; n + 1];
+        let mut seen = vec![false; n + 1];
+        seen[0] = true;
+        let mut frontier = vec![0usize];
+        while !frontier.is_empty() && !seen[n] {
+            let mut next = Vec::new();
+            for &st in &frontier {
+                let z = a + (st as u64 * g) as f64 * FILL_QUANTUM;
+                for (i, &q) in quanta.iter().enumerate() {
+                    let to = st + (q / g) as usize;
+                    if to > n || seen[to] {
+                        continue;
+                    }
+                    let j = self.judge(z, self.settings.stock.sheets()[i].thickness, true)?;
+                    if j.error <= self.allowed(&j) {
+                        seen[to] = true;
+                        prev[to] = Some((st, i, j));
+                        next.push(to);
+                    }
+                }
+            }
+            frontier = next;
+        }
+        if !seen[n] {
+            return Ok(None);
+        }
+        let mut path = Vec::new();
+        let mut at = n;
+        while at > 0 {
+            let Some((from, i, j)) = prev[at].take() else {
+                return Ok(None);
+            };
+            path.push((i, at as u64 * g, j));
+            at = from;
+        }
+        path.reverse();
+        Ok(Some(path))
+    }
+
+    /// Layers filling the gap `[a, b]` between two forced boundaries.
+    pub(super) fn fill_gap(
+        &self,
+        a: f64,
+        b: f64,
+        top_of_part: bool,
+        warnings: &mut Vec<String>,
+    ) -> Result<Vec<Layer>, PlanError> {
+        let sheets = self.settings.stock.sheets();
+        let quanta: Vec<u64> = sheets
+            .iter()
+            .map(|s| (s.thickness / FILL_QUANTUM).round().max(1.0) as u64)
+            .collect();
+        let thickest = sheets.iter().map(|s| s.thickness).fold(0.0, f64::max);
+        let gap_q = ((b - a) / FILL_QUANTUM).round() as u64;
+        let at = |q: u64| {
+            if q >= gap_q {
+                b
+            } else {
+                a + q as f64 * FILL_QUANTUM
+            }
+        };
+        let mut out = Vec::new();
+        if let Some(path) = self.fill_gap_optimal(a, gap_q, &quanta)? {
+            let mut z = a;
+            for (i, q, j) in path {
+                let z1 = at(q);
+                out.push(self.stock_layer(z, z1, i, LimitedBy::Fill, &j));
+                z = z1;
+            }
+            return Ok(out);
+        }
+        let fillable = FillTable::new(&quanta, gap_q);
+        if !fillable.reaches(gap_q) {
+            warnings.push(format!(
+                "z {a:.4}..{b:.4} mm: no combination of sheets fills this {:.4} mm gap exactly",
+                b - a
+            ));
+        }
+        let mut z = a;
+        let mut used_q: u64 = 0;
+        while gap_q > used_q {
+            let rem_q = gap_q - used_q;
+            // Sheets that fit and, where the rest can be filled exactly,
+            // leave a rest that can.
+            let exact = fillable.reaches(rem_q);
+            let fits: Vec<usize> = (0..sheets.len())
+                .filter(|&i| quanta[i] <= rem_q && (!exact || fillable.reaches(rem_q - quanta[i])))
+                .collect();
+            if fits.is_empty() {
+                // Less than the thinnest sheet is left: the last layer of
+                // the gap is made to measure (or the whole gap, if it is
+                // thinner than any sheet).
+                let z0 = match out.pop() {
+                    Some(l) => l.z_bottom,
+                    None => z,
+                };
+                let t = b - z0;
+                let j = self.judge(z0, t, false)?;
+                let from = self.cut_from(t);
+                warnings.push(format!(
+                    "z {z0:.4}..{b:.4} mm: this layer needs a sheet made to {t:.4} mm{} (predicted error {})",
+                    from.as_ref().map_or(String::new(), |f| format!(", cut from {f}")),
+                    fmt_err(j.error)
+                ));
+                out.push(self.layer(z0, b, from, LimitedBy::Custom, &j));
+                break;
+            }
+            let mut chosen: Option<(usize, Judged)> = None;
+            let mut rejected_fit = false;
+            for &i in &fits {
+                let j = self.judge(z, sheets[i].thickness, true)?;
+                if j.error <= self.allowed(&j) {
+                    chosen = Some((i, j));
+                    break;
+                }
+                rejected_fit = true;
+            }
+            let (i, j, lim) = match chosen {
+                Some((i, j)) => {
+                    let lim = if rejected_fit {
+                        LimitedBy::Tolerance
+                    } else if sheets[i].thickness >= thickest {
+                        LimitedBy::ThickestSheet
+                    } else if top_of_part {
+                        LimitedBy::Top
+                    } else {
+                        LimitedBy::Join
+                    };
+                    (i, j, lim)
+                }
+                None => {
+                    let i = *fits.last().unwrap_or(&0);
+                    let j = self.judge(z, sheets[i].thickness, false)?;
+                    // Judged by its exact error, such a layer is split at a
+                    // vertex inside it where the part below is nearer the
+                    // tolerance (a sheet made to measure).
+                    if let Some((q, js)) = self.split_at_vertex(z, a, sheets[i].thickness, &j)? {
+                        used_q = q.clamp(used_q + 1, gap_q);
+                        let z1 = at(used_q);
+                        let from = self.cut_from(z1 - z);
+                        warnings.push(format!(
+                            "z {z:.4}..{z1:.4} mm: split at a vertex inside the thinnest sheet: this layer needs a sheet made to {:.4} mm{} (exact error {})",
+                            z1 - z,
+                            from.as_ref().map_or(String::new(), |f| format!(", cut from {f}")),
+                            fmt_err(js.error)
+                        ));
+                        out.push(self.layer(z, z1, from, LimitedBy::Custom, &js));
+                        z = z1;
+                        continue;
+                    }
+                    (i, j, LimitedBy::ThinnestSheet)
+                }
+            };
+            // Heights come from whole quanta so the gap closes exactly at b.
+            used_q += quanta[i];
+            let z1 = at(used_q);
+            out.push(self.stock_layer(z, z1, i, lim, &j));
+            z = z1;
+        }
+        Ok(out)
+    }
+
+    /// The thinnest sheet a layer `t` thick can be cut from.
+    pub(super) fn cut_from(&self, t: f64) -> Option<String> {
+        self.settings
+            .stock
+            .sheets()
+            .iter()
+            .rev()
+            .find(|s| s.thickness >= t)
+            .map(|s| s.name.clone())
+    }
+
+    /// For a layer from `z` (in a gap from `a`) that not even the
+    /// thinnest sheet, `t`, makes within the tolerance by its exact error
+    /// (`j`): the lowest vertex height strictly inside it
+    /// ([`Self::inner_vertices`]) as a count of fill quanta from `a`, with
+    /// the layer up to it judged, where that layer's error is below `j`'s.
+    pub(super) fn split_at_vertex(
+        &self,
+        z: f64,
+        a: f64,
+        t: f64,
+        j: &Judged,
+    ) -> Result<Option<(u64, Judged)>, PlanError> {
+        if self.settings.inflection != Inflection::Exact || j.error <= self.allowed(j) {
+            return Ok(None);
+        }
+        let floor = crate::stock::MIN_SHEET.max(FILL_QUANTUM);
+        let Some(h) = self
+            .inner_vertices
+            .iter()
+            .copied()
+            .filter(|&h| h - z >= floor && z + t - h >= floor)
+            .min_by(f64::total_cmp)
+        else {
+            return Ok(None);
+        };
+        let q = ((h - a) / FILL_QUANTUM).round() as u64;
+        let z1 = a + q as f64 * FILL_QUANTUM;
+        let js = self.judge(z, z1 - z, false)?;
+        Ok((js.error < j.error).then_some((q, js)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sums of sheets by brute force: every length up to `max`.
+    pub(super) fn reached(stock: &[u64], max: u64) -> Vec<bool> {
+        let mut ok = vec![false; max as usize + 1];
+        ok[0] = true;
+        for i in 1..ok.len() {
+            ok[i] = stock.iter().any(|&t| t as usize <= i && ok[i - t as usize]);
+        }
+        ok
+    }
+
+    /// The table with Schur's bound reaches exactly the lengths the sums
+    /// of sheets reach, past the bound too (sheets with a common divisor,
+    /// one sheet, coprime sheets, the default stock in micrometres).
+    #[test]
+    pub(super) fn the_fill_table_reaches_what_sums_of_sheets_reach() {
+        for stock in [
+            vec![200, 500, 1000, 2000, 5000, 10000],
+            vec![7, 11],
+            vec![6, 10, 15],
+            vec![4],
+            vec![1, 9],
+            vec![12, 18, 30],
+        ] {
+            let max = 4 * stock.iter().max().unwrap() * stock.iter().min().unwrap() + 37;
+            let want = reached(&stock, max);
+            let table = FillTable::new(&stock, max);
+            for (q, &w) in want.iter().enumerate() {
+                assert_eq!(table.reaches(q as u64), w, "{stock:?}: {q}");
+            }
+            // A table for a short gap answers the same.
+            let short = FillTable::new(&stock, max / 3);
+            for (q, &w) in want.iter().enumerate().take(max as usize / 3 + 1) {
+                assert_eq!(short.reaches(q as u64), w, "{stock:?}: {q} (short)");
+            }
+        }
+    }
+}

@@ -1,0 +1,190 @@
+//! A layer's exact error as it will be cut: the layer planes where it
+//! is measured, the exact sections there (kept for the next candidates),
+//! and the verification of a whole plan.
+
+use super::*;
+
+impl Planner<'_, '_> {
+    /// A layer plane of `[z0, z0 + t]` where the exact section is taken:
+    /// the plane itself, or a hair inside the layer where the part is
+    /// horizontal there (a horizontal face or a summit has no one curve
+    /// of section at its own height).
+    pub(super) fn measured_plane(&self, z: f64, z0: f64, t: f64) -> f64 {
+        let flat = self
+            .flat_heights
+            .iter()
+            .any(|&h| (h - z).abs() <= BOUNDARY_MERGE);
+        if !flat {
+            z
+        } else if z <= z0 + 0.5 * t {
+            z + INSIDE_STEP * t
+        } else {
+            z - INSIDE_STEP * t
+        }
+    }
+
+    /// The exact errors of the layer `[z0, z0 + t]` whose contour at
+    /// mid-height is `pts` (`per_loop` points per loop).
+    pub(super) fn exact_of(
+        &self,
+        z0: f64,
+        t: f64,
+        pts: &[PointGeometry],
+        per_loop: &[usize],
+        limit: f64,
+        scope: Scope,
+    ) -> ExactError {
+        let (zb, zt) = (
+            self.measured_plane(z0, z0, t),
+            self.measured_plane(z0 + t, z0, t),
+        );
+        // Judged as it will be cut: crossing neighbours merged between the
+        // layer's own planes (as `cut` merges them), measured at (zb, zt).
+        let mut rulings = self.rulings_of(z0, t, pts, per_loop, (zb, zt));
+        (rulings.z_bottom, rulings.z_top) = (z0, z0 + t);
+        resolve_crossings(
+            &mut rulings,
+            CROSSING_MIN_STEP * self.sectioner.options().chord_tolerance,
+        );
+        (rulings.z_bottom, rulings.z_top) = (zb, zt);
+        let (bottom, top) = (self.plane_section(zb), self.plane_section(zt));
+        exact_error(self.sectioner, &rulings, &bottom, &top, limit, scope)
+    }
+
+    /// The exact section at a layer plane, kept for the next candidates.
+    pub(super) fn plane_section(&self, z: f64) -> std::sync::Arc<PlaneSection> {
+        if let Ok(kept) = self.plane_sections.lock() {
+            if let Some((_, s)) = kept.iter().find(|(h, _)| *h == z) {
+                return s.clone();
+            }
+        }
+        let s = std::sync::Arc::new(PlaneSection::new(self.sectioner.section(z)));
+        if let Ok(mut kept) = self.plane_sections.lock() {
+            if kept.len() >= PLANE_SECTIONS_KEPT * rayon::current_num_threads() {
+                kept.remove(0);
+            }
+            kept.push((z, s.clone()));
+        }
+        s
+    }
+
+    /// The exact errors of the layer `[z0, z0 + t]`, on the rulings the
+    /// cutter follows (the contour at mid-height traced to the chord
+    /// tolerance, or the user's points), and the plan's measure of them.
+    pub fn exact_layer(&self, z0: f64, t: f64) -> Result<(ExactError, f64), PlanError> {
+        self.exact_layer_within(z0, t, f64::INFINITY)
+    }
+
+    /// [`Self::exact_layer`], stopping once the error is over `limit`.
+    pub(super) fn exact_layer_within(
+        &self,
+        z0: f64,
+        t: f64,
+        limit: f64,
+    ) -> Result<(ExactError, f64), PlanError> {
+        let refined = self.settings.points.is_none();
+        let c = self.contour_near_ends(z0 + 0.5 * t, refined)?;
+        let e = self.exact_of(z0, t, &c.points, &c.per_loop, limit, Scope::Full);
+        Ok((e, e.judged))
+    }
+
+    /// Measures the exact error of every layer of `plan` as the paper
+    /// places its rulings (touching at mid-height; in parallel) and fills
+    /// its `actual_*` fields and the summary's.
+    pub fn verify(&self, plan: &mut Plan) -> Result<(), PlanError> {
+        let cut = self.cut(plan, Placement::Mid)?;
+        self.verify_cut(plan, &cut);
+        Ok(())
+    }
+
+    /// Every layer of `plan` as it will be cut (in parallel): its rulings
+    /// moved to `placement` (measured between the planes the exact error
+    /// is measured at), on the layer's own planes, crossing neighbours
+    /// merged (and listed in the plan's layers).
+    pub fn cut(&self, plan: &mut Plan, placement: Placement) -> Result<Vec<CutLayer>, PlanError> {
+        use rayon::prelude::*;
+        let cut: Vec<CutLayer> = plan
+            .layers
+            .par_iter()
+            .map(|l| {
+                let (z0, t) = (l.z_bottom, l.z_top - l.z_bottom);
+                let c = self.contour_near_ends(z0 + 0.5 * t, self.settings.points.is_none())?;
+                let measured = (
+                    self.measured_plane(z0, z0, t),
+                    self.measured_plane(z0 + t, z0, t),
+                );
+                let mut rulings = self.rulings_of(z0, t, &c.points, &c.per_loop, measured);
+                let residual = place(self.sectioner, &mut rulings, placement);
+                (rulings.z_bottom, rulings.z_top) = (l.z_bottom, l.z_top);
+                let crossings = resolve_crossings(
+                    &mut rulings,
+                    CROSSING_MIN_STEP * self.sectioner.options().chord_tolerance,
+                );
+                Ok(CutLayer {
+                    rulings,
+                    measured,
+                    crossings,
+                    placement_residual: residual,
+                })
+            })
+            .collect::<Result<_, PlanError>>()?;
+        for (l, c) in plan.layers.iter_mut().zip(&cut) {
+            l.crossings = c.crossings.clone();
+        }
+        Ok(cut)
+    }
+
+    /// Measures the exact error of every layer of `plan` on its rulings as
+    /// cut (`cut`, from [`Self::cut`]; in parallel) and fills its
+    /// `actual_*` fields and the summary's.
+    pub fn verify_cut(&self, plan: &mut Plan, cut: &[CutLayer]) {
+        use rayon::prelude::*;
+        let results: Vec<ExactError> = cut
+            .par_iter()
+            .map(|c| {
+                let mut r = c.rulings.clone();
+                (r.z_bottom, r.z_top) = c.measured;
+                let (bottom, top) = (self.plane_section(r.z_bottom), self.plane_section(r.z_top));
+                exact_error(
+                    self.sectioner,
+                    &r,
+                    &bottom,
+                    &top,
+                    f64::INFINITY,
+                    Scope::Full,
+                )
+            })
+            .collect();
+        for (l, e) in plan.layers.iter_mut().zip(results) {
+            fill_actual(l, &e, e.judged, e.judged_at);
+        }
+        sum_up_actual(plan, self.settings.tolerance);
+    }
+}
+
+/// The summary's exact-error totals from the layers' exact errors.
+pub(super) fn sum_up_actual(plan: &mut Plan, tol: f64) {
+    plan.summary.max_actual_error = plan
+        .layers
+        .iter()
+        .map(|l| l.actual_error)
+        .try_fold(0.0f64, |m, e| e.map(|e| m.max(e)));
+    plan.summary.layers_over_tolerance_actual = Some(
+        plan.layers
+            .iter()
+            .filter(|l| l.actual_error.is_none_or(|e| e > tol))
+            .count(),
+    );
+}
+
+/// Puts the exact errors `e` into layer `l`; `actual` is the plan's
+/// measure's, largest at `at`.
+pub(super) fn fill_actual(l: &mut Layer, e: &ExactError, actual: f64, at: Option<RulingAt>) {
+    let finite = |x: f64| x.is_finite().then_some(x);
+    l.actual_error = finite(actual);
+    l.actual_inplane = finite(e.inplane);
+    l.actual_cusp = finite(e.cusp);
+    l.worst_at = at;
+    l.actual_outside = finite(e.outside);
+    l.actual_inside = finite(e.inside);
+}
