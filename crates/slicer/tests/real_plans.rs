@@ -7,6 +7,13 @@
 use trusurf_slicer::{PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb};
 use trusurf_testkit::{fixtures_or_skip, REAL_CLOSED_MODELS};
 
+/// Plan settings at `tol` that judge every layer by its exact error.
+fn guaranteed(tol: f64) -> PlanSettings {
+    let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
+    settings.inflection = trusurf_slicer::Inflection::Exact;
+    settings
+}
+
 /// A positive prediction below this (mm) comes from a broken contour.
 const ASTRONOMICALLY_SMALL: f64 = 1e-12;
 
@@ -148,7 +155,7 @@ fn crease_rulings_meet_the_edge_at_both_planes() {
 /// thinnest, and the crease of the merge layer ends on its vertex.
 #[test]
 fn rulings_converge_to_the_vertex_where_a_pocket_is_born_or_breaks_through() {
-    use trusurf_slicer::{Inflection, LimitedBy};
+    use trusurf_slicer::LimitedBy;
     let Some(dir) =
         fixtures_or_skip("rulings_converge_to_the_vertex_where_a_pocket_is_born_or_breaks_through")
     else {
@@ -158,9 +165,7 @@ fn rulings_converge_to_the_vertex_where_a_pocket_is_born_or_breaks_through() {
     let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
     let root2 = std::f64::consts::SQRT_2;
     let (birth, merge) = (-15.0 * (1.0 + root2), -(15.0 + 5.0 * root2));
-    let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
-    settings.inflection = Inflection::Exact;
-    let planner = Planner::new(&s, settings).unwrap();
+    let planner = Planner::new(&s, guaranteed(0.1)).unwrap();
     let plan = planner.plan(&mut |_| {}).unwrap();
     let born = plan
         .layers
@@ -198,7 +203,7 @@ fn rulings_converge_to_the_vertex_where_a_pocket_is_born_or_breaks_through() {
 /// (made to measure) where the part below it is nearer the tolerance.
 #[test]
 fn a_layer_no_sheet_makes_is_split_at_a_vertex_inside_it() {
-    use trusurf_slicer::{Inflection, LimitedBy};
+    use trusurf_slicer::LimitedBy;
     let Some(dir) = fixtures_or_skip("a_layer_no_sheet_makes_is_split_at_a_vertex_inside_it")
     else {
         return;
@@ -210,9 +215,7 @@ fn a_layer_no_sheet_makes_is_split_at_a_vertex_inside_it() {
         .into_iter()
         .find(|h| (h - 7.5).abs() < 0.01)
         .expect("the slot's top is a candidate height");
-    let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
-    settings.inflection = Inflection::Exact;
-    let planner = Planner::new(&s, settings).unwrap();
+    let planner = Planner::new(&s, guaranteed(0.1)).unwrap();
     let plan = planner.plan(&mut |_| {}).unwrap();
     let quantum = trusurf_slicer::plan::FILL_QUANTUM;
     let split = plan

@@ -145,12 +145,8 @@ impl Planner<'_, '_> {
         // two loops merge) where it is about as near as the section: the
         // rulings that fan out of it meet there exactly (no crossing).
         let vertex = self
-            .vertex_points
-            .iter()
-            .filter(|(v, _)| (v.z - z).abs() <= BOUNDARY_MERGE)
-            .map(|(v, _)| v.truncate().extend(z))
-            .filter(|v| (*v - end).truncate().length() <= VERTEX_SNAP_RATIO * d)
-            .min_by(|x, y| (*x - end).length().total_cmp(&(*y - end).length()));
+            .nearest_vertex((z, BOUNDARY_MERGE), z, end, None)
+            .filter(|v| (*v - end).truncate().length() <= VERTEX_SNAP_RATIO * d);
         let onto = vertex.unwrap_or_else(|| a.lerp(b, u).extend(z));
         let up = if at_bottom {
             other - onto
@@ -220,15 +216,7 @@ impl Planner<'_, '_> {
             } else {
                 layer.1
             };
-            self.vertex_points
-                .iter()
-                .filter(|(v, f)| (*f == g.at.face || *f == other) && (v.z - z).abs() <= near_plane)
-                .map(|(v, _)| v.truncate().extend(own))
-                .min_by(|x, y| {
-                    (*x - g.at.xyz)
-                        .length()
-                        .total_cmp(&(*y - g.at.xyz).length())
-                })
+            self.nearest_vertex((z, near_plane), own, g.at.xyz, Some((g.at.face, other)))
         };
         let (Some(eb), Some(et)) = (
             end_on(zb).or_else(|| vertex_on(zb)),
@@ -257,5 +245,24 @@ impl Planner<'_, '_> {
                 !(p.alpha.abs() <= max_alpha && a.max(b).is_finite())
             }
         }
+    }
+
+    /// The topology events' vertex nearest `to` among those within
+    /// `slack` of height `z` (on the boundary of either face of `faces`,
+    /// where given), moved onto the plane `on`.
+    pub(super) fn nearest_vertex(
+        &self,
+        (z, slack): (f64, f64),
+        on: f64,
+        to: trusurf_geometry::glam::DVec3,
+        faces: Option<(usize, usize)>,
+    ) -> Option<trusurf_geometry::glam::DVec3> {
+        self.vertex_points
+            .iter()
+            .filter(|(v, f)| {
+                (v.z - z).abs() <= slack && faces.is_none_or(|(a, b)| *f == a || *f == b)
+            })
+            .map(|(v, _)| v.truncate().extend(on))
+            .min_by(|x, y| (*x - to).length().total_cmp(&(*y - to).length()))
     }
 }

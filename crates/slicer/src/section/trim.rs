@@ -281,7 +281,6 @@ impl<'m> Sectioner<'m> {
             let (du, dv) = d.tangent_to_param(t);
             (du.is_finite() && dv.is_finite()).then_some((t, DVec2::new(du, dv)))
         };
-        let (dom, closed) = (s.domain(), s.closed_directions());
         let mut cur = (start, uv);
         // The direction that enters the face.
         let (t0, duv) = tangent(uv.x, uv.y)?;
@@ -302,8 +301,9 @@ impl<'m> Sectioner<'m> {
             let sign = if t.dot(dir) < 0.0 { -1.0 } else { 1.0 };
             dir = sign * t;
             // Across a closed surface's seam the walk goes on from the
-            // other end of the range.
-            let q = wrap_closed(cur.1 + sign * step * duv, dom, closed);
+            // other end of the range (elsewhere it is held at the domain).
+            let q = cur.1 + sign * step * duv;
+            let q = DVec2::from(s.wrap_uv(q.x, q.y));
             let (u, v, p) = self.onto_plane(s, h, q.x, q.y)?;
             let moved = (p - cur.0).length();
             if moved > 2.0 * step {
@@ -637,16 +637,4 @@ impl<'m> Sectioner<'m> {
             || (p.uv.y - v0).abs() <= ev
             || (v1 - p.uv.y).abs() <= ev
     }
-}
-
-/// `q` moved by whole periods into the domain `dom` along its closed
-/// directions.
-fn wrap_closed(mut q: DVec2, dom: [(f64, f64); 2], closed: [bool; 2]) -> DVec2 {
-    for k in 0..2 {
-        let (a, b) = dom[k];
-        if closed[k] && b > a {
-            q[k] = a + (q[k] - a).rem_euclid(b - a);
-        }
-    }
-    q
 }
