@@ -199,7 +199,7 @@ pub fn sides_from_votes(
     // Each height's votes are independent: sections in parallel.
     let probed: Vec<Vec<(usize, f64)>> = heights
         .par_iter()
-        .map(|&h| side_votes(model, &s.section_with(h, false), crease_angle))
+        .map(|&h| side_votes(model, &s.trace(h, false), crease_angle))
         .collect();
     let unvoted: Vec<bool> = tally.iter().map(|&t| t == 0.0).collect();
     for (f, side) in probed.into_iter().flatten() {
@@ -219,7 +219,7 @@ pub fn sides_from_votes(
     cap_heights.dedup_by(|a, b| (*a - *b).abs() <= WALK_HEIGHT_TOLERANCE * (1.0 + b.abs()));
     let beside: Vec<[Section; 2]> = cap_heights
         .par_iter()
-        .map(|&z| [z - probe, z + probe].map(|h| s.section_with(h, false)))
+        .map(|&z| [z - probe, z + probe].map(|h| s.trace(h, false)))
         .collect();
     for (fi, cap) in caps {
         let k = cap_heights.partition_point(|&z| {

@@ -132,7 +132,7 @@ where
     let gaps = heights
         .par_windows(2)
         .map(|w| {
-            let sec = sectioner.section_with(0.5 * (w[0].0 + w[1].0), false);
+            let sec = sectioner.trace(0.5 * (w[0].0 + w[1].0), false);
             (signature(&sec), look(&sec))
         })
         .collect();

@@ -548,7 +548,7 @@ impl<'s, 'm> Planner<'s, 'm> {
     /// to the chord tolerance (the rulings the cutter follows: straight
     /// between them, within the chord tolerance of the section).
     fn contour_with(&self, z: f64, refined: bool) -> Result<Contour, PlanError> {
-        let sec = self.sectioner.section_with(z, refined);
+        let sec = self.sectioner.trace(z, refined);
         let open_gap = (!sec.open_pieces.is_empty())
             .then(|| sec.open_pieces.iter().map(|p| p.gap).fold(0.0, f64::max));
         let open: Vec<OpenPieceAt> = sec

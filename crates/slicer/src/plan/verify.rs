@@ -58,7 +58,7 @@ impl Planner<'_, '_> {
                 return s.clone();
             }
         }
-        let s = std::sync::Arc::new(PlaneSection::new(self.sectioner.section(z)));
+        let s = std::sync::Arc::new(PlaneSection::new(self.sectioner.trace(z, true)));
         if let Ok(mut kept) = self.plane_sections.lock() {
             if kept.len() >= PLANE_SECTIONS_KEPT * rayon::current_num_threads() {
                 kept.remove(0);

@@ -26,19 +26,35 @@ pub(super) fn segment_face(a: &SectionPoint, b: &SectionPoint) -> Option<usize> 
     }
     None
 }
+/// Length and signed area (positive counter-clockwise) of a closed
+/// polyline.
+pub(super) fn polyline_measure(pts: &[SectionPoint]) -> (f64, f64) {
+    let n = pts.len();
+    (0..n).fold((0.0, 0.0), |(length, area), k| {
+        let (a, b) = (pts[k].xyz.truncate(), pts[(k + 1) % n].xyz.truncate());
+        (length + (b - a).length(), area + 0.5 * a.perp_dot(b))
+    })
+}
+
 impl<'m> Sectioner<'m> {
-    /// Refines a closed point list by chord tolerance and measures it.
+    /// Refines a closed point list by chord tolerance and measures it (on
+    /// the exact curve where `exact`, else as a polyline).
     pub(super) fn finish_loop(
         &self,
         pts: Vec<SectionPoint>,
         h: f64,
         refine: bool,
+        exact: bool,
     ) -> Option<SectionLoop> {
         let merged = self.refined(pts, h, refine, true);
         if merged.len() < 3 {
             return None;
         }
-        let (length, area) = self.measure(&merged, true);
+        let (length, area) = if exact {
+            self.measure(&merged, true)
+        } else {
+            polyline_measure(&merged)
+        };
         if !(length > 0.0) {
             return None;
         }

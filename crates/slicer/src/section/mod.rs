@@ -181,6 +181,12 @@ fn retraced_leg(l: &SectionLoop) -> Option<Vec<SectionPoint>> {
 /// Relative difference of length and of area below which two loops at one
 /// height (lying on each other) are one loop met twice.
 pub const DUPLICATE_LOOP: f64 = 1e-6;
+/// Relative difference of two polylines' lengths and areas within which
+/// their loops may be one loop traced twice (measured exactly to decide).
+pub const POLYLINE_DOUBT: f64 = 1e-3;
+/// Chord tolerances times its length within which a polyline's area may
+/// be that of a loop enclosing nothing (measured exactly to decide).
+pub const POLYLINE_AREA_CHORDS: f64 = 4.0;
 /// How many height tolerances a section that leaves open pieces (a plane
 /// through an edge or seam) is moved to close them.
 pub const PERTURB_STEPS: f64 = 10.0;
@@ -508,13 +514,28 @@ impl<'m> Sectioner<'m> {
     /// crossings of the sampling grid are kept (no chord refinement): the
     /// points are exact, the chords are not within the chord tolerance.
     pub fn section_with(&self, h: f64, refine: bool) -> Section {
+        self.section_detailed(h, refine, true)
+    }
+
+    /// The section's points alone, for planning: like
+    /// [`Self::section_with`], but each loop's length and area are its
+    /// polyline's (the measures on the exact curve cost a tangent
+    /// evaluation a point, and only their signs and rough sizes decide
+    /// anything inside the planner).
+    pub fn trace(&self, h: f64, refine: bool) -> Section {
+        self.section_detailed(h, refine, false)
+    }
+
+    /// The section at `h`; loops measured on the exact curve where
+    /// `measure`, else as polylines.
+    fn section_detailed(&self, h: f64, refine: bool, measure: bool) -> Section {
         // The lowest height of the part is taken from above.
         let h_eff = if (h - self.z_range.0).abs() <= self.z_eps {
             h + 2.0 * self.z_eps
         } else {
             h
         };
-        let first = self.section_at(h, h_eff, refine);
+        let first = self.section_at(h, h_eff, refine, measure);
         if first.open_pieces.is_empty() {
             return first;
         }
@@ -523,7 +544,7 @@ impl<'m> Sectioner<'m> {
         // reported at h; the shift is far below the model's resolution).
         let step = PERTURB_STEPS * self.z_eps;
         for dz in [-step, step, -10.0 * step, 10.0 * step] {
-            let s = self.section_at(h, h_eff + dz, refine);
+            let s = self.section_at(h, h_eff + dz, refine, measure);
             if s.open_pieces.is_empty() && !s.loops.is_empty() {
                 return s;
             }
@@ -532,7 +553,7 @@ impl<'m> Sectioner<'m> {
     }
 
     /// The section traced at `h_eff`, reported at height `h`.
-    fn section_at(&self, h: f64, h_eff: f64, refine: bool) -> Section {
+    fn section_at(&self, h: f64, h_eff: f64, refine: bool, measure: bool) -> Section {
         let mut pieces = Vec::new();
         for fi in 0..self.grids.len() {
             let g = &self.grids[fi];
@@ -558,8 +579,11 @@ impl<'m> Sectioner<'m> {
             .collect();
         let mut loops: Vec<SectionLoop> = closed
             .into_iter()
-            .filter_map(|pts| self.finish_loop(pts, h_eff, refine))
+            .filter_map(|pts| self.finish_loop(pts, h_eff, refine, measure))
             .collect();
+        if !measure {
+            self.measure_doubtful(&mut loops);
+        }
         for l in &mut loops {
             for p in &mut l.points {
                 p.xyz.z = h;
@@ -650,6 +674,30 @@ impl<'m> Sectioner<'m> {
             loops,
             open_pieces,
             wide_joins,
+        }
+    }
+
+    /// Loops measured as polylines whose measures leave open whether they
+    /// run out and back on themselves or repeat another loop (the two
+    /// tests that read them): measured on the exact curve instead, so
+    /// those tests decide as on exactly measured loops. A polyline's
+    /// area is off by about its chord tolerance times its length, its
+    /// length by a small fraction ([`POLYLINE_DOUBT`]).
+    fn measure_doubtful(&self, loops: &mut [SectionLoop]) {
+        let tau = self.options.chord_tolerance;
+        let close = |a: f64, b: f64| (a - b).abs() <= POLYLINE_DOUBT * a.abs().max(b.abs());
+        let doubtful: Vec<bool> = (0..loops.len())
+            .map(|i| {
+                let l = &loops[i];
+                l.area.abs()
+                    <= RETRACED_AREA * l.length * l.length + POLYLINE_AREA_CHORDS * tau * l.length
+                    || loops.iter().enumerate().any(|(j, o)| {
+                        j != i && close(l.length, o.length) && close(l.area.abs(), o.area.abs())
+                    })
+            })
+            .collect();
+        for (l, _) in loops.iter_mut().zip(doubtful).filter(|x| x.1) {
+            (l.length, l.area) = self.measure(&l.points, true);
         }
     }
 
