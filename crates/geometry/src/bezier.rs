@@ -168,6 +168,145 @@ impl<'s> PieceNets<'s> {
     }
 }
 
+/// Most control points ([`BezierPieces`] entries) a surface's Bezier form
+/// may hold (8 MB); a larger surface is evaluated from its B-spline basis.
+pub const MAX_BEZIER_ENTRIES: usize = 1 << 18;
+
+/// Every polynomial piece of a surface in Bezier form, extracted once, so
+/// evaluation costs a Bernstein basis (a few products) where the B-spline
+/// basis (Cox-de Boor) costs a knot search and divisions in each
+/// direction.
+#[derive(Debug)]
+pub(crate) struct BezierPieces {
+    /// The pieces' breakpoints in `u` and in `v`: piece `k` spans
+    /// `breaks[d][k] .. breaks[d][k + 1]`.
+    breaks: [Vec<f64>; 2],
+    /// The reciprocals of the pieces' lengths, in `u` and in `v`.
+    inverse: [Vec<f64>; 2],
+    /// The nets, `(p + 1) x (q + 1)` points each (`u` fastest), piece
+    /// `(ku, kv)` at `kv * pieces_u + ku`.
+    nets: Vec<DVec4>,
+    /// Points in one net.
+    size: usize,
+}
+
+impl BezierPieces {
+    /// The pieces of `s`; `None` when they would hold more than
+    /// [`MAX_BEZIER_ENTRIES`] points.
+    pub(crate) fn new(s: &NurbsSurface) -> Option<Self> {
+        let (p, q) = s.degree();
+        let (nu, nv) = s.control_count();
+        let (ku, kv) = s.knots();
+        let spans = |k: &[f64], deg: usize, n: usize| -> Vec<usize> {
+            (deg..n).filter(|&i| k[i] < k[i + 1]).collect()
+        };
+        let (su, sv) = (spans(ku, p, nu), spans(kv, q, nv));
+        let size = (p + 1) * (q + 1);
+        if su.is_empty() || sv.is_empty() || su.len() * sv.len() * size > MAX_BEZIER_ENTRIES {
+            return None;
+        }
+        let breaks = |k: &[f64], spans: &[usize]| -> Vec<f64> {
+            let last = spans[spans.len() - 1];
+            spans.iter().map(|&i| k[i]).chain([k[last + 1]]).collect()
+        };
+        let mut nets = Vec::with_capacity(su.len() * sv.len() * size);
+        for &j in &sv {
+            for &i in &su {
+                nets.extend(piece_net(s, i, j));
+            }
+        }
+        let breaks = [breaks(ku, &su), breaks(kv, &sv)];
+        let inverse = breaks
+            .each_ref()
+            .map(|b| b.windows(2).map(|w| 1.0 / (w[1] - w[0])).collect());
+        Some(Self {
+            breaks,
+            inverse,
+            nets,
+            size,
+        })
+    }
+
+    /// The piece that evaluates `(u, v)` (the one to the right of a
+    /// breakpoint, the first or last one outside, as the B-spline span
+    /// search): its net, and `u`, `v` as fractions of the piece with the
+    /// reciprocals of the piece's lengths.
+    #[inline]
+    pub(crate) fn locate(&self, u: f64, v: f64) -> (&[DVec4], [(f64, f64); 2]) {
+        let find = |b: &[f64], inv: &[f64], x: f64| {
+            let k = b
+                .partition_point(|&t| t <= x)
+                .saturating_sub(1)
+                .min(b.len() - 2);
+            (k, ((x - b[k]) * inv[k], inv[k]))
+        };
+        let (iu, fu) = find(&self.breaks[0], &self.inverse[0], u);
+        let (iv, fv) = find(&self.breaks[1], &self.inverse[1], v);
+        let at = (iv * (self.breaks[0].len() - 1) + iu) * self.size;
+        (&self.nets[at..at + self.size], [fu, fv])
+    }
+}
+
+/// The Bernstein polynomials of degree `p < N` at `s`, with their first and
+/// second derivatives multiplied by `scale` and `scale^2` (the chain rule
+/// to the surface's own parameter); the second only when `SECOND`.
+#[inline]
+pub(crate) fn bernstein<const N: usize, const SECOND: bool>(
+    p: usize,
+    s: f64,
+    scale: f64,
+) -> [[f64; N]; 3] {
+    let t = 1.0 - s;
+    let mut out = [[0.0; N]; 3];
+    if p == 3 {
+        // The commonest degree, in closed form.
+        let (s2, t2, st) = (s * s, t * t, s * t);
+        out[0][..4].copy_from_slice(&[t2 * t, 3.0 * st * t, 3.0 * st * s, s2 * s]);
+        let d1 = 3.0 * scale;
+        out[1][..4].copy_from_slice(&[
+            -d1 * t2,
+            d1 * (t2 - 2.0 * st),
+            d1 * (2.0 * st - s2),
+            d1 * s2,
+        ]);
+        if SECOND {
+            let d2 = 6.0 * scale * scale;
+            out[2][..4].copy_from_slice(&[d2 * t, d2 * (s - 2.0 * t), d2 * (t - 2.0 * s), d2 * s]);
+        }
+        return out;
+    }
+    // Raised degree by degree: b_i^k = (1 - s) b_i^{k-1} + s b_{i-1}^{k-1},
+    // keeping degrees p - 1 and p - 2 for the derivatives.
+    let (mut b, mut lower, mut lowest) = ([0.0; N], [0.0; N], [0.0; N]);
+    b[0] = 1.0;
+    for k in 1..=p {
+        if k == p {
+            lower = b;
+        } else if k + 1 == p {
+            lowest = b;
+        }
+        let mut prev = 0.0;
+        for x in b.iter_mut().take(k + 1) {
+            let cur = *x;
+            *x = t * cur + s * prev;
+            prev = cur;
+        }
+    }
+    out[0] = b;
+    let at = |l: &[f64; N], i: usize, back: usize| if i >= back { l[i - back] } else { 0.0 };
+    let d1 = p as f64 * scale;
+    for i in 0..=p {
+        out[1][i] = d1 * (at(&lower, i, 1) - lower[i]);
+    }
+    if SECOND && p >= 2 {
+        let d2 = (p * (p - 1)) as f64 * scale * scale;
+        for i in 0..=p {
+            out[2][i] = d2 * (at(&lowest, i, 2) - 2.0 * at(&lowest, i, 1) + lowest[i]);
+        }
+    }
+    out
+}
+
 /// The knot span (index `k`: `knots[k] <= t < knots[k + 1]`) that holds
 /// `[a, b]`, within [`SPAN_EDGE`] of its ends; `None` when it crosses a
 /// knot.

@@ -6,6 +6,7 @@ use glam::{DAffine3, DVec3, DVec4};
 use crate::basis::{
     basis_derivs_upto, breakpoints, validate_knots, CUBIC_ORDER, MAX_ORDER, SMALL_ORDER,
 };
+use crate::bezier::{bernstein, BezierPieces};
 use crate::curve::{clamp_domain, homogeneous, NurbsCurve};
 use crate::differential::SurfaceDerivs;
 use crate::GeometryError;
@@ -38,6 +39,33 @@ pub struct NurbsSurface {
     /// surface is `base + offset * n / |n|`, `n = s_u x s_v` of the NURBS
     /// net above; 0 for a plain NURBS surface.
     offset: f64,
+    /// The net's polynomial pieces in Bezier form, made on the first
+    /// evaluation.
+    pieces: PieceCache,
+}
+
+/// A surface's Bezier pieces, made once when first needed. It is derived
+/// from the net, so a clone starts without it (a clone may change its net)
+/// and it takes no part in comparisons.
+#[derive(Default)]
+struct PieceCache(std::sync::OnceLock<Option<BezierPieces>>);
+
+impl Clone for PieceCache {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl PartialEq for PieceCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for PieceCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("PieceCache")
+    }
 }
 
 /// Relative step (of a parameter range) of the central differences that
@@ -62,6 +90,44 @@ pub struct SurfaceSpec {
     pub domain: Option<[(f64, f64); 2]>,
     /// The file's "periodic" flags (IGES PROP4, PROP5); informative only.
     pub periodic: [bool; 2],
+}
+
+/// The point and derivatives of a tensor-product patch from its basis
+/// values in `u` (`bu`: values, first, second derivatives) and in `v`
+/// (`bv`, degree `q`) and its homogeneous net, row `l` (along `u`) given
+/// by `row(l)`; the second derivatives only when `SECOND` (else zero).
+#[inline]
+fn combine<'a, const N: usize, const SECOND: bool>(
+    row: impl Fn(usize) -> &'a [DVec4],
+    q: usize,
+    bu: &[[f64; N]; 3],
+    bv: &[[f64; N]; 3],
+) -> SurfaceDerivs {
+    let mut a = [DVec4::ZERO; 6]; // 00, 10, 01, 20, 11, 02
+    for l in 0..=q {
+        let (mut t0, mut t1, mut t2) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
+        for (k, pw) in row(l).iter().enumerate() {
+            t0 += bu[0][k] * *pw;
+            t1 += bu[1][k] * *pw;
+            if SECOND {
+                t2 += bu[2][k] * *pw;
+            }
+        }
+        let (n0, n1, n2) = (bv[0][l], bv[1][l], bv[2][l]);
+        a[0] += n0 * t0;
+        a[1] += n0 * t1;
+        a[2] += n1 * t0;
+        if SECOND {
+            a[3] += n0 * t2;
+            a[4] += n1 * t1;
+            a[5] += n2 * t0;
+        }
+    }
+    let mut d = SurfaceDerivs::from_homogeneous(&a);
+    if !SECOND {
+        (d.suu, d.suv, d.svv) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+    }
+    d
 }
 
 impl NurbsSurface {
@@ -95,6 +161,7 @@ impl NurbsSurface {
             periodic: spec.periodic,
             closed: [false; 2],
             offset: 0.0,
+            pieces: PieceCache::default(),
         };
         s.closed = s.measure_closed();
         Ok(s)
@@ -256,9 +323,24 @@ impl NurbsSurface {
         self.base_derivs::<SECOND>(u, v)
     }
 
-    /// Derivatives of the NURBS net itself (the base of an offset).
+    /// Derivatives of the NURBS net itself (the base of an offset): from
+    /// its Bezier pieces, or from the B-spline basis where the surface has
+    /// too many pieces to keep them.
     #[inline]
     fn base_derivs<const SECOND: bool>(&self, u: f64, v: f64) -> SurfaceDerivs {
+        let order = self.degree_u.max(self.degree_v) + 1;
+        let pieces = self.pieces.0.get_or_init(|| BezierPieces::new(self));
+        match pieces {
+            Some(b) if order <= CUBIC_ORDER => self.bezier_derivs::<CUBIC_ORDER, SECOND>(b, u, v),
+            Some(b) if order <= SMALL_ORDER => self.bezier_derivs::<SMALL_ORDER, SECOND>(b, u, v),
+            Some(b) => self.bezier_derivs::<MAX_ORDER, SECOND>(b, u, v),
+            None => self.basis_derivs_any::<SECOND>(u, v),
+        }
+    }
+
+    /// [`Self::base_derivs`] from the B-spline basis, whatever the size.
+    #[inline]
+    fn basis_derivs_any<const SECOND: bool>(&self, u: f64, v: f64) -> SurfaceDerivs {
         let order = self.degree_u.max(self.degree_v) + 1;
         if order <= CUBIC_ORDER {
             self.derivs_in::<CUBIC_ORDER, SECOND>(u, v)
@@ -267,6 +349,21 @@ impl NurbsSurface {
         } else {
             self.derivs_in::<MAX_ORDER, SECOND>(u, v)
         }
+    }
+
+    /// Derivatives from the Bezier piece holding `(u, v)`.
+    #[inline]
+    fn bezier_derivs<const N: usize, const SECOND: bool>(
+        &self,
+        b: &BezierPieces,
+        u: f64,
+        v: f64,
+    ) -> SurfaceDerivs {
+        let (p, q) = (self.degree_u, self.degree_v);
+        let (net, [(su, iu), (sv, iv)]) = b.locate(u, v);
+        let bu = bernstein::<N, SECOND>(p, su, iu);
+        let bv = bernstein::<N, SECOND>(q, sv, iv);
+        combine::<N, SECOND>(|l| &net[l * (p + 1)..][..=p], q, &bu, &bv)
     }
 
     /// The unit natural normal of the base and its first derivatives at
@@ -339,32 +436,12 @@ impl NurbsSurface {
         let bu = basis_derivs_upto::<N, SECOND>(&self.knots_u, p, self.n_u, u);
         let bv = basis_derivs_upto::<N, SECOND>(&self.knots_v, q, self.n_v, v);
         let (u0, v0) = (bu.span - p, bv.span - q);
-        let mut a = [DVec4::ZERO; 6]; // 00, 10, 01, 20, 11, 02
-        for l in 0..=q {
-            let row = &self.control[(v0 + l) * self.n_u + u0..][..=p];
-            let (mut t0, mut t1, mut t2) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
-            for (k, pw) in row.iter().enumerate() {
-                t0 += bu.values[0][k] * *pw;
-                t1 += bu.values[1][k] * *pw;
-                if SECOND {
-                    t2 += bu.values[2][k] * *pw;
-                }
-            }
-            let (n0, n1, n2) = (bv.values[0][l], bv.values[1][l], bv.values[2][l]);
-            a[0] += n0 * t0;
-            a[1] += n0 * t1;
-            a[2] += n1 * t0;
-            if SECOND {
-                a[3] += n0 * t2;
-                a[4] += n1 * t1;
-                a[5] += n2 * t0;
-            }
-        }
-        let mut d = SurfaceDerivs::from_homogeneous(&a);
-        if !SECOND {
-            (d.suu, d.suv, d.svv) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
-        }
-        d
+        combine::<N, SECOND>(
+            |l| &self.control[(v0 + l) * self.n_u + u0..][..=p],
+            q,
+            &bu.values,
+            &bv.values,
+        )
     }
 
     /// Distinct knots of `u` (dir 0) or `v` (dir 1) inside the domain, ends
@@ -461,6 +538,7 @@ impl NurbsSurface {
             closed: [self.closed[1], self.closed[0]],
             // Swapping u and v turns the natural normal round.
             offset: -self.offset,
+            pieces: PieceCache::default(),
         }
     }
 
@@ -559,6 +637,7 @@ impl NurbsSurface {
             periodic: [false, false],
             closed: [false, false],
             offset: 0.0,
+            pieces: PieceCache::default(),
         }
     }
 }
@@ -581,6 +660,80 @@ mod tests {
                 let n = d.su.cross(d.sv).normalize();
                 let radial = DVec3::new(d.point.x, d.point.y, 0.0).normalize();
                 assert!((n - radial).length() < 1e-12);
+            }
+        }
+    }
+
+    /// A wavy rational surface of degrees `(p, q)` with an interior knot
+    /// of every multiplicity from 1 to the degree (a crease where it is
+    /// the degree).
+    fn wavy(p: usize, q: usize) -> NurbsSurface {
+        let knots = |d: usize| -> Vec<f64> {
+            let mut k = vec![0.0; d + 1];
+            for (m, x) in (1..=d).zip([0.2, 0.45, 0.6, 0.8, 0.9, 0.95, 0.97]) {
+                k.extend(std::iter::repeat_n(x, m));
+            }
+            k.extend(std::iter::repeat_n(1.0, d + 1));
+            k
+        };
+        let (ku, kv) = (knots(p), knots(q));
+        let (nu, nv) = (ku.len() - p - 1, kv.len() - q - 1);
+        let mut points = Vec::new();
+        let mut weights = Vec::new();
+        for j in 0..nv {
+            for i in 0..nu {
+                let (x, y) = (i as f64, j as f64);
+                points.push(DVec3::new(
+                    x,
+                    y,
+                    (1.3 * x).sin() * (0.7 * y).cos() + 0.1 * x * y,
+                ));
+                weights.push(1.0 + 0.3 * ((i * 7 + j * 3) % 5) as f64);
+            }
+        }
+        NurbsSurface::new(SurfaceSpec {
+            degree: (p, q),
+            count: (nu, nv),
+            knots: (ku, kv),
+            points,
+            weights,
+            domain: None,
+            periodic: [false; 2],
+        })
+        .unwrap()
+    }
+
+    /// Evaluation from the Bezier pieces agrees with the B-spline basis
+    /// (Cox-de Boor) for degrees 1 to 7, rational, at and between
+    /// repeated knots and outside the domain (both extend the end pieces).
+    #[test]
+    fn bezier_pieces_evaluate_as_the_b_spline_basis() {
+        for (p, q) in [(1, 1), (2, 3), (3, 3), (3, 5), (4, 2), (7, 6)] {
+            let s = wavy(p, q);
+            assert!(s.pieces.0.get_or_init(|| BezierPieces::new(&s)).is_some());
+            let mut ts: Vec<f64> = (0..=40).map(|k| -0.05 + 1.1 * k as f64 / 40.0).collect();
+            ts.extend([0.2, 0.45, 0.6, 0.8, 0.9, 0.0, 1.0]);
+            for &u in &ts {
+                for &v in &ts {
+                    let a = s.base_derivs::<true>(u, v);
+                    let b = s.basis_derivs_any::<true>(u, v);
+                    let scale = 1.0 + b.suu.length() + b.svv.length();
+                    for (x, y) in [
+                        (a.point, b.point),
+                        (a.su, b.su),
+                        (a.sv, b.sv),
+                        (a.suu, b.suu),
+                        (a.suv, b.suv),
+                        (a.svv, b.svv),
+                    ] {
+                        assert!(
+                            (x - y).length() <= 1e-11 * scale,
+                            "degree ({p}, {q}) at ({u}, {v}): {x} against {y}"
+                        );
+                    }
+                    let c = s.base_derivs::<false>(u, v);
+                    assert_eq!((c.point, c.su, c.sv), (a.point, a.su, a.sv));
+                }
             }
         }
     }

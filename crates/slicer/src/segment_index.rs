@@ -101,10 +101,11 @@ impl SegmentIndex {
 
     /// Grid coordinates of `p`, clamped to the grid.
     fn cell_of(&self, p: DVec2) -> (usize, usize) {
-        let q = (p - self.origin) / self.cell;
+        // (Truncation is the floor of a non-negative value, and cheaper.)
+        let q = ((p - self.origin) / self.cell).max(DVec2::ZERO);
         (
-            (q.x.floor().max(0.0) as usize).min(self.dims.0 - 1),
-            (q.y.floor().max(0.0) as usize).min(self.dims.1 - 1),
+            (q.x as usize).min(self.dims.0 - 1),
+            (q.y as usize).min(self.dims.1 - 1),
         )
     }
 
