@@ -29,6 +29,10 @@ pub const REFINE_STEPS: usize = 40;
 /// and its quarter points (its middle is the contour point, on the
 /// surface). The strip to the next ruling is measured at its two ends.
 pub const RULING_SAMPLES: [f64; 4] = [0.0, 0.25, 0.75, 1.0];
+/// Least share of the distance a ruling's contour point's curvature
+/// predicts at its ends for the ruling to count as lying like a tangent
+/// line there ([`RulingProbe`]'s quarter points are then skipped).
+pub const QUADRATIC_SHARE: f64 = 0.5;
 /// Fraction of a parameter range within which a closest point counts as
 /// on the surface's domain edge (where a neighbouring face may be nearer).
 pub const EDGE_FOOT: f64 = 1e-9;
@@ -327,16 +331,36 @@ fn inplane_at(
                 _ if t < 0.5 => *pa,
                 _ => *pb,
             };
-            let foot = sectioner.nearest_on_section(&from, q);
-            let d = (foot.xyz.truncate() - q).length();
-            // It must stay by the polyline's foot (else the polyline's own
-            // distance stands, off by at most what its chords miss).
+            // The foot must stay by the polyline's foot (else the
+            // polyline's own distance stands, off by at most what its
+            // chords miss).
             let poly_foot = a.lerp(b, t);
-            let by = (foot.xyz.truncate() - poly_foot).length() <= (b - a).length();
-            return Some(if d.is_finite() && by {
-                d.min(d_poly + chord)
-            } else {
-                d_poly
+            let newton = |from: &SectionPoint| {
+                let foot = sectioner.nearest_on_section(from, q).xyz.truncate();
+                let d = (foot - q).length();
+                (d.is_finite() && (foot - poly_foot).length() <= (b - a).length()).then_some(d)
+            };
+            // The exact curve is within the chord tolerance of its chords.
+            let plausible = |d: f64| (d - d_poly).abs() <= chord;
+            let mut d = newton(&from);
+            if !d.is_some_and(plausible) {
+                // Off this face's piece: the foot may lie across the
+                // junction at the nearer end, on the other face.
+                let end = if t < 0.5 { pa } else { pb };
+                if let Some((face, uv)) = end.alt.filter(|_| end.junction) {
+                    let across = newton(&SectionPoint { face, uv, ..*end });
+                    if across.is_some_and(plausible) {
+                        d = across;
+                    }
+                }
+            }
+            // The segment's ends are points of the exact curve.
+            let ends = (pa.xyz.truncate() - q)
+                .length()
+                .min((pb.xyz.truncate() - q).length());
+            return Some(match d {
+                Some(d) => d.min(d_poly + chord).min(ends),
+                None => d_poly,
             });
         }
         // Far from a small loop: Newton's tangent steps would overshoot;
@@ -696,32 +720,71 @@ impl<'a> RulingProbe<'a> {
     /// the strip: the ruling at [`RULING_SAMPLES`], the strip at its two
     /// ends.
     pub(crate) fn samples(&self) -> impl Iterator<Item = (f64, f64, bool)> + '_ {
-        self.samples_hinted(&mut FootHints::default())
+        self.samples_hinted(&mut FootHints::default(), false)
             .into_iter()
             .flatten()
+    }
+
+    /// Whether the distances `d0`, `d1` of the ruling's ends say it lies
+    /// as a tangent line at its contour point does: each end on the side
+    /// the point's curvature along the ruling bends away from, at least
+    /// [`QUADRATIC_SHARE`] and at most its inverse of what that curvature
+    /// predicts (`kappa l^2 / 2` at distance `l`). The distance then grows
+    /// from the touching point to both ends (a cubic or quartic term large
+    /// enough to bring it back down inside would take an end below that
+    /// share), so the quarter points add nothing.
+    fn ends_as_tangent(&self, d0: f64, d1: f64) -> bool {
+        let Some(kappa) = self.g.kappa else {
+            return false;
+        };
+        let p = self.g.at.xyz;
+        [(d0, self.b0), (d1, self.b1)].into_iter().all(|(d, end)| {
+            let predicted = 0.5 * kappa * end.distance_squared(p);
+            let share = d / predicted;
+            predicted.abs() > 0.0 && (QUADRATIC_SHARE..=1.0 / QUADRATIC_SHARE).contains(&share)
+        })
     }
 
     /// [`Self::samples`], each projection started where the same sample's
     /// foot of the previous ruling of the loop lay relative to its contour
     /// point (`hints`, updated): along a contour the feet move with the
-    /// contour points, so Newton's method mostly needs one step.
+    /// contour points, so Newton's method mostly needs one step. With
+    /// `tangent` (an unmoved ruling through its contour point) the quarter
+    /// points are skipped where the ends show the ruling lying as a
+    /// tangent line does ([`Self::ends_as_tangent`]).
     pub(crate) fn samples_hinted(
         &self,
         hints: &mut FootHints,
+        tangent: bool,
     ) -> [Option<(f64, f64, bool)>; SAMPLES] {
         let face = self.g.at.face;
         let [(u0, u1), (v0, v1)] = self.sectioner.model().faces[face].surface.domain();
         let span = HINT_SPAN * DVec2::new(u1 - u0, v1 - v0);
-        let mut out = [None; SAMPLES];
-        let slots = RULING_SAMPLES
-            .iter()
-            .enumerate()
-            .map(|(i, &t)| (i, t, Some(self.point(t)), false))
+        let mut out: [Option<(f64, f64, bool)>; SAMPLES] = [None; SAMPLES];
+        // Ends first, then the quarter points, then the strip.
+        let order = [0, 3, 1, 2];
+        let slots = order
+            .into_iter()
+            .map(|i| {
+                (
+                    i,
+                    RULING_SAMPLES[i],
+                    Some(self.point(RULING_SAMPLES[i])),
+                    false,
+                )
+            })
             .chain([
                 (4, 0.0, self.strip_point(0.0), true),
                 (5, 1.0, self.strip_point(1.0), true),
             ]);
         for (slot, t, x, on_strip) in slots {
+            if (slot == 1 || slot == 2) && tangent {
+                if let (Some((d0, ..)), Some((d1, ..))) = (out[0], out[3]) {
+                    if self.ends_as_tangent(d0, d1) {
+                        continue;
+                    }
+                }
+            }
             let Some(x) = x else {
                 hints.offsets[slot] = None;
                 continue;
@@ -784,7 +847,12 @@ fn cusp(
                 );
             };
             let mut worst = (0.0f64, 0.0f64, probe.point(0.0));
-            for (d, t, on_strip) in probe.samples_hinted(&mut hints).into_iter().flatten() {
+            let tangent = !r.by_cusp[li][k] && r.shift[li][k] == 0.0;
+            for (d, t, on_strip) in probe
+                .samples_hinted(&mut hints, tangent)
+                .into_iter()
+                .flatten()
+            {
                 outside = outside.max(d);
                 inside = inside.max(-d);
                 if !on_strip {
