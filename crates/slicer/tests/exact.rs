@@ -367,3 +367,81 @@ fn planning_real_closed_models_by_the_exact_error_meets_the_tolerance() {
         guaranteed(&dir.join("real/occt").join(name), &[0.1, 0.05, 0.01]);
     }
 }
+
+/// Distance from `q` to the closed polylines `loops` (brute force).
+fn to_loops(q: glam::DVec2, loops: &[Vec<glam::DVec2>]) -> f64 {
+    let mut best = f64::INFINITY;
+    for l in loops {
+        for i in 0..l.len() {
+            let (a, b) = (l[i], l[(i + 1) % l.len()]);
+            let ab = b - a;
+            let t = ((q - a).dot(ab) / ab.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+            best = best.min((a + ab * t - q).length());
+        }
+    }
+    best
+}
+
+/// Where a filleted box's flat sides meet its fillets (faces meeting
+/// tangentially, junctions in every section), the exact in-plane
+/// difference equals an independent one: the two-sided distance between
+/// the layer's boundary (ruling ends and points along the chords between
+/// them) and the section traced ten thousand times finer, by brute force.
+/// (It was the upper bound d + chord, 0.001 mm too high, where the foot
+/// of a point lay across a junction.)
+#[test]
+fn exact_inplane_at_fillet_junctions_matches_a_fine_section() {
+    use glam::DVec2;
+    let Some(dir) = fixtures_or_skip("exact_inplane_at_fillet_junctions_matches_a_fine_section")
+    else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("filleted_box_trimmed.igs")).unwrap();
+    let options = SectionOptions::for_model(&m).0;
+    let s = Sectioner::new(&m, options);
+    let fine = Sectioner::new(
+        &m,
+        SectionOptions {
+            chord_tolerance: 1e-4 * options.chord_tolerance,
+            ..options
+        },
+    );
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    for (z0, t) in [(4.0, 2.0), (52.0, 2.0)] {
+        let (e, _) = p.exact_layer(z0, t).unwrap();
+        let r = p.rulings(z0, t).unwrap();
+        let mut independent = 0.0f64;
+        for z in [z0, z0 + t] {
+            let cad: Vec<Vec<DVec2>> = fine
+                .section(z)
+                .loops
+                .iter()
+                .map(|l| l.points.iter().map(|p| p.xyz.truncate()).collect())
+                .collect();
+            let layer: Vec<Vec<DVec2>> = (0..r.loops.len())
+                .map(|li| {
+                    (0..r.loops[li].len())
+                        .map(|k| r.end_at(li, k, z).unwrap().truncate())
+                        .collect()
+                })
+                .collect();
+            for l in &layer {
+                for k in 0..l.len() {
+                    let (a, b) = (l[k], l[(k + 1) % l.len()]);
+                    for f in [0.0, 0.25, 0.5, 0.75] {
+                        independent = independent.max(to_loops(a.lerp(b, f), &cad));
+                    }
+                }
+            }
+            for q in cad.iter().flatten() {
+                independent = independent.max(to_loops(*q, &layer));
+            }
+        }
+        assert!(
+            (e.inplane - independent).abs() <= 1e-5,
+            "layer [{z0}, {}]: exact in-plane {} against {independent}",
+            z0 + t,
+            e.inplane
+        );
+    }
+}
