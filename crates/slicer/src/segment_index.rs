@@ -27,6 +27,9 @@ pub const CELL_PER_SEGMENT: f64 = 1.0;
 /// Cells per segment at most (the grid's memory): the cells grow where the
 /// segments are few in a large box.
 pub const CELLS_PER_SEGMENT: f64 = 4.0;
+/// Share of a cell by which a segment's extent in a row is widened, so
+/// rounding at a cell's border never leaves it out of a cell it touches.
+pub const CELL_ROUNDING: f64 = 1e-6;
 /// Cells per side at most.
 pub const MAX_CELLS_PER_SIDE: usize = 4096;
 
@@ -111,7 +114,7 @@ impl SegmentIndex {
 
     /// Calls `f` with every cell the segment `a-b` passes through (row by
     /// row: the x-range of the segment within each row's band, widened by
-    /// one cell against rounding).
+    /// [`CELL_ROUNDING`] of a cell against rounding).
     fn cells_of(&self, a: DVec2, b: DVec2, mut f: impl FnMut(usize)) {
         let (ca, cb) = (self.cell_of(a), self.cell_of(b));
         let (j0, j1) = (ca.1.min(cb.1), ca.1.max(cb.1));
@@ -129,9 +132,10 @@ impl SegmentIndex {
                 t1 = t1.min(s0.max(s1));
             }
             let (xa, xb) = (a.x + t0.min(t1) * d.x, a.x + t1.max(t0) * d.x);
+            let e = CELL_ROUNDING * self.cell;
             let (i0, i1) = (
-                self.cell_of(DVec2::new(xa.min(xb), y0)).0.saturating_sub(1),
-                (self.cell_of(DVec2::new(xa.max(xb), y0)).0 + 1).min(self.dims.0 - 1),
+                self.cell_of(DVec2::new(xa.min(xb) - e, y0)).0,
+                self.cell_of(DVec2::new(xa.max(xb) + e, y0)).0,
             );
             for i in i0..=i1 {
                 f(j * self.dims.0 + i);
