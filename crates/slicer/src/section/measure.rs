@@ -196,16 +196,46 @@ impl<'m> Sectioner<'m> {
         } else {
             (DVec2::new(u, v) - m).length() > MIDPOINT_SLIDE * d.length()
         };
-        if dev <= self.options.chord_tolerance || slid {
+        let tol = self.options.chord_tolerance;
+        if dev <= tol || slid {
             return;
         }
-        let mid = SectionPoint {
-            xyz: q,
+        let point = |(u, v, p): (f64, f64, DVec3)| SectionPoint {
+            xyz: DVec3::new(p.x, p.y, a.xyz.z),
             face: a.face,
             uv: DVec2::new(u, v),
             junction: false,
             alt: None,
         };
+        let mid = point((u, v, p));
+        // A chord's deviation grows as its length squared: split into as
+        // many equal parts (in parameter space) as bring each just under
+        // the tolerance, rather than halving until a quarter of it is.
+        let parts = ((dev / tol).sqrt().ceil() as usize).min(MAX_CHORD_SPLIT);
+        if parts > 2 && !across_seam {
+            let inner: Option<Vec<SectionPoint>> = (1..parts)
+                .map(|k| {
+                    let f = k as f64 / parts as f64;
+                    let at = a.uv.lerp(b.uv, f);
+                    self.onto_plane(s, h, at.x, at.y)
+                        .filter(|&(u, v, _)| {
+                            (DVec2::new(u, v) - at).length()
+                                <= MIDPOINT_SLIDE * d.length() / parts as f64
+                        })
+                        .map(point)
+                })
+                .collect();
+            if let Some(inner) = inner {
+                let mut from = *a;
+                for p in inner {
+                    self.refine_chord(&from, &p, h, depth + 1, out);
+                    out.push(p);
+                    from = p;
+                }
+                self.refine_chord(&from, b, h, depth + 1, out);
+                return;
+            }
+        }
         self.refine_chord(a, &mid, h, depth + 1, out);
         out.push(mid);
         self.refine_chord(&mid, b, h, depth + 1, out);

@@ -234,6 +234,8 @@ pub const BOUNDARY_CHUNK: usize = 16;
 pub const SAGITTA_SAFETY: f64 = 2.0;
 /// Deepest recursive halving of one chord.
 pub const MAX_CHORD_DEPTH: usize = 24;
+/// Most equal parts one chord is split into at once in refinement.
+pub const MAX_CHORD_SPLIT: usize = 16;
 
 /// A point of a section, exactly on the surface at the section height.
 #[derive(Clone, Copy, Debug, PartialEq)]
