@@ -353,3 +353,37 @@ fn analytic_and_nurbs_encodings_section_alike() {
         );
     }
 }
+
+/// Just under a torus's top circle and just over its bottom one (circles
+/// of horizontal points, not isolated summits) the plane cuts two circles
+/// close on either side, radii `R +- sqrt(r^2 - (z - c)^2)`: both found,
+/// with the closed form's length `4 pi R` and net area `4 pi R sqrt(..)`,
+/// in both encodings (NURBS and trimmed analytic). The grid once missed
+/// them above 39.985 mm: its rows passed either side of the ridge.
+#[test]
+fn just_under_a_torus_ridge_the_two_circles_are_found() {
+    let Some(dir) = fixtures_or_skip("just_under_a_torus_ridge_the_two_circles_are_found") else {
+        return;
+    };
+    let (big, small, centre) = (60.0, 20.0, 20.0);
+    for name in ["torus_R60_r20_b128.igs", "torus_R60_r20_trimmed.igs"] {
+        let m = trusurf_iges::read_file(&dir.join(name)).unwrap();
+        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+        for z in [39.99, 39.999, 39.99999, 1e-4, 1e-2] {
+            let sec = s.section(z);
+            let h = (small * small - (z - centre) * (z - centre)).sqrt();
+            let (length, area) = (
+                4.0 * std::f64::consts::PI * big,
+                4.0 * std::f64::consts::PI * big * h,
+            );
+            assert_eq!(sec.loops.len(), 2, "{name} z {z}");
+            assert!(
+                (sec.total_length() - length).abs() <= 1e-6 * length
+                    && (sec.net_area().abs() - area).abs() <= 1e-6 * area,
+                "{name} z {z}: length {} area {} against {length} {area}",
+                sec.total_length(),
+                sec.net_area()
+            );
+        }
+    }
+}

@@ -150,6 +150,39 @@ pub(super) fn normal_is_vertical(s: &NurbsSurface, u: f64, v: f64) -> bool {
     n.is_some_and(|n| n.z.abs() >= 1.0 - VERTICAL_NORMAL)
 }
 
+/// Squared length of a parameter derivative, against the other's, below
+/// which the iso-line along it collapses to a point (a pole).
+pub(super) const POLE_RATIO: f64 = 1e-12;
+
+/// Largest `|det|` of the height's Hessian, against the square of its
+/// largest diagonal entry, at which it is singular along one direction.
+pub(super) const RIDGE_RATIO: f64 = 1e-9;
+
+/// The parameter direction (0 for `u`, 1 for `v`) along which the height
+/// is constant to second order at a point with derivatives `d`, where it
+/// is so along an iso-parameter line (the ridge or valley of a surface of
+/// revolution about a vertical axis runs along its circles): `None`
+/// otherwise, and at a pole (where the iso-line collapses to a point and
+/// the height is constant along it for that reason alone).
+pub(super) fn ridge_direction(d: &trusurf_geometry::SurfaceDerivs) -> Option<usize> {
+    let (a, b, c) = (d.suu.z, d.suv.z, d.svv.z);
+    let big = a.abs().max(c.abs());
+    if !(big > 0.0) || (a * c - b * b).abs() > RIDGE_RATIO * big * big {
+        return None;
+    }
+    // Singular, with the null direction along u (a = b = 0) or along v.
+    let k = if b.abs() > RIDGE_RATIO.sqrt() * big {
+        return None;
+    } else if c.abs() >= a.abs() {
+        0
+    } else {
+        1
+    };
+    let (lu, lv) = (d.su.length_squared(), d.sv.length_squared());
+    let (along, across) = if k == 0 { (lu, lv) } else { (lv, lu) };
+    (along > POLE_RATIO * across).then_some(k)
+}
+
 /// Points where the surface is horizontal (`z_u = z_v = 0`: maxima, minima,
 /// saddles, and flat ridges or regions), as `(u, v, z)`: Newton's method
 /// on the height gradient from the grid vertices where the slope is
@@ -320,6 +353,20 @@ impl<'m> Sectioner<'m> {
             us = merge_sorted(us, &cu, du);
             vs = merge_sorted(vs, &cv, dv);
         }
+        // A ridge or valley along an iso-parameter line (a torus's top
+        // circle) becomes a grid line too: a plane just below it cuts two
+        // curves close on either side, which no grid line near it would
+        // see.
+        let (mut ridge_u, mut ridge_v) = (Vec::new(), Vec::new());
+        for c in crit.iter().filter(|c| !c.3) {
+            match ridge_direction(&s.derivs(c.0, c.1)) {
+                Some(0) => ridge_v.push(c.1),
+                Some(_) => ridge_u.push(c.0),
+                None => {}
+            }
+        }
+        us = merge_sorted(us, &ridge_u, du);
+        vs = merge_sorted(vs, &ridge_v, dv);
         // Certification: cells are split until, by their exact Bezier nets,
         // the height is monotone across each one and along each of its
         // edges, so that marching their corners cannot miss a piece of any
