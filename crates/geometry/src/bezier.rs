@@ -258,22 +258,48 @@ pub(crate) fn bernstein<const N: usize, const SECOND: bool>(
 ) -> [[f64; N]; 3] {
     let t = 1.0 - s;
     let mut out = [[0.0; N]; 3];
-    if p == 3 {
-        // The commonest degree, in closed form.
-        let (s2, t2, st) = (s * s, t * t, s * t);
-        out[0][..4].copy_from_slice(&[t2 * t, 3.0 * st * t, 3.0 * st * s, s2 * s]);
-        let d1 = 3.0 * scale;
-        out[1][..4].copy_from_slice(&[
-            -d1 * t2,
-            d1 * (t2 - 2.0 * st),
-            d1 * (2.0 * st - s2),
-            d1 * s2,
-        ]);
-        if SECOND {
-            let d2 = 6.0 * scale * scale;
-            out[2][..4].copy_from_slice(&[d2 * t, d2 * (s - 2.0 * t), d2 * (t - 2.0 * s), d2 * s]);
+    // The commonest degrees in closed form.
+    let mut set = |k: usize, v: &[f64]| {
+        for (i, &x) in v.iter().enumerate() {
+            out[k][i] = x;
         }
-        return out;
+    };
+    match p {
+        1 => {
+            set(0, &[t, s]);
+            set(1, &[-scale, scale]);
+            return out;
+        }
+        2 => {
+            let d1 = 2.0 * scale;
+            set(0, &[t * t, 2.0 * s * t, s * s]);
+            set(1, &[-d1 * t, d1 * (t - s), d1 * s]);
+            if SECOND {
+                let d2 = 2.0 * scale * scale;
+                set(2, &[d2, -2.0 * d2, d2]);
+            }
+            return out;
+        }
+        3 => {
+            let (s2, t2, st) = (s * s, t * t, s * t);
+            let d1 = 3.0 * scale;
+            set(0, &[t2 * t, 3.0 * st * t, 3.0 * st * s, s2 * s]);
+            set(
+                1,
+                &[
+                    -d1 * t2,
+                    d1 * (t2 - 2.0 * st),
+                    d1 * (2.0 * st - s2),
+                    d1 * s2,
+                ],
+            );
+            if SECOND {
+                let d2 = 6.0 * scale * scale;
+                set(2, &[d2 * t, d2 * (s - 2.0 * t), d2 * (t - 2.0 * s), d2 * s]);
+            }
+            return out;
+        }
+        _ => {}
     }
     // Raised degree by degree: b_i^k = (1 - s) b_i^{k-1} + s b_{i-1}^{k-1},
     // keeping degrees p - 1 and p - 2 for the derivatives.
