@@ -287,6 +287,30 @@ fn guaranteed(path: &std::path::Path, tolerances: &[f64]) {
             );
         }
         assert!(plan.summary.layers_over_tolerance_actual.is_some());
+        // "Not even the thinnest sheet" means that sheet: the fill takes
+        // up its last layers again where the sheets laid so far leave a
+        // rest only thicker sheets fill (a 0.5 mm layer at the filleted
+        // box's top, 0.063 mm off, was labelled so).
+        let thinnest = ThicknessDb::default_db()
+            .sheets()
+            .iter()
+            .map(|s| s.thickness)
+            .fold(f64::INFINITY, f64::min);
+        for l in plan
+            .layers
+            .iter()
+            .filter(|l| l.limited_by == LimitedBy::ThinnestSheet)
+        {
+            assert!(
+                (l.thickness - thinnest).abs() <= 1e-9,
+                "{} at {tol}: layer {} [{}, {}] is {} mm, the thinnest sheet {thinnest} mm",
+                path.display(),
+                l.index,
+                l.z_bottom,
+                l.z_top,
+                l.thickness
+            );
+        }
         for l in &plan.layers {
             let ok = l.actual_error.is_some_and(|e| e <= tol);
             // (A layer made to measure closes a gap thinner than any

@@ -114,6 +114,35 @@ impl Planner<'_, '_> {
         Ok(Some(path))
     }
 
+    /// A fill, each layer within the tolerance, of the end of a gap that
+    /// starts at `a` and is `end_q` quanta long, from the bottom of one of
+    /// the last [`REFILL_LAYERS`] layers of `laid`: how many of `laid` to
+    /// keep, and the steps (sheet, quanta from `a`, judgement); `None`
+    /// where no such fill is found.
+    pub(super) fn refill_tail(
+        &self,
+        laid: &[Layer],
+        a: f64,
+        end_q: u64,
+        quanta: &[u64],
+    ) -> Result<Option<(usize, Vec<FillStep>)>, PlanError> {
+        for keep in (laid.len().saturating_sub(REFILL_LAYERS)..laid.len()).rev() {
+            let from = laid[keep].z_bottom;
+            let from_q = ((from - a) / FILL_QUANTUM).round() as u64;
+            if from_q >= end_q {
+                continue;
+            }
+            if let Some(path) = self.fill_gap_optimal(from, end_q - from_q, quanta)? {
+                let path = path
+                    .into_iter()
+                    .map(|(i, q, j)| (i, q + from_q, j))
+                    .collect();
+                return Ok(Some((keep, path)));
+            }
+        }
+        Ok(None)
+    }
+
     /// Layers filling the gap `[a, b]` between two forced boundaries.
     pub(super) fn fill_gap(
         &self,
@@ -137,15 +166,6 @@ impl Planner<'_, '_> {
             }
         };
         let mut out = Vec::new();
-        if let Some(path) = self.fill_gap_optimal(a, gap_q, &quanta)? {
-            let mut z = a;
-            for (i, q, j) in path {
-                let z1 = at(q);
-                out.push(self.stock_layer(z, z1, i, LimitedBy::Fill, &j));
-                z = z1;
-            }
-            return Ok(out);
-        }
         let fillable = FillTable::new(&quanta, gap_q);
         if !fillable.reaches(gap_q) {
             warnings.push(format!(
@@ -153,10 +173,43 @@ impl Planner<'_, '_> {
                 b - a
             ));
         }
+        // At the part's top, where not even the thinnest sheet makes the
+        // last layer within the tolerance (a summit, a flat top), those
+        // layers are the thinnest sheet, from the top down, and the rest
+        // is filled below them: left to the fill from below, the last
+        // layer would be whatever sheet the rest leaves room for.
+        let thinnest = (0..sheets.len()).min_by_key(|&i| quanta[i]);
+        let mut top_layers = Vec::new();
+        let mut end_q = gap_q;
+        while let Some(i) = thinnest.filter(|_| top_of_part) {
+            let q = quanta[i];
+            if end_q <= q || !fillable.reaches(end_q - q) {
+                break;
+            }
+            let (z0, z1) = (at(end_q - q), at(end_q));
+            let j = self.judge(z0, z1 - z0, true)?;
+            if j.error <= self.allowed(&j) {
+                break;
+            }
+            let j = self.judge(z0, z1 - z0, false)?;
+            top_layers.push(self.stock_layer(z0, z1, i, LimitedBy::ThinnestSheet, &j));
+            end_q -= q;
+        }
+        let end_z = at(end_q);
+        if let Some(path) = self.fill_gap_optimal(a, end_q, &quanta)? {
+            let mut z = a;
+            for (i, q, j) in path {
+                let z1 = at(q);
+                out.push(self.stock_layer(z, z1, i, LimitedBy::Fill, &j));
+                z = z1;
+            }
+            out.extend(top_layers.into_iter().rev());
+            return Ok(out);
+        }
         let mut z = a;
         let mut used_q: u64 = 0;
-        while gap_q > used_q {
-            let rem_q = gap_q - used_q;
+        while end_q > used_q {
+            let rem_q = end_q - used_q;
             // Sheets that fit and, where the rest can be filled exactly,
             // leave a rest that can.
             let exact = fillable.reaches(rem_q);
@@ -171,15 +224,15 @@ impl Planner<'_, '_> {
                     Some(l) => l.z_bottom,
                     None => z,
                 };
-                let t = b - z0;
+                let t = end_z - z0;
                 let j = self.judge(z0, t, false)?;
                 let from = self.cut_from(t);
                 warnings.push(format!(
-                    "z {z0:.4}..{b:.4} mm: this layer needs a sheet made to {t:.4} mm{} (predicted error {})",
+                    "z {z0:.4}..{end_z:.4} mm: this layer needs a sheet made to {t:.4} mm{} (predicted error {})",
                     from.as_ref().map_or(String::new(), |f| format!(", cut from {f}")),
                     fmt_err(j.error)
                 ));
-                out.push(self.layer(z0, b, from, LimitedBy::Custom, &j));
+                out.push(self.layer(z0, end_z, from, LimitedBy::Custom, &j));
                 break;
             }
             let mut chosen: Option<(usize, Judged)> = None;
@@ -206,13 +259,44 @@ impl Planner<'_, '_> {
                     (i, j, lim)
                 }
                 None => {
-                    let i = *fits.last().unwrap_or(&0);
+                    // The sheets laid so far may leave a rest no sheet
+                    // makes within the tolerance where other sheets below
+                    // would not (two thin sheets cannot make an odd rest):
+                    // the last few layers and the rest are refilled by the
+                    // fewest-layers search where it finds a fill.
+                    if let Some((keep, tail)) = self.refill_tail(&out, a, end_q, &quanta)? {
+                        out.truncate(keep);
+                        let mut zt = out.last().map_or(a, |l| l.z_top);
+                        for (i, q, j) in tail {
+                            let z1 = at(q);
+                            out.push(self.stock_layer(zt, z1, i, LimitedBy::Fill, &j));
+                            zt = z1;
+                        }
+                        used_q = end_q;
+                        continue;
+                    }
+                    // A thinner sheet than those that leave a fillable
+                    // rest, within the tolerance, is taken before a layer
+                    // over it (the rest then ends in a sheet made to
+                    // measure).
+                    let thinnest = (0..sheets.len()).rfind(|&i| quanta[i] <= rem_q);
+                    if let Some(i) = thinnest.filter(|i| !fits.contains(i)) {
+                        let j = self.judge(z, sheets[i].thickness, true)?;
+                        if j.error <= self.allowed(&j) {
+                            used_q += quanta[i];
+                            let z1 = at(used_q);
+                            out.push(self.stock_layer(z, z1, i, LimitedBy::Tolerance, &j));
+                            z = z1;
+                            continue;
+                        }
+                    }
+                    let i = thinnest.unwrap_or(*fits.last().unwrap_or(&0));
                     let j = self.judge(z, sheets[i].thickness, false)?;
                     // Judged by its exact error, such a layer is split at a
                     // vertex inside it where the part below is nearer the
                     // tolerance (a sheet made to measure).
                     if let Some((q, js)) = self.split_at_vertex(z, a, sheets[i].thickness, &j)? {
-                        used_q = q.clamp(used_q + 1, gap_q);
+                        used_q = q.clamp(used_q + 1, end_q);
                         let z1 = at(used_q);
                         let from = self.cut_from(z1 - z);
                         warnings.push(format!(
@@ -234,6 +318,7 @@ impl Planner<'_, '_> {
             out.push(self.stock_layer(z, z1, i, lim, &j));
             z = z1;
         }
+        out.extend(top_layers.into_iter().rev());
         Ok(out)
     }
 

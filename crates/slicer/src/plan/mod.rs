@@ -314,6 +314,9 @@ pub const FILL_QUANTUM: f64 = 1e-3;
 /// filled by the exhaustive fewest-layers search; longer gaps use the
 /// paper's greedy choice with an exact-fill constraint.
 pub const DP_MAX_STATES: u64 = 150;
+/// Layers laid by the greedy fill that are taken up again, with the rest
+/// of the gap, where the rest cannot be made within the tolerance.
+pub const REFILL_LAYERS: usize = 4;
 
 /// Relative height step (of the layer's thickness) used to look just
 /// inside a layer's bottom and top where the part is horizontal there.
