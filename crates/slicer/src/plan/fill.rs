@@ -187,11 +187,12 @@ impl Planner<'_, '_> {
                 break;
             }
             let (z0, z1) = (at(end_q - q), at(end_q));
-            let j = self.judge(z0, z1 - z0, true)?;
+            // (Judged whole at once: such a layer is mostly over, and is
+            // then reported with all its values.)
+            let j = self.judge(z0, z1 - z0, false)?;
             if j.error <= self.allowed(&j) {
                 break;
             }
-            let j = self.judge(z0, z1 - z0, false)?;
             top_layers.push(self.stock_layer(z0, z1, i, LimitedBy::ThinnestSheet, &j));
             end_q -= q;
         }
