@@ -553,7 +553,10 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         Some(_) => Some(trusurf_output::MachineProfile::load(&a.machine)?),
         None => None,
     };
-    let cut = if verify || a.stl.is_some() || a.emit.is_some() {
+    // (A plan by the exact error at mid placement was judged on its layers
+    // as cut, crossings merged and listed: verified already.)
+    let measure_again = verify && (placed || settings.inflection != Inflection::Exact);
+    let cut = if measure_again || a.stl.is_some() || a.emit.is_some() {
         if let Some(b) = &bar {
             b.set_message("cutting");
         }
@@ -561,7 +564,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     } else {
         Vec::new()
     };
-    if verify && (placed || settings.inflection != Inflection::Exact) {
+    if measure_again {
         if let Some(b) = &bar {
             b.set_message("verifying");
         }

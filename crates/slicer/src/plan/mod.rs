@@ -354,6 +354,9 @@ struct Judged {
     open_gap: Option<f64>,
     /// The pieces that could not be closed.
     open: Vec<OpenPieceAt>,
+    /// Where neighbouring rulings crossed (merged), when judged by the
+    /// exact error on the layer as it will be cut.
+    crossings: Vec<RulingAt>,
 }
 
 impl Judged {
@@ -370,6 +373,7 @@ impl Judged {
             creases: 0,
             open_gap: None,
             open: Vec::new(),
+            crossings: Vec::new(),
         }
     }
 }
@@ -685,6 +689,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                 creases: 0,
                 open_gap,
                 open,
+                crossings: Vec::new(),
             });
         }
         // Screening: any one point over the tolerance rejects the layer
@@ -757,17 +762,22 @@ impl<'s, 'm> Planner<'s, 'm> {
             // First the rulings through the grid's crossings alone (a
             // subset of the rulings cut, so a lower bound of the error):
             // over the tolerance, the layer is rejected at once.
-            let lower =
-                screen.then(|| self.exact_of(z0, t, &pts, &per_loop, limit, Scope::Rulings));
+            let lower = screen.then(|| {
+                self.exact_of(z0, t, &pts, &per_loop, limit, Scope::Rulings)
+                    .0
+            });
             match lower {
-                Some(e) if e.judged > limit => Some((e, e.judged)),
+                Some(e) if e.judged > limit => Some((e, Vec::new())),
                 _ => Some(self.exact_layer_within(z0, t, limit)?),
             }
         } else {
             None
         };
-        let decisive = exact.as_ref().map_or(error, |e| e.1);
-        let exact = exact.map(|e| e.0);
+        let decisive = exact.as_ref().map_or(error, |e| e.0.judged);
+        let (exact, crossings) = match exact {
+            Some((e, c)) => (Some(e), c),
+            None => (None, Vec::new()),
+        };
         Ok(Judged {
             error: decisive,
             predicted: error,
@@ -778,6 +788,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             creases,
             open_gap,
             open,
+            crossings,
         })
     }
 
@@ -820,7 +831,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             creases: j.creases,
             open_gap: j.open_gap,
             open_pieces: j.open.clone(),
-            crossings: Vec::new(),
+            crossings: j.crossings.clone(),
         };
         if let Some(e) = &j.exact {
             fill_actual(&mut l, e, j.error, e.judged_at);

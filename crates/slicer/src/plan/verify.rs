@@ -24,7 +24,8 @@ impl Planner<'_, '_> {
     }
 
     /// The exact errors of the layer `[z0, z0 + t]` whose contour at
-    /// mid-height is `pts` (`per_loop` points per loop).
+    /// mid-height is `pts` (`per_loop` points per loop), and where
+    /// neighbouring rulings crossed (merged, as `cut` merges them).
     pub(super) fn exact_of(
         &self,
         z0: f64,
@@ -33,7 +34,7 @@ impl Planner<'_, '_> {
         per_loop: &[usize],
         limit: f64,
         scope: Scope,
-    ) -> ExactError {
+    ) -> (ExactError, Vec<RulingAt>) {
         let (zb, zt) = (
             self.measured_plane(z0, z0, t),
             self.measured_plane(z0 + t, z0, t),
@@ -42,13 +43,14 @@ impl Planner<'_, '_> {
         // layer's own planes (as `cut` merges them), measured at (zb, zt).
         let mut rulings = self.rulings_of(z0, t, pts, per_loop, (zb, zt));
         (rulings.z_bottom, rulings.z_top) = (z0, z0 + t);
-        resolve_crossings(
+        let crossings = resolve_crossings(
             &mut rulings,
             CROSSING_MIN_STEP * self.sectioner.options().chord_tolerance,
         );
         (rulings.z_bottom, rulings.z_top) = (zb, zt);
         let (bottom, top) = (self.plane_section(zb), self.plane_section(zt));
-        exact_error(self.sectioner, &rulings, &bottom, &top, limit, scope)
+        let e = exact_error(self.sectioner, &rulings, &bottom, &top, limit, scope);
+        (e, crossings)
     }
 
     /// The exact section at a layer plane, kept for the next candidates.
@@ -72,20 +74,21 @@ impl Planner<'_, '_> {
     /// cutter follows (the contour at mid-height traced to the chord
     /// tolerance, or the user's points), and the plan's measure of them.
     pub fn exact_layer(&self, z0: f64, t: f64) -> Result<(ExactError, f64), PlanError> {
-        self.exact_layer_within(z0, t, f64::INFINITY)
+        let (e, _) = self.exact_layer_within(z0, t, f64::INFINITY)?;
+        Ok((e, e.judged))
     }
 
-    /// [`Self::exact_layer`], stopping once the error is over `limit`.
+    /// [`Self::exact_layer`], stopping once the error is over `limit`;
+    /// with where the rulings crossed.
     pub(super) fn exact_layer_within(
         &self,
         z0: f64,
         t: f64,
         limit: f64,
-    ) -> Result<(ExactError, f64), PlanError> {
+    ) -> Result<(ExactError, Vec<RulingAt>), PlanError> {
         let refined = self.settings.points.is_none();
         let c = self.contour_near_ends(z0 + 0.5 * t, refined)?;
-        let e = self.exact_of(z0, t, &c.points, &c.per_loop, limit, Scope::Full);
-        Ok((e, e.judged))
+        Ok(self.exact_of(z0, t, &c.points, &c.per_loop, limit, Scope::Full))
     }
 
     /// Measures the exact error of every layer of `plan` as the paper
