@@ -169,8 +169,9 @@ impl<'s> PieceNets<'s> {
 }
 
 /// Most control points ([`BezierPieces`] entries) a surface's Bezier form
-/// may hold (8 MB); a larger surface is evaluated from its B-spline basis.
-pub const MAX_BEZIER_ENTRIES: usize = 1 << 18;
+/// may hold (2 MB: the largest surface of the real corpus holds 8832); a
+/// larger surface is evaluated from its B-spline basis.
+pub const MAX_BEZIER_ENTRIES: usize = 1 << 16;
 
 /// Every polynomial piece of a surface in Bezier form, extracted once, so
 /// evaluation costs a Bernstein basis (a few products) where the B-spline
