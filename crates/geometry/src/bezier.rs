@@ -97,8 +97,9 @@ pub fn cell_net(s: &NurbsSurface, cu: (f64, f64), cv: (f64, f64)) -> Option<Vec<
 }
 
 /// The Bezier nets of a surface's polynomial pieces, each extracted once
-/// (knot insertion to full multiplicity) and cut to any rectangle inside
-/// it by de Casteljau subdivision, first along `u`, then along `v`.
+/// (the surface's own [`BezierPieces`], else knot insertion to full
+/// multiplicity here) and cut to any rectangle inside it by de Casteljau
+/// subdivision, first along `u`, then along `v`.
 #[derive(Debug)]
 pub struct PieceNets<'s> {
     s: &'s NurbsSurface,
@@ -140,12 +141,16 @@ impl<'s> PieceNets<'s> {
         ) else {
             return false;
         };
-        let piece = self
-            .pieces
-            .entry((su, sv))
-            .or_insert_with(|| piece_net(s, su, sv));
         net.clear();
-        net.extend_from_slice(piece);
+        match s.bezier_pieces() {
+            // (The piece holding the rectangle's middle is the span's.)
+            Some(b) => net.extend_from_slice(b.locate(0.5 * (ua + ub), 0.5 * (va + vb)).0),
+            None => net.extend_from_slice(
+                self.pieces
+                    .entry((su, sv))
+                    .or_insert_with(|| piece_net(s, su, sv)),
+            ),
+        }
         let share = |knots: &[f64], k: usize, a: f64, b: f64| {
             let (lo, hi) = (knots[k], knots[k + 1]);
             let len = hi - lo;

@@ -329,13 +329,22 @@ impl NurbsSurface {
     #[inline]
     fn base_derivs<const SECOND: bool>(&self, u: f64, v: f64) -> SurfaceDerivs {
         let order = self.degree_u.max(self.degree_v) + 1;
-        let pieces = self.pieces.0.get_or_init(|| BezierPieces::new(self));
-        match pieces {
+        match self.bezier_pieces() {
             Some(b) if order <= CUBIC_ORDER => self.bezier_derivs::<CUBIC_ORDER, SECOND>(b, u, v),
             Some(b) if order <= SMALL_ORDER => self.bezier_derivs::<SMALL_ORDER, SECOND>(b, u, v),
             Some(b) => self.bezier_derivs::<MAX_ORDER, SECOND>(b, u, v),
             None => self.basis_derivs_any::<SECOND>(u, v),
         }
+    }
+
+    /// The net's Bezier pieces (made on the first call); `None` for a
+    /// surface too large to keep them.
+    #[inline]
+    pub(crate) fn bezier_pieces(&self) -> Option<&BezierPieces> {
+        self.pieces
+            .0
+            .get_or_init(|| BezierPieces::new(self))
+            .as_ref()
     }
 
     /// [`Self::base_derivs`] from the B-spline basis, whatever the size.
@@ -710,7 +719,7 @@ mod tests {
     fn bezier_pieces_evaluate_as_the_b_spline_basis() {
         for (p, q) in [(1, 1), (2, 3), (3, 3), (3, 5), (4, 2), (7, 6)] {
             let s = wavy(p, q);
-            assert!(s.pieces.0.get_or_init(|| BezierPieces::new(&s)).is_some());
+            assert!(s.bezier_pieces().is_some());
             let mut ts: Vec<f64> = (0..=40).map(|k| -0.05 + 1.1 * k as f64 / 40.0).collect();
             ts.extend([0.2, 0.45, 0.6, 0.8, 0.9, 0.0, 1.0]);
             for &u in &ts {
