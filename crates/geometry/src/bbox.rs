@@ -3,14 +3,18 @@
 //! method, boundary extremes by golden-section search), not on the control
 //! hull.
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 
 use crate::face::{BoundaryCurve, Face};
 use crate::numeric::{golden_section_max, SAME_POINT};
+use crate::NurbsSurface;
 
 /// Relative size of the coordinate's Hessian determinant (or diagonal)
 /// below which the critical set is a ridge and Newton steps only across it.
 const RIDGE_RATIO: f64 = 1e-12;
+/// Samples per edge of a projected loop's polygon (its vertices and
+/// midpoints; the polygon is already as fine as the loop's curvature needs).
+const POLYGON_SAMPLES_PER_EDGE: usize = 2;
 /// Relative gradient of a coordinate at which a point is critical.
 const CRITICAL_GRADIENT: f64 = 1e-9;
 
@@ -93,9 +97,52 @@ impl Default for BboxOptions {
 
 /// Extremes of each coordinate along a boundary curve.
 fn curve_extremes(c: &BoundaryCurve<'_>, opts: &BboxOptions, bb: &mut Aabb) {
-    let samples = c.sample(opts.curve_samples_per_span.max(2));
-    let ts: Vec<f64> = samples.iter().map(|s| s.0).collect();
-    let pts: Vec<DVec3> = samples.iter().map(|s| s.1).collect();
+    extremes_along(
+        &c.breakpoints(),
+        opts.curve_samples_per_span,
+        |t| c.point(t),
+        opts,
+        bb,
+    );
+}
+
+/// Extremes of each coordinate along the surface over a projected loop's
+/// parameter-space polygon (its edges straight in `(u, v)`), where the
+/// face's region ends.
+fn polygon_extremes(s: &NurbsSurface, polygon: &[DVec2], opts: &BboxOptions, bb: &mut Aabb) {
+    let n = polygon.len();
+    if n < 2 {
+        return;
+    }
+    let breaks: Vec<f64> = (0..=n).map(|i| i as f64).collect();
+    let at = |t: f64| {
+        let i = (t.floor() as usize).min(n - 1);
+        let q = polygon[i].lerp(polygon[(i + 1) % n], t - i as f64);
+        let (u, v) = s.wrap_uv(q.x, q.y);
+        s.point(u, v)
+    };
+    extremes_along(&breaks, POLYGON_SAMPLES_PER_EDGE, at, opts, bb);
+}
+
+/// Extremes of each coordinate of `point` over the pieces between
+/// `breaks`: `per_span` samples a piece, golden-section search where a
+/// sample is a local extreme.
+fn extremes_along(
+    breaks: &[f64],
+    per_span: usize,
+    point: impl Fn(f64) -> DVec3,
+    opts: &BboxOptions,
+    bb: &mut Aabb,
+) {
+    let per = per_span.max(2);
+    let mut ts = Vec::with_capacity(breaks.len().saturating_sub(1) * per + 1);
+    for w in breaks.windows(2) {
+        for k in 0..per {
+            ts.push(w[0] + (w[1] - w[0]) * k as f64 / per as f64);
+        }
+    }
+    ts.extend(breaks.last());
+    let pts: Vec<DVec3> = ts.iter().map(|&t| point(t)).collect();
     for p in &pts {
         bb.include(*p);
     }
@@ -122,12 +169,12 @@ fn curve_extremes(c: &BoundaryCurve<'_>, opts: &BboxOptions, bb: &mut Aabb) {
                     let b = ts[(i + 1).min(ts.len() - 1)];
                     if b > a {
                         let (t, _) = golden_section_max(
-                            |t| sign * c.point(t)[axis],
+                            |t| sign * point(t)[axis],
                             a,
                             b,
                             opts.golden_iterations,
                         );
-                        bb.include(c.point(t));
+                        bb.include(point(t));
                     }
                 }
             }
@@ -138,10 +185,15 @@ fn curve_extremes(c: &BoundaryCurve<'_>, opts: &BboxOptions, bb: &mut Aabb) {
 /// Tight bounding box of the real part of a face.
 pub fn face_bbox(face: &Face, opts: &BboxOptions) -> Aabb {
     let mut bb = Aabb::EMPTY;
-    for c in face.boundary_and_seams() {
+    let s = &face.surface;
+    for c in face.region_boundary() {
         curve_extremes(&c, opts, &mut bb);
     }
-    let s = &face.surface;
+    for l in face.outer.iter().chain(&face.holes) {
+        if l.uv.is_empty() {
+            polygon_extremes(s, l.polygon(), opts, &mut bb);
+        }
+    }
     let us = s.sample_params(0, opts.samples_per_span, opts.max_samples);
     let vs = s.sample_params(1, opts.samples_per_span, opts.max_samples);
     let (nu, nv) = (us.len(), vs.len());
@@ -240,5 +292,76 @@ fn newton_extreme(
         Some(d.point)
     } else {
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{NurbsCurve, TrimLoop, TrimPreference};
+
+    /// A closed polyline through `corners` (model or parameter space).
+    fn polyline(corners: &[DVec3]) -> Vec<NurbsCurve> {
+        (0..corners.len())
+            .map(|i| NurbsCurve::line(corners[i], corners[(i + 1) % corners.len()]))
+            .collect()
+    }
+
+    fn face(surface: NurbsSurface, uv: Vec<NurbsCurve>, model: Vec<NurbsCurve>) -> Face {
+        let outer = TrimLoop::checked(&surface, uv, model, TrimPreference::Unspecified, 1e-3);
+        Face {
+            surface,
+            outer: Some(outer),
+            holes: Vec::new(),
+            reversed: false,
+            origin: Default::default(),
+        }
+    }
+
+    /// A model-space loop 0.01 mm off a 45-degree plane: the face is the
+    /// region on the plane its projection bounds, which reaches d / 2
+    /// further in x than the loop itself.
+    #[test]
+    fn a_projected_loop_bounds_the_face_on_its_surface() {
+        let plane = NurbsSurface::planar_patch(
+            DVec3::ZERO,
+            DVec3::new(100.0, 0.0, 100.0),
+            DVec3::new(0.0, 100.0, 0.0),
+        );
+        let d = 0.01;
+        let corners = [(20.0, 20.0), (80.0, 20.0), (80.0, 80.0), (20.0, 80.0)]
+            .map(|(x, y)| DVec3::new(x, y, x + d));
+        let b = face_bbox(
+            &face(plane, Vec::new(), polyline(&corners)),
+            &Default::default(),
+        );
+        assert!((b.max.x - (80.0 + 0.5 * d)).abs() < 1e-9, "{b:?}");
+        // (The file's own edge still counts where it reaches further.)
+        assert!((b.min.x - 20.0).abs() < 1e-9, "{b:?}");
+        assert!((b.max.z - (80.0 + d)).abs() < 1e-9, "{b:?}");
+    }
+
+    /// Two forms of a loop that agree within the check's tolerance: the
+    /// face is the parameter-space region; the model-space copy, 0.5 um
+    /// wider, does not widen the box.
+    #[test]
+    fn agreeing_forms_bound_the_face_by_its_parameter_curves() {
+        let plane = NurbsSurface::planar_patch(
+            DVec3::new(0.0, 0.0, 5.0),
+            DVec3::X * 100.0,
+            DVec3::Y * 100.0,
+        );
+        let square = [(0.2, 0.2), (0.8, 0.2), (0.8, 0.8), (0.2, 0.8)];
+        let uv = polyline(&square.map(|(u, v)| DVec3::new(u, v, 0.0)));
+        let grow = 1.0 + 1e-8;
+        let model =
+            polyline(&square.map(|(u, v)| DVec3::new(u * 100.0 * grow, v * 100.0 * grow, 5.0)));
+        let f = face(plane, uv, model);
+        assert!(f.outer.as_ref().unwrap().check.unwrap().forms_agree());
+        let b = face_bbox(&f, &Default::default());
+        assert!(
+            (b.max.x - 80.0).abs() < 1e-12 && (b.min.y - 20.0).abs() < 1e-12,
+            "{b:?}"
+        );
     }
 }

@@ -750,6 +750,22 @@ impl Face {
     /// the file bounds the face by, or its domain's four edges (where a
     /// box looks for extremes on the face's edges, a seam counts).
     pub fn boundary_and_seams(&self) -> Vec<BoundaryCurve<'_>> {
+        self.edge_curves(false)
+    }
+
+    /// The curves that bound the face's region on its surface, for its
+    /// extent (a box): [`Self::boundary_and_seams`], except that a loop
+    /// whose two forms agree within the trim check's tolerance is taken in
+    /// parameter space (the region the inside test bounds, on the surface;
+    /// its model-space copy adds only the file's disagreement, up to that
+    /// tolerance, beyond it). A model-space-only loop also needs the
+    /// surface along its projection ([`TrimLoop::polygon`]), which the
+    /// caller evaluates.
+    pub fn region_boundary(&self) -> Vec<BoundaryCurve<'_>> {
+        self.edge_curves(true)
+    }
+
+    fn edge_curves(&self, region: bool) -> Vec<BoundaryCurve<'_>> {
         let mut out = Vec::new();
         let s = &self.surface;
         if self.outer.is_none() {
@@ -764,7 +780,8 @@ impl Face {
             }
         }
         for l in self.outer.iter().chain(&self.holes) {
-            if !l.model.is_empty() {
+            let agreed = l.check.is_some_and(|c| c.forms_agree());
+            if !(l.model.is_empty() || region && agreed && !l.uv.is_empty()) {
                 out.extend(l.model.iter().map(|c| BoundaryCurve::Model(c.clone())));
             } else {
                 out.extend(l.uv.iter().map(|c| BoundaryCurve::OnSurface(s, c.clone())));

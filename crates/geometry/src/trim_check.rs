@@ -106,6 +106,14 @@ pub struct TrimCheck {
     pub uv_leaves_domain: bool,
 }
 
+impl TrimCheck {
+    /// True when both forms were given and agree within the check's
+    /// tolerance.
+    pub fn forms_agree(&self) -> bool {
+        self.deviation.is_some() && self.model_on_surface.is_none()
+    }
+}
+
 /// Points `(t, xyz, curve index)` along curves.
 fn samples(
     curves: &[NurbsCurve],

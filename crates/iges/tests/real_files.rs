@@ -18,34 +18,99 @@ const BBOX_SLACK_CAP: f64 = 1e-2;
 const NOT_READ_YET: &[(&str, &str)] = &[];
 
 /// Files whose box still misses the reference, with why.
-const BOX_NOT_YET: &[(&str, &str)] = &[
-    (
-        "OCC131-3.igs",
-        "min y 8.5e-4 mm inside the lower bound (resolution 7.5e-4): trimming edge",
-    ),
-    ("PRO20359-L15.igs", "max x 2.3e-3 mm past the lower bound"),
-    (
-        "bug22869_Spring.igs",
-        "min x 3.4e-3 and min y 1.4e-3 mm past the lower bound (ours equals OCCT's AddOptimal to 1e-8): face 0's loop uses two model-space edges up to 4 mm off its surface, whose projection is not its edge",
-    ),
-    (
-        "occ22470.igs",
-        "max x 5.3e-5 mm inside the lower bound (resolution 1e-5); ours equals OCCT's own AddOptimal (176.940032) to 1e-7: the bound holds classifier points just outside the trimming edge (OCCT edge tolerance 7.5e-4)",
-    ),
+const BOX_NOT_YET: &[(&str, &str)] = &[];
+
+/// Why a box may leave the reference's window: each is measured, not
+/// assumed, and every file that needs one is listed in [`BOX_VERDICTS`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum BoxVerdict {
+    /// Ours is inside the lower bound by more than the file's resolution,
+    /// but by less than OCCT's largest edge tolerance, and equals OCCT's
+    /// own exact box (`bbox_occt_addoptimal`) to the resolution: the bound
+    /// holds points OCCT's classifier accepts outside a trimming edge
+    /// (the corpus's README: a lower bound "up to the file's own tolerance
+    /// at trimming edges").
+    ClassifierTolerance,
+    /// Ours exceeds the lower bound by more than [`BBOX_OVERSHOOT`], at a
+    /// face whose model-space trimming curves lie off its surface by at
+    /// least as much (measured here by projection): the file does not say
+    /// where between its edge and the edge's image on the surface the face
+    /// ends.
+    EdgeOffSurface,
+}
+
+/// The files whose box needs a verdict, and which.
+const BOX_VERDICTS: &[(&str, BoxVerdict)] = &[
+    ("bug22869_Spring.igs", BoxVerdict::EdgeOffSurface),
+    ("occ22470.igs", BoxVerdict::ClassifierTolerance),
 ];
 
-fn box_error(found: [[f64; 3]; 2], lower: [[f64; 3]; 2], slack: f64) -> Option<String> {
-    let mut bad = Vec::new();
+/// Largest distance (mm) from `face`'s surface of its model-space trimming
+/// curves, at 16 points per polynomial piece.
+fn edges_off_surface(face: &trusurf_geometry::Face) -> f64 {
+    let opts = trusurf_geometry::ProjectOptions::default();
+    let grid = trusurf_geometry::SeedGrid::new(&face.surface, &opts);
+    face.outer
+        .iter()
+        .chain(&face.holes)
+        .flat_map(|l| &l.model)
+        .flat_map(|c| c.sample(16))
+        .map(|(_, p)| {
+            trusurf_geometry::project::closest_point_with(&face.surface, &grid, p, &opts).distance
+        })
+        .fold(0.0, f64::max)
+}
+
+/// What the reference says of one file's box.
+struct BoxReference {
+    lower: [[f64; 3]; 2],
+    addoptimal: Option<[[f64; 3]; 2]>,
+    resolution: f64,
+    slack: f64,
+    edge_tolerance: f64,
+}
+
+/// The box's misses of the reference window, and the verdicts that explain
+/// the others.
+fn box_check(m: &trusurf_geometry::Model, r: &BoxReference) -> (Vec<String>, Vec<BoxVerdict>) {
+    let b = m.bbox();
+    let found = [b.min.to_array(), b.max.to_array()];
+    let faces: Vec<_> = m
+        .faces
+        .iter()
+        .map(|f| trusurf_geometry::face_bbox(f, &Default::default()))
+        .collect();
+    let (mut bad, mut used) = (Vec::new(), Vec::new());
     for k in 0..3 {
-        let (dmin, dmax) = (found[0][k] - lower[0][k], found[1][k] - lower[1][k]);
-        if !(dmin <= slack && dmin >= -BBOX_OVERSHOOT) {
-            bad.push(format!("min[{k}] off by {dmin:.3e}"));
-        }
-        if !(dmax >= -slack && dmax <= BBOX_OVERSHOOT) {
-            bad.push(format!("max[{k}] off by {dmax:.3e}"));
+        for side in 0..2 {
+            // Outward: how far ours lies beyond the lower bound.
+            let sign = if side == 0 { -1.0 } else { 1.0 };
+            let out = sign * (found[side][k] - r.lower[side][k]);
+            let name = if side == 0 { "min" } else { "max" };
+            if out >= -r.slack && out <= BBOX_OVERSHOOT {
+                continue;
+            }
+            let verdict = if out < 0.0 {
+                let same_as_occt = r
+                    .addoptimal
+                    .is_some_and(|a| (a[side][k] - found[side][k]).abs() <= r.resolution);
+                (same_as_occt && -out <= r.edge_tolerance.min(BBOX_SLACK_CAP))
+                    .then_some(BoxVerdict::ClassifierTolerance)
+            } else {
+                let at = faces
+                    .iter()
+                    .position(|fb| [fb.min, fb.max][side][k] == found[side][k]);
+                at.filter(|&i| out <= edges_off_surface(&m.faces[i]).min(BBOX_SLACK_CAP))
+                    .map(|_| BoxVerdict::EdgeOffSurface)
+            };
+            match verdict {
+                Some(v) => used.push(v),
+                None => bad.push(format!("{name}[{k}] off by {out:+.3e} outward")),
+            }
         }
     }
-    (!bad.is_empty()).then(|| bad.join(", "))
+    used.dedup();
+    (bad, used)
 }
 
 #[test]
@@ -94,13 +159,30 @@ fn every_real_file_reads_with_the_reference_box() {
         let lower = r
             .get("bbox_verdict")
             .unwrap_or(&r["bbox_refined_lower_bound"]);
-        let lower = [vec3(&lower[0]), vec3(&lower[1])];
         let resolution = number_text(&r["resolution"]).unwrap_or(0.0).abs();
-        let slack = r["bbox_verdict_tol"]
-            .as_f64()
-            .unwrap_or(resolution.min(BBOX_SLACK_CAP));
-        let b = m.bbox();
-        let err = box_error([b.min.to_array(), b.max.to_array()], lower, slack);
+        let reference = BoxReference {
+            lower: [vec3(&lower[0]), vec3(&lower[1])],
+            addoptimal: r
+                .get("bbox_occt_addoptimal")
+                .map(|a| [vec3(&a[0]), vec3(&a[1])]),
+            resolution,
+            slack: r["bbox_verdict_tol"]
+                .as_f64()
+                .unwrap_or(resolution.min(BBOX_SLACK_CAP)),
+            edge_tolerance: r["occt_max_edge_tolerance"].as_f64().unwrap_or(0.0),
+        };
+        let (bad, used) = box_check(&m, &reference);
+        let listed: Vec<BoxVerdict> = BOX_VERDICTS
+            .iter()
+            .filter(|v| v.0 == name)
+            .map(|v| v.1)
+            .collect();
+        if used != listed {
+            failures.push(format!(
+                "{name}: box verdicts {used:?}, BOX_VERDICTS lists {listed:?}"
+            ));
+        }
+        let err = (!bad.is_empty()).then(|| bad.join(", "));
         match (err, BOX_NOT_YET.iter().find(|k| k.0 == name)) {
             (Some(e), None) => failures.push(format!("{name}: box {e}")),
             (None, Some(k)) => failures.push(format!(
