@@ -24,18 +24,122 @@ const CLOSED_REL: f64 = 1e-5;
 const OPEN_REL: f64 = 1e-4;
 
 /// (file, section index, why) of the cases that still fail.
-const NOT_YET: &[(&str, usize, &str)] = &[
-    (
-        "bug22566_test_Bad.igs",
-        3,
-        "z = 0 on the half faces' shared edges: 433.4125, 0.0145 over the closed form 433.398 of the corpus's verdict (a bridged gap); the dense bounds cannot judge a plane through edges",
-    ),
-    (
-        "occ22470.igs",
-        6,
-        "net area 1.1e-5 off",
-    ),
-];
+const NOT_YET: &[(&str, usize, &str)] = &[];
+
+/// (file, section index) of the sections whose net area is judged by the
+/// refined polygon ([`refined_area`]) instead of by OpenCASCADE's figure,
+/// which lies outside its bounds: `occ22470` at z = 105 (OpenCASCADE's
+/// 868.8708 mm^2 against 868.8612, 1.1e-5 relative, on a thin 350 mm loop
+/// whose length both agree on to 2.4e-7).
+const AREA_VERDICTS: &[(&str, usize)] = &[("occ22470.igs", 6)];
+/// Parts each chord of our section is cut into by [`refined_area`].
+const AREA_REFINE: usize = 32;
+/// Relative rounding of each term of [`refined_area`]'s polygon area,
+/// added to its error.
+const AREA_ROUNDING: f64 = 1e-12;
+/// Newton steps putting a point of [`refined_area`] on the section.
+const AREA_NEWTON_STEPS: usize = 40;
+
+/// Bounds `(area, error)` on the net area of the section `sec` at height
+/// `h`, computed on the exact curve independently of the tracer's measure:
+/// every chord of our loops that stays on one face is cut into
+/// [`AREA_REFINE`] parts, each new point put exactly on the plane by
+/// Newton's method on the face's surface along the parameter-space
+/// gradient of the height (each ends within 1e-12 of `h`, or the check
+/// fails). The polygon of exact points gives the area; each of its chords
+/// misses at most the triangle of the chord and the curve's end tangents
+/// (chord^2 tan(theta / 2) / 4, theta their turn), whose sum (with the
+/// terms' rounding) is the error.
+fn refined_area(
+    model: &trusurf_geometry::Model,
+    sec: &trusurf_slicer::Section,
+    h: f64,
+) -> Result<(f64, f64), String> {
+    let tangent = |f: usize, uv: DVec2| {
+        let s = &model.faces[f].surface;
+        let (u, v) = s.wrap_uv(uv.x, uv.y);
+        let d = s.derivs1(u, v);
+        d.su.cross(d.sv).cross(DVec3::Z).normalize_or_zero()
+    };
+    let on_plane = |f: usize, mut uv: DVec2| -> Option<(DVec3, DVec2)> {
+        let s = &model.faces[f].surface;
+        for _ in 0..AREA_NEWTON_STEPS {
+            let (u, v) = s.wrap_uv(uv.x, uv.y);
+            uv = DVec2::new(u, v);
+            let d = s.derivs1(u, v);
+            let g = DVec2::new(d.su.z, d.sv.z);
+            let miss = d.point.z - h;
+            if miss.abs() <= 1e-12 * (1.0 + h.abs()) {
+                return Some((d.point, uv));
+            }
+            if g.length_squared() == 0.0 {
+                return None;
+            }
+            uv -= g * (miss / g.length_squared());
+        }
+        None
+    };
+    let (mut area, mut error) = (0.0, 0.0);
+    for l in &sec.loops {
+        let n = l.points.len();
+        // Exact points in loop order, each with the curve's tangent at the
+        // start of the chord that leaves it and at the end of the chord
+        // that reaches it, both on the face that chord runs on (at a
+        // crease the two faces' tangents differ).
+        let mut exact: Vec<(DVec3, DVec3, DVec3)> = Vec::with_capacity(n * AREA_REFINE);
+        let mut incoming: Option<DVec3> = None;
+        for i in 0..n {
+            let (a, b) = (&l.points[i], &l.points[(i + 1) % n]);
+            // The face the chord runs on, and its ends' parameters there.
+            let on = [Some(a.face), a.alt.map(|x| x.0)]
+                .into_iter()
+                .flatten()
+                .find_map(|f| Some((f, a.uv_on(f, a.uv)?, b.uv_on(f, a.uv)?)));
+            let Some((f, ua, ub)) = on else {
+                // A join across a gap: a straight step, its own tangent.
+                let t = (b.xyz - a.xyz).normalize_or_zero();
+                exact.push((a.xyz, t, incoming.take().unwrap_or(t)));
+                incoming = Some(t);
+                continue;
+            };
+            // Across a closed surface's seam the chord is the short way.
+            let surface = &model.faces[f].surface;
+            let mut ub = ub;
+            for (axis, closed) in surface.closed_directions().into_iter().enumerate() {
+                let (lo, hi) = surface.domain()[axis];
+                let period = hi - lo;
+                if closed && (ub[axis] - ua[axis]).abs() > 0.5 * period {
+                    ub[axis] -= period * (ub[axis] - ua[axis]).signum();
+                }
+            }
+            let start = tangent(f, ua);
+            exact.push((a.xyz, start, incoming.take().unwrap_or(start)));
+            for k in 1..AREA_REFINE {
+                let seed = ua.lerp(ub, k as f64 / AREA_REFINE as f64);
+                let (p, uv) = on_plane(f, seed)
+                    .ok_or_else(|| format!("no exact point near {seed} on face {f}"))?;
+                let t = tangent(f, uv);
+                exact.push((p, t, t));
+            }
+            incoming = Some(tangent(f, ub));
+        }
+        if let (Some(t), Some(first)) = (incoming, exact.first_mut()) {
+            first.2 = t;
+        }
+        let o = exact[0].0;
+        let m = exact.len();
+        for i in 0..m {
+            let ((p, tp, _), (q, _, tq)) = (exact[i], exact[(i + 1) % m]);
+            let term = 0.5 * (p - o).truncate().perp_dot((q - o).truncate());
+            area += term;
+            error += AREA_ROUNDING * term.abs();
+            let chord = (q - p).length();
+            let turn = tp.dot(tq).abs().min(1.0).acos();
+            error += chord * chord * (0.5 * turn).tan() / 4.0;
+        }
+    }
+    Ok((area, error))
+}
 
 /// How a section is judged by the independent dense computation
 /// ([`dense_bounds`]) instead of by OpenCASCADE's figure.
@@ -49,7 +153,17 @@ enum Dense {
     /// OpenCASCADE's (the trimming's two forms or its resolution leave the
     /// section's ends that uncertain), so neither figure can be the truth.
     FileAccuracy,
+    /// The plane holds face edges (faces meet in it), where the dense grid
+    /// cannot judge: the section is judged by the dense sections
+    /// [`EDGE_PLANE_OFFSET`] above and below, each of which must hold ours
+    /// (walls crossing the plane: the length is continuous there), and
+    /// OpenCASCADE's figure must lie outside both.
+    EdgePlane,
 }
+
+/// How far above and below a plane through face edges the dense sections
+/// that judge it are taken (mm).
+const EDGE_PLANE_OFFSET: f64 = 1e-3;
 
 /// (file, section index, verdict) of the sections judged by the dense
 /// computation. Disproved: `PRO20360-T1/T4` (single trimmed faces whose
@@ -81,6 +195,7 @@ const DENSE_VERDICTS: &[(&str, usize, Dense)] = &[
     ("bug22566_test_Bad.igs", 2, Dense::Disproved),
     ("bug22566_test_Bad.igs", 4, Dense::Disproved),
     ("bug22566_test_Bad.igs", 5, Dense::Disproved),
+    ("bug22566_test_Bad.igs", 3, Dense::EdgePlane),
     ("bug22869_Spring.igs", 3, Dense::Disproved),
     ("bug22869_Spring.igs", 4, Dense::Disproved),
     ("bug22869_Spring.igs", 5, Dense::Disproved),
@@ -318,6 +433,62 @@ fn trimming_forms(face: &trusurf_geometry::Face) -> Vec<trusurf_geometry::Face> 
     vec![only(true), only(false)]
 }
 
+/// The dense bounds `(lower, upper)` on the section `z = h` of `model`
+/// and how far the edges that `sec` (our section) ends on or passes
+/// between leave its ends uncertain (`eps`).
+fn dense_judgement(
+    model: &trusurf_geometry::Model,
+    sec: &trusurf_slicer::Section,
+    h: f64,
+) -> (f64, f64, f64) {
+    let (mut lower, mut upper) = (0.0, 0.0);
+    for face in &model.faces {
+        let (l, u) = trimming_forms(face)
+            .iter()
+            .map(|f| dense_bounds(f, h))
+            .fold((f64::INFINITY, 0.0f64), |(l, u), (a, b)| {
+                (l.min(a), u.max(b))
+            });
+        lower += l;
+        upper += u;
+    }
+    // Where the section ends on a face's edge, or passes from one face
+    // to the next, that edge is known only so well: to the file's
+    // resolution or the agreement of its trimming forms at a free edge
+    // (an open piece's ends), to the measured gap between the faces at
+    // a junction. The end may move that far across the edge, which is
+    // that far over the sine of the angle between edge and section
+    // along the section.
+    let gap = measure_gaps(model, model_size(model))
+        .largest()
+        .map_or(0.0, |g| g.gap);
+    let mut eps = 1e-9 * upper;
+    let pieces = sec
+        .loops
+        .iter()
+        .map(|l| (&l.points, true))
+        .chain(sec.open_pieces.iter().map(|p| (&p.points, false)));
+    for (pts, closed) in pieces {
+        let n = pts.len();
+        for (k, p) in pts.iter().enumerate() {
+            let free_end = !closed && (k == 0 || k + 1 == n);
+            if !(free_end || p.junction) {
+                continue;
+            }
+            let other = if k + 1 < n { pts[k + 1] } else { pts[k - 1] };
+            let along = (other.xyz - p.xyz).normalize_or_zero();
+            let face = &model.faces[p.face];
+            let known = if free_end {
+                edge_uncertainty(model, face)
+            } else {
+                gap
+            };
+            eps += known / sine_to_edge(face, p.xyz, along).max(MIN_EDGE_SINE);
+        }
+    }
+    (lower, upper, eps)
+}
+
 #[test]
 fn the_dense_section_holds_ours_where_it_judges_opencascade() {
     let Some(dir) = fixtures_or_skip("the_dense_section_holds_ours_where_it_judges_opencascade")
@@ -341,66 +512,37 @@ fn the_dense_section_holds_ours_where_it_judges_opencascade() {
         let (options, _) = SectionOptions::for_model(&model);
         let sec = Sectioner::new(&model, options).section(z);
         let ours = sec.total_length() + sec.open_length();
-        let (mut lower, mut upper) = (0.0, 0.0);
-        for face in &model.faces {
-            let (l, u) = trimming_forms(face)
-                .iter()
-                .map(|f| dense_bounds(f, z))
-                .fold((f64::INFINITY, 0.0f64), |(l, u), (a, b)| {
-                    (l.min(a), u.max(b))
-                });
-            lower += l;
-            upper += u;
-        }
-        // Where the section ends on a face's edge, or passes from one face
-        // to the next, that edge is known only so well: to the file's
-        // resolution or the agreement of its trimming forms at a free edge
-        // (an open piece's ends), to the measured gap between the faces at
-        // a junction. The end may move that far across the edge, which is
-        // that far over the sine of the angle between edge and section
-        // along the section.
-        let gap = measure_gaps(&model, model_size(&model))
-            .largest()
-            .map_or(0.0, |g| g.gap);
-        let mut eps = 1e-9 * upper;
-        let pieces = sec
-            .loops
-            .iter()
-            .map(|l| (&l.points, true))
-            .chain(sec.open_pieces.iter().map(|p| (&p.points, false)));
-        for (pts, closed) in pieces {
-            let n = pts.len();
-            for (k, p) in pts.iter().enumerate() {
-                let free_end = !closed && (k == 0 || k + 1 == n);
-                if !(free_end || p.junction) {
-                    continue;
-                }
-                let other = if k + 1 < n { pts[k + 1] } else { pts[k - 1] };
-                let along = (other.xyz - p.xyz).normalize_or_zero();
-                let face = &model.faces[p.face];
-                let known = if free_end {
-                    edge_uncertainty(&model, face)
-                } else {
-                    gap
-                };
-                eps += known / sine_to_edge(face, p.xyz, along).max(MIN_EDGE_SINE);
+        let heights: &[f64] = if verdict == Dense::EdgePlane {
+            &[z - EDGE_PLANE_OFFSET, z + EDGE_PLANE_OFFSET]
+        } else {
+            &[z]
+        };
+        let mut outside = true;
+        let mut within = true;
+        let mut spread = 0.0f64;
+        let mut bounds = Vec::new();
+        for &h in heights {
+            let (lower, upper, eps) = dense_judgement(&model, &sec, h);
+            if !(ours >= lower - eps && ours <= upper + eps) {
+                failures.push(format!(
+                    "{name} section {k}: ours {ours} outside the dense bounds at z = {h} [{lower}, {upper}] (+- {eps})"
+                ));
             }
+            outside &= occt < lower - eps || occt > upper + eps;
+            within &= !(occt < lower - eps || occt > upper + eps);
+            spread = spread.max(upper - lower + 2.0 * eps);
+            bounds.push(format!("[{lower}, {upper}] (+- {eps})"));
         }
-        if !(ours >= lower - eps && ours <= upper + eps) {
-            failures.push(format!(
-                "{name} section {k}: ours {ours} outside the dense bounds [{lower}, {upper}] (+- {eps})"
-            ));
-        }
-        let outside = occt < lower - eps || occt > upper + eps;
+        let bounds = bounds.join(", ");
         match verdict {
-            Dense::Disproved if !outside => failures.push(format!(
-                "{name} section {k}: OpenCASCADE's {occt} is within the dense bounds [{lower}, {upper}] (+- {eps}): not disproved"
+            Dense::Disproved | Dense::EdgePlane if !outside => failures.push(format!(
+                "{name} section {k}: OpenCASCADE's {occt} is within the dense bounds {bounds}: not disproved"
             )),
-            Dense::FileAccuracy if outside => failures.push(format!(
-                "{name} section {k}: OpenCASCADE's {occt} is outside the dense bounds [{lower}, {upper}] (+- {eps}): disproved, not a matter of the file's accuracy"
+            Dense::FileAccuracy if !within => failures.push(format!(
+                "{name} section {k}: OpenCASCADE's {occt} is outside the dense bounds {bounds}: disproved, not a matter of the file's accuracy"
             )),
-            Dense::FileAccuracy if upper - lower + 2.0 * eps <= OPEN_REL * occt => failures.push(format!(
-                "{name} section {k}: the dense bounds [{lower}, {upper}] (+- {eps}) are within 1e-4: decidable"
+            Dense::FileAccuracy if spread <= OPEN_REL * occt => failures.push(format!(
+                "{name} section {k}: the dense bounds {bounds} are within 1e-4: decidable"
             )),
             _ => {}
         }
@@ -471,16 +613,32 @@ fn real_sections_match_the_references() {
                 let l_ref = want["chained_length"].as_f64().unwrap();
                 let a_ref = want["net_area"].as_f64().unwrap();
                 let area_checked = want["area_unverified"].as_bool() != Some(true);
+                // Our net area against the exact curve's, refined
+                // independently of the tracer; where OpenCASCADE's is
+                // disproved, it must lie outside those bounds.
+                let disproved = AREA_VERDICTS.contains(&(name.as_str(), k));
+                let ours = sec.net_area();
+                let area_problem = match refined_area(&model, &sec, z) {
+                    Err(e) => Some(e),
+                    Ok((a, e)) if (ours - a).abs() > e => Some(format!(
+                        "net area {ours} outside the refined polygon's {a} +- {e}"
+                    )),
+                    Ok((a, e)) if disproved && (a_ref - a).abs() <= e => Some(format!(
+                        "OpenCASCADE's net area {a_ref} is within the refined polygon's {a} +- {e}: not disproved"
+                    )),
+                    _ if !disproved && area_checked && rel(ours, a_ref) > CLOSED_REL => {
+                        Some(format!("net area {ours} against {a_ref}"))
+                    }
+                    _ => None,
+                };
                 if sec.loops.len() != n {
                     Some(format!("{} loops, reference {n}", sec.loops.len()))
                 } else if !sec.open_pieces.is_empty() {
                     Some(format!("{} open pieces", sec.open_pieces.len()))
                 } else if rel(length, l_ref) > CLOSED_REL {
                     Some(format!("length {length} against {l_ref}"))
-                } else if area_checked && rel(sec.net_area(), a_ref) > CLOSED_REL {
-                    Some(format!("net area {} against {a_ref}", sec.net_area()))
                 } else {
-                    None
+                    area_problem
                 }
             } else {
                 let l_ref = want["independent_total_length"]
