@@ -18,6 +18,7 @@ pub use plan::{
     PlanSettings, Planner,
 };
 pub use section::{
-    OpenEnd, OpenPiece, Section, SectionLoop, SectionOptions, SectionPoint, Sectioner,
+    HorizontalKind, HorizontalPoint, OpenEnd, OpenPiece, Section, SectionLoop, SectionOptions,
+    SectionPoint, Sectioner,
 };
 pub use stock::{Sheet, StockError, ThicknessDb};

@@ -197,6 +197,26 @@ fn inplane_matches_the_meridian(dir: &std::path::Path, name: &str) {
     let meridian = Meridian {
         segments: r["meridian"]["segments"].as_array().unwrap().clone(),
     };
+    // Where the profile meets the axis square: the poles of its arcs
+    // centred on the axis (a dome's top).
+    let summits: Vec<f64> = meridian
+        .segments
+        .iter()
+        .filter(|s| s["kind"] == "arc" && s["center"][0].as_f64().unwrap().abs() <= 1e-9)
+        .flat_map(|s| {
+            let (c, r) = (
+                s["center"][1].as_f64().unwrap(),
+                s["radius"].as_f64().unwrap(),
+            );
+            let zr = [
+                s["z_range"][0].as_f64().unwrap(),
+                s["z_range"][1].as_f64().unwrap(),
+            ];
+            [c - r, c + r]
+                .into_iter()
+                .filter(move |h| zr.iter().any(|e| (e - h).abs() <= 1e-9))
+        })
+        .collect();
     let m = trusurf_iges::read_file(&dir.join(format!("{name}_b128.igs"))).unwrap();
     let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
     let (zmin, zmax) = s.z_range();
@@ -212,9 +232,13 @@ fn inplane_matches_the_meridian(dir: &std::path::Path, name: &str) {
             let zc = z0 + 0.5 * t;
             // The layer planes, moved a hair inside where the part is
             // horizontal or has a join (a base disc, a crease, an apex),
-            // as documented.
+            // as documented; at a summit (the profile meets the axis
+            // square, a dome's top) the plane is the summit's own, whose
+            // section is the point on the axis.
             let plane = |z: f64, inward: f64| {
-                if flat.iter().any(|&h| (h - z).abs() <= 1e-6) {
+                if let Some(&h) = summits.iter().find(|&&h| (h - z).abs() <= 1e-6) {
+                    h
+                } else if flat.iter().any(|&h| (h - z).abs() <= 1e-6) {
                     z + inward * INSIDE_STEP * t
                 } else {
                     z

@@ -21,7 +21,7 @@ use crate::contour::{
 use crate::exact::{exact_error, ExactError, LayerRulings, PlaneSection, RulingAt, Scope};
 use crate::measures::{cusp_height, in_plane_difference, square_edge_cusp};
 use crate::placement::{place, resolve_crossings, Placement, CROSSING_MIN_STEP};
-use crate::section::{SectionPoint, Sectioner};
+use crate::section::{HorizontalKind, HorizontalPoint, SectionLoop, SectionPoint, Sectioner};
 use crate::stock::ThicknessDb;
 
 /// Which error measure judges a layer.
@@ -449,9 +449,72 @@ pub struct Planner<'s, 'm> {
     /// loops changing: a slot's top): where a layer that not even the
     /// thinnest sheet makes within the tolerance is split.
     inner_vertices: Vec<f64>,
+    /// Heights where the part's only horizontal points are summits or
+    /// hollows, with those points and the side (+1 above, -1 below, 0 for
+    /// both) where none of them is: a layer plane there is measured at the
+    /// summit's own height, where the exact section is the summit point
+    /// (beside any loops the plane cuts elsewhere).
+    summits: Vec<SummitPlane>,
     /// The exact sections at the last few layer planes measured (the
     /// candidates of one layer share its bottom plane).
     plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<PlaneSection>)>>,
+}
+
+/// A height where every horizontal point of the part is a summit or a
+/// hollow ([`summit_planes`]).
+struct SummitPlane {
+    /// The height (of its first point).
+    z: f64,
+    /// The points, each once.
+    points: Vec<SectionPoint>,
+    /// Where the plane is traced: +1 a hair above (all summits), -1 below
+    /// (all hollows), 0 at the plane (both).
+    side: f64,
+}
+
+/// The heights at which every horizontal point of the part is a summit or
+/// a hollow (none is a saddle or on a flat region there), each with its
+/// points; heights within `merge` of one another are one.
+fn summit_planes(points: &[HorizontalPoint], merge: f64) -> Vec<SummitPlane> {
+    let mut sorted: Vec<&HorizontalPoint> = points.iter().collect();
+    sorted.sort_by(|a, b| a.point.xyz.z.total_cmp(&b.point.xyz.z));
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < sorted.len() {
+        let z = sorted[k].point.xyz.z;
+        let group: Vec<&HorizontalPoint> = sorted[k..]
+            .iter()
+            .take_while(|h| h.point.xyz.z - z <= merge)
+            .copied()
+            .collect();
+        k += group.len();
+        if group.iter().any(|h| h.kind == HorizontalKind::Other) {
+            continue;
+        }
+        // (Points met twice, by faces sharing an edge or at a pole, stand
+        // once.)
+        let mut pts: Vec<SectionPoint> = Vec::new();
+        for h in &group {
+            if !pts.iter().any(|p| (p.xyz - h.point.xyz).length() <= merge) {
+                pts.push(h.point);
+            }
+        }
+        let summits = group.iter().all(|h| h.kind == HorizontalKind::Summit);
+        let hollows = group.iter().all(|h| h.kind == HorizontalKind::Hollow);
+        let side = if summits {
+            1.0
+        } else if hollows {
+            -1.0
+        } else {
+            0.0
+        };
+        out.push(SummitPlane {
+            z: pts[0].xyz.z,
+            points: pts,
+            side,
+        });
+    }
+    out
 }
 
 /// The layers of one gap between layer boundaries, with its warnings.
@@ -480,6 +543,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
         let (zmin, zmax) = sectioner.z_range();
         let mut flat_heights = sectioner.horizontal_heights();
+        let summits = summit_planes(&sectioner.horizontal_points(), BOUNDARY_MERGE);
         flat_heights.extend(boundary_heights(sectioner.model(), (zmin, zmax)));
         // One section per generic height serves the faces' sides and the
         // topology events.
@@ -506,6 +570,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             topology_events,
             vertex_points,
             inner_vertices,
+            summits,
             plane_sections: std::sync::Mutex::new(Vec::new()),
         })
     }

@@ -6,10 +6,19 @@ use super::*;
 
 impl Planner<'_, '_> {
     /// A layer plane of `[z0, z0 + t]` where the exact section is taken:
-    /// the plane itself, or a hair inside the layer where the part is
-    /// horizontal there (a horizontal face or a summit has no one curve
-    /// of section at its own height).
+    /// the plane itself (at a summit's or hollow's plane, at the summit's
+    /// own height, where the section holds the summit point), or a hair
+    /// inside the layer where the part is horizontal there otherwise (a
+    /// horizontal face or a saddle has no one curve of section at its own
+    /// height).
     pub(super) fn measured_plane(&self, z: f64, z0: f64, t: f64) -> f64 {
+        if let Some(plane) = self
+            .summits
+            .iter()
+            .find(|p| (p.z - z).abs() <= BOUNDARY_MERGE)
+        {
+            return plane.z;
+        }
         let flat = self
             .flat_heights
             .iter()
@@ -60,7 +69,26 @@ impl Planner<'_, '_> {
                 return s.clone();
             }
         }
-        let s = std::sync::Arc::new(PlaneSection::new(self.sectioner.trace(z, true)));
+        // At a summit's own height the section holds the summit point (a
+        // loop shrunk to it), which no tracing finds: the plane is traced
+        // a hair beyond the summit (where nothing of it is left) and the
+        // point added.
+        let section = match self.summits.iter().find(|p| p.z == z) {
+            Some(plane) => {
+                let mut section = self.sectioner.trace_beside(z, plane.side, true);
+                section
+                    .loops
+                    .extend(plane.points.iter().map(|&p| SectionLoop {
+                        points: vec![p],
+                        outer: true,
+                        length: 0.0,
+                        area: 0.0,
+                    }));
+                section
+            }
+            None => self.sectioner.trace(z, true),
+        };
+        let s = std::sync::Arc::new(PlaneSection::new(section));
         if let Ok(mut kept) = self.plane_sections.lock() {
             if kept.len() >= PLANE_SECTIONS_KEPT * rayon::current_num_threads() {
                 kept.remove(0);

@@ -278,6 +278,63 @@ impl SectionPoint {
     }
 }
 
+/// What the horizontal point `(u, v)` of `s` is: a summit or hollow where
+/// the height's Hessian is `definite` there, or, at a pole (its normal
+/// undefined, the parameterisation hiding the Hessian), where the surface
+/// just inside the domain curves the same way in every direction
+/// (positive Gaussian curvature: the pole of a sphere, a dome's top); a
+/// summit where the height falls away from it.
+fn extreme_kind(
+    s: &trusurf_geometry::NurbsSurface,
+    u: f64,
+    v: f64,
+    definite: bool,
+) -> HorizontalKind {
+    let d = s.derivs(u, v);
+    let pole = d.natural_normal().is_none();
+    let [(u0, u1), (v0, v1)] = s.domain();
+    let (um, vm) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
+    let nudge = trusurf_geometry::numeric::POLE_NUDGE;
+    let near = s.derivs(u + nudge * (um - u), v + nudge * (vm - v));
+    let extreme = if pole {
+        near.natural_normal()
+            .is_some_and(|n| near.mean_gaussian(n).1 > 0.0)
+    } else {
+        definite
+    };
+    let falls = if pole {
+        near.point.z < d.point.z
+    } else {
+        d.suu.z + d.svv.z < 0.0
+    };
+    match (extreme, falls) {
+        (false, _) => HorizontalKind::Other,
+        (true, true) => HorizontalKind::Summit,
+        (true, false) => HorizontalKind::Hollow,
+    }
+}
+
+/// What a horizontal point is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HorizontalKind {
+    /// A strict local maximum of the height: the section at its height is
+    /// the point alone, near it.
+    Summit,
+    /// A strict local minimum of the height.
+    Hollow,
+    /// A saddle, or a point of a horizontal ridge or region.
+    Other,
+}
+
+/// A point where a face is horizontal ([`Sectioner::horizontal_points`]).
+#[derive(Clone, Copy, Debug)]
+pub struct HorizontalPoint {
+    /// Where, as a point of the section at its height.
+    pub point: SectionPoint,
+    /// What it is.
+    pub kind: HorizontalKind,
+}
+
 /// One closed loop of a section.
 #[derive(Clone, Debug)]
 pub struct SectionLoop {
@@ -473,22 +530,50 @@ impl<'m> Sectioner<'m> {
     /// Heights where the real part of some face is horizontal (its summits,
     /// hollows, saddles, flat ridges and horizontal regions), sorted.
     pub fn horizontal_heights(&self) -> Vec<f64> {
-        let mut hs = Vec::new();
+        let mut hs: Vec<f64> = self
+            .horizontal_points()
+            .iter()
+            .map(|h| h.point.xyz.z)
+            .collect();
+        hs.sort_by(f64::total_cmp);
+        hs.dedup_by(|a, b| (*a - *b).abs() <= self.z_eps);
+        hs
+    }
+
+    /// The points where the real part of some face is horizontal, found
+    /// where the faces were prepared (each where its sampling grid showed
+    /// the least slope: a summit, hollow or saddle, or one point of a
+    /// ridge or horizontal region).
+    pub fn horizontal_points(&self) -> Vec<HorizontalPoint> {
+        let mut out = Vec::new();
         for (fi, g) in self.grids.iter().enumerate() {
             let face = &self.model.faces[fi];
-            for &(u, v, z, _) in &g.horizontal {
+            for &(u, v, _, definite) in &g.horizontal {
                 let p = face.surface.point(u, v);
+                // At a pole the parameterisation hides the height's
+                // Hessian: there the surface's Gaussian curvature just
+                // inside the domain says whether it is a summit (or
+                // hollow), as its sign does at any point with a vertical
+                // normal.
+                let kind = extreme_kind(&face.surface, u, v, definite);
                 if !g.trimmed
                     || face.contains_uv(u, v)
                     || self.near_boundary(fi, p, self.on_boundary)
                 {
-                    hs.push(z);
+                    out.push(HorizontalPoint {
+                        point: SectionPoint {
+                            xyz: p,
+                            face: fi,
+                            uv: DVec2::new(u, v),
+                            junction: false,
+                            alt: None,
+                        },
+                        kind,
+                    });
                 }
             }
         }
-        hs.sort_by(f64::total_cmp);
-        hs.dedup_by(|a, b| (*a - *b).abs() <= self.z_eps);
-        hs
+        out
     }
 
     /// Height range of face `fi` (of its sampling grid).
@@ -537,6 +622,23 @@ impl<'m> Sectioner<'m> {
         } else {
             h
         };
+        self.section_near(h, h_eff, refine, measure)
+    }
+
+    /// [`Self::trace`] a hair (twice the height tolerance) above the plane
+    /// `h` where `side` is positive, below where negative, reported at
+    /// `h`: at a summit's own height, from above, the summit is no loop
+    /// (traced at the plane, the height tolerance makes a tiny loop round
+    /// it); at a hollow's, from below.
+    pub fn trace_beside(&self, h: f64, side: f64, refine: bool) -> Section {
+        let h_eff = h + 2.0 * self.z_eps * side.signum();
+        self.section_near(h, h_eff, refine, false)
+    }
+
+    /// The section traced at `h_eff` (where the plane `h` is taken),
+    /// reported at `h`; a plane that leaves pieces open is tried a hair
+    /// below and above.
+    fn section_near(&self, h: f64, h_eff: f64, refine: bool, measure: bool) -> Section {
         let first = self.section_at(h, h_eff, refine, measure);
         if first.open_pieces.is_empty() {
             return first;
