@@ -376,6 +376,45 @@ fn planning_by_the_exact_error_meets_the_tolerance() {
     }
 }
 
+/// Under revolved_3surf's pole at 0.01 mm the fill once ended in a 0.3 mm
+/// layer made to measure, 0.016 mm off: over the tolerance, such a layer
+/// gives way to stock sheets within it (the last layers planned again),
+/// so only the pole's layer, which not even the thinnest sheet makes, is
+/// over.
+#[test]
+fn a_layer_made_to_measure_over_the_tolerance_gives_way_to_stock_sheets() {
+    let Some(dir) =
+        fixtures_or_skip("a_layer_made_to_measure_over_the_tolerance_gives_way_to_stock_sheets")
+    else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("revolved_3surf_b128.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    for inflection in [Inflection::None, Inflection::Exact] {
+        let mut settings = PlanSettings::new(0.01, ThicknessDb::default_db());
+        settings.inflection = inflection;
+        let plan = Planner::new(&s, settings)
+            .unwrap()
+            .plan(&mut |_| {})
+            .unwrap();
+        let top = plan.layers.last().unwrap();
+        assert_eq!(top.limited_by, LimitedBy::ThinnestSheet);
+        for l in &plan.layers[..plan.layers.len() - 1] {
+            // (Judged by the prediction, or by the exact error.)
+            assert!(
+                l.limited_by != LimitedBy::Custom && l.within_tolerance,
+                "{inflection:?} layer {} [{}, {}] {:?}: predicted {:?}, exact {:?}",
+                l.index,
+                l.z_bottom,
+                l.z_top,
+                l.limited_by,
+                l.predicted_error,
+                l.actual_error
+            );
+        }
+    }
+}
+
 #[test]
 fn verification_flags_what_the_prediction_lets_through() {
     let Some(dir) = fixtures_or_skip("verification_flags_what_the_prediction_lets_through") else {

@@ -60,15 +60,24 @@ impl FillTable {
     }
 }
 
+/// Layers judged by the fill searches of one gap, by bottom (quanta from
+/// the gap's start) and sheet.
+pub(super) type JudgeMemo = std::collections::HashMap<(u64, usize), Judged>;
+
 impl Planner<'_, '_> {
     /// The fewest layers, each within the tolerance, that fill `[a, b]`
     /// exactly (breadth-first over the lattice of sheet sums); `None` when
     /// the gap is too long for this search or no such fill exists.
+    ///
+    /// `memo` keeps the layers judged, by their bottom (in quanta from
+    /// where the gap being filled starts, `a` being `from_q` of them up)
+    /// and sheet, for the searches of one gap.
     pub(super) fn fill_gap_optimal(
         &self,
-        a: f64,
+        (a, from_q): (f64, u64),
         gap_q: u64,
         quanta: &[u64],
+        memo: &mut JudgeMemo,
     ) -> Result<Option<Vec<FillStep>>, PlanError> {
         let g = quanta.iter().fold(gap_q, |x, &y| gcd(x, y)).max(1);
         if !gap_q.is_multiple_of(g) || gap_q / g > DP_MAX_STATES {
@@ -88,7 +97,16 @@ impl Planner<'_, '_> {
                     if to > n || seen[to] {
                         continue;
                     }
-                    let j = self.judge(z, self.settings.stock.sheets()[i].thickness, true)?;
+                    let key = (from_q + st as u64 * g, i);
+                    let j = match memo.get(&key) {
+                        Some(j) => j.clone(),
+                        None => {
+                            let j =
+                                self.judge(z, self.settings.stock.sheets()[i].thickness, true)?;
+                            memo.insert(key, j.clone());
+                            j
+                        }
+                    };
                     if j.error <= self.allowed(&j) {
                         seen[to] = true;
                         prev[to] = Some((st, i, j));
@@ -125,14 +143,18 @@ impl Planner<'_, '_> {
         a: f64,
         end_q: u64,
         quanta: &[u64],
+        depth: usize,
+        memo: &mut JudgeMemo,
     ) -> Result<Option<(usize, Vec<FillStep>)>, PlanError> {
-        for keep in (laid.len().saturating_sub(REFILL_LAYERS)..laid.len()).rev() {
+        for keep in (laid.len().saturating_sub(depth)..laid.len()).rev() {
             let from = laid[keep].z_bottom;
             let from_q = ((from - a) / FILL_QUANTUM).round() as u64;
             if from_q >= end_q {
                 continue;
             }
-            if let Some(path) = self.fill_gap_optimal(from, end_q - from_q, quanta)? {
+            if let Some(path) =
+                self.fill_gap_optimal((from, from_q), end_q - from_q, quanta, memo)?
+            {
                 let path = path
                     .into_iter()
                     .map(|(i, q, j)| (i, q + from_q, j))
@@ -141,6 +163,25 @@ impl Planner<'_, '_> {
             }
         }
         Ok(None)
+    }
+
+    /// Replaces the layers of `out` from `keep` on by the stock layers of
+    /// a refill (`refill_tail`) of the gap from `a`, `at` turning quanta
+    /// into heights.
+    fn lay_tail(
+        &self,
+        out: &mut Vec<Layer>,
+        a: f64,
+        (keep, tail): (usize, Vec<FillStep>),
+        at: &dyn Fn(u64) -> f64,
+    ) {
+        out.truncate(keep);
+        let mut zt = out.last().map_or(a, |l| l.z_top);
+        for (i, q, j) in tail {
+            let z1 = at(q);
+            out.push(self.stock_layer(zt, z1, i, LimitedBy::Fill, &j));
+            zt = z1;
+        }
     }
 
     /// Layers filling the gap `[a, b]` between two forced boundaries.
@@ -197,7 +238,8 @@ impl Planner<'_, '_> {
             end_q -= q;
         }
         let end_z = at(end_q);
-        if let Some(path) = self.fill_gap_optimal(a, end_q, &quanta)? {
+        let mut memo = JudgeMemo::new();
+        if let Some(path) = self.fill_gap_optimal((a, 0), end_q, &quanta, &mut memo)? {
             let mut z = a;
             for (i, q, j) in path {
                 let z1 = at(q);
@@ -221,12 +263,23 @@ impl Planner<'_, '_> {
                 // Less than the thinnest sheet is left: the last layer of
                 // the gap is made to measure (or the whole gap, if it is
                 // thinner than any sheet).
-                let z0 = match out.pop() {
-                    Some(l) => l.z_bottom,
-                    None => z,
-                };
+                let z0 = out.last().map_or(z, |l| l.z_bottom);
                 let t = end_z - z0;
                 let j = self.judge(z0, t, false)?;
+                // Over the tolerance, such a layer gives way to stock
+                // sheets within it: the last layers laid and the rest
+                // refilled, looking further back than where no sheet fits
+                // (a 0.3 mm layer under a pole, 0.016 mm off at 0.01, where
+                // nine 0.2 mm sheets after a 0.5 mm one are all within).
+                if j.error > self.allowed(&j) {
+                    if let Some(tail) =
+                        self.refill_tail(&out, a, end_q, &quanta, CUSTOM_REFILL_LAYERS, &mut memo)?
+                    {
+                        self.lay_tail(&mut out, a, tail, &at);
+                        break;
+                    }
+                }
+                out.pop();
                 let from = self.cut_from(t);
                 warnings.push(format!(
                     "z {z0:.4}..{end_z:.4} mm: this layer needs a sheet made to {t:.4} mm{} (predicted error {})",
@@ -265,14 +318,10 @@ impl Planner<'_, '_> {
                     // would not (two thin sheets cannot make an odd rest):
                     // the last few layers and the rest are refilled by the
                     // fewest-layers search where it finds a fill.
-                    if let Some((keep, tail)) = self.refill_tail(&out, a, end_q, &quanta)? {
-                        out.truncate(keep);
-                        let mut zt = out.last().map_or(a, |l| l.z_top);
-                        for (i, q, j) in tail {
-                            let z1 = at(q);
-                            out.push(self.stock_layer(zt, z1, i, LimitedBy::Fill, &j));
-                            zt = z1;
-                        }
+                    if let Some(tail) =
+                        self.refill_tail(&out, a, end_q, &quanta, REFILL_LAYERS, &mut memo)?
+                    {
+                        self.lay_tail(&mut out, a, tail, &at);
                         used_q = end_q;
                         continue;
                     }

@@ -317,6 +317,9 @@ pub const DP_MAX_STATES: u64 = 150;
 /// Layers laid by the greedy fill that are taken up again, with the rest
 /// of the gap, where the rest cannot be made within the tolerance.
 pub const REFILL_LAYERS: usize = 4;
+/// Layers taken up again, with the rest, before a gap ends in a layer made
+/// to measure that is over the tolerance.
+pub const CUSTOM_REFILL_LAYERS: usize = 8;
 
 /// Relative height step (of the layer's thickness) used to look just
 /// inside a layer's bottom and top where the part is horizontal there.
