@@ -20,6 +20,13 @@ pub struct ProjectOptions {
     pub step_tolerance: f64,
     /// How many of the best seeds are refined.
     pub candidates: usize,
+    /// On an open edge of the domain, with Newton's step pointing out of
+    /// it, step along the edge (Newton's method in the other parameter
+    /// alone) instead of holding the foot where the joint step was cut:
+    /// the nearest point of the face, where the distance is measured. Off
+    /// by default: trimming curves off their surface are projected to
+    /// where the joint step holds them, which their polygons were made by.
+    pub slide_on_edges: bool,
 }
 
 impl Default for ProjectOptions {
@@ -30,6 +37,7 @@ impl Default for ProjectOptions {
             max_iterations: 60,
             step_tolerance: 1e-13,
             candidates: 4,
+            slide_on_edges: false,
         }
     }
 }
@@ -134,6 +142,36 @@ pub fn refine(
             let gg = d.sv.length_squared().max(1e-300);
             (-f / e, -g / gg)
         };
+        // On an open edge of the domain with the step pointing out of it,
+        // where asked, the nearest point along that edge: Newton's method
+        // in the other parameter alone (the joint step, cut at the edge,
+        // holds the foot there at the wrong place along it).
+        let pinned = |t: f64, dt: f64, (a, b): (f64, f64), closed: bool| {
+            !closed && ((t >= b && dt > 0.0) || (t <= a && dt < 0.0))
+        };
+        match (
+            options.slide_on_edges && pinned(u, du, (u0, u1), closed[0]),
+            options.slide_on_edges && pinned(v, dv, (v0, v1), closed[1]),
+        ) {
+            (true, true) => (du, dv) = (0.0, 0.0),
+            (false, true) => {
+                let e = if a11 > 0.0 {
+                    a11
+                } else {
+                    d.su.length_squared().max(1e-300)
+                };
+                (du, dv) = (-f / e, 0.0);
+            }
+            (true, false) => {
+                let e = if a22 > 0.0 {
+                    a22
+                } else {
+                    d.sv.length_squared().max(1e-300)
+                };
+                (du, dv) = (0.0, -g / e);
+            }
+            (false, false) => {}
+        }
         // Keep the step inside the domain, going round a closed direction
         // (a seam) instead of stopping at it.
         let nu = wrap_or_clamp(u + du, (u0, u1), closed[0]);
@@ -204,6 +242,41 @@ mod tests {
     use super::*;
     use crate::NurbsCurve;
     use std::f64::consts::{PI, TAU};
+
+    /// The plane patch `(u, v + u^2 / 2, 0)` over `[0, 1]^2` and the point
+    /// `(1.5, 0.9, 1)`: its nearest point is `(1, 0.9, 0)` on the edge
+    /// `u = 1` (at `v = 0.4`). Newton's joint step, cut at the edge, holds
+    /// the foot at the wrong `v` (it walks to the corner); sliding along
+    /// the edge finds it.
+    #[test]
+    fn a_foot_on_the_domain_edge_slides_along_it() {
+        let (xs, ys) = ([0.0, 0.5, 1.0], [0.0, 0.0, 0.5]);
+        let points: Vec<DVec3> = (0..2)
+            .flat_map(|j| (0..3).map(move |i| DVec3::new(xs[i], ys[i] + j as f64, 0.0)))
+            .collect();
+        let s = NurbsSurface::new(crate::SurfaceSpec {
+            degree: (2, 1),
+            count: (3, 2),
+            knots: (vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0], vec![0.0, 0.0, 1.0, 1.0]),
+            weights: vec![1.0; points.len()],
+            points,
+            domain: None,
+            periodic: [false, false],
+        })
+        .unwrap();
+        let p = DVec3::new(1.5, 0.9, 1.0);
+        let want = DVec3::new(1.0, 0.9, 0.0);
+        let slide = ProjectOptions {
+            slide_on_edges: true,
+            ..Default::default()
+        };
+        let pr = refine(&s, p, 0.5, 0.5, &slide);
+        assert!((pr.point - want).length() < 1e-9, "{:?}", pr.point);
+        assert!((pr.v - 0.4).abs() < 1e-9 && pr.u == 1.0);
+        // Held where the joint step was cut, it is off.
+        let held = refine(&s, p, 0.5, 0.5, &ProjectOptions::default());
+        assert!(held.distance > pr.distance + 1e-3, "{:?}", held.point);
+    }
 
     #[test]
     fn projects_onto_sphere_radially() {

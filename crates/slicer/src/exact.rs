@@ -22,6 +22,11 @@ use crate::contour::PointGeometry;
 use crate::section::{Section, SectionPoint, Sectioner, FOOT_STEP};
 use crate::segment_index::SegmentIndex;
 
+/// Relative slack by which a foot on the surface may be farther from a
+/// ruling's point than the ruling's own contour point before it is taken
+/// for a lost local minimum (rounding only: the contour point bounds the
+/// distance exactly).
+pub const FOOT_REACH_SLACK: f64 = 1e-9;
 /// Golden-section steps refining one local maximum of a distance.
 pub const REFINE_STEPS: usize = 40;
 /// Where along each ruling (a fraction of its length, bottom to top) it is
@@ -526,6 +531,7 @@ fn inplane_at(
 fn surface_distance(
     sectioner: &Sectioner<'_>,
     g: &PointGeometry,
+    anchor: DVec3,
     x: DVec3,
     uv: DVec2,
 ) -> (f64, Option<DVec2>) {
@@ -536,6 +542,7 @@ fn surface_distance(
     // foot, so what is left of it is of the order of that step squared.
     let project = trusurf_geometry::project::ProjectOptions {
         step_tolerance: FOOT_STEP * sectioner.options().chord_tolerance,
+        slide_on_edges: true,
         ..Default::default()
     };
     let pr = trusurf_geometry::project::refine(s, x, uv.x, uv.y, &project);
@@ -578,11 +585,26 @@ fn surface_distance(
             pr = other;
         }
     }
-    let own = signed(&pr);
-    let own_foot = Some(DVec2::new(pr.u, pr.v));
+    // `anchor` (the surface at the contour point's parameters) is a point
+    // of the part: a foot farther than it is a local minimum of the
+    // distance that Newton's method found from its start (a degenerate
+    // parameterisation, a ruled cap between two curves), not the nearest
+    // point; the face is then searched whole, and the other faces too.
+    // A foot stopped on the face's own domain edge may be one too (Newton
+    // stepped out and was held there, where the nearest point is inside).
+    let reach = (x - anchor).length();
+    let lost = pr.distance > reach * (1.0 + FOOT_REACH_SLACK);
     let edge = at_edge(pr.u, pr.v);
     let on_edge = (edge[0] && !seams[0]) || (edge[1] && !seams[1]);
-    if !on_edge {
+    if lost || on_edge {
+        let q = trusurf_geometry::project::closest_point(s, x, &project);
+        if q.distance < pr.distance {
+            pr = q;
+        }
+    }
+    let own = signed(&pr);
+    let own_foot = Some(DVec2::new(pr.u, pr.v));
+    if !on_edge && !lost {
         return (own, own_foot);
     }
     let mut best = own;
@@ -623,6 +645,12 @@ fn surface_distance(
             };
         }
     }
+    // (Nothing is farther than the anchor.)
+    let best = if best.abs() > reach {
+        reach.copysign(best)
+    } else {
+        best
+    };
     (best, if best == own { own_foot } else { None })
 }
 
@@ -638,6 +666,9 @@ pub(crate) struct RulingProbe<'a> {
     /// The linear map from a displacement at the contour point to the
     /// parameter step of its part in the tangent plane: rows for u, v.
     to_param: (DVec3, DVec3),
+    /// The surface at the contour point's parameters (a point of the
+    /// part, where a moved ruling's own point no longer is).
+    anchor: DVec3,
 }
 
 impl<'a> RulingProbe<'a> {
@@ -673,9 +704,13 @@ impl<'a> RulingProbe<'a> {
         } else {
             (DVec3::ZERO, DVec3::ZERO)
         };
+        let anchor = sectioner.model().faces[g.at.face]
+            .surface
+            .point(g.at.uv.x, g.at.uv.y);
         Some(Self {
             sectioner,
             g,
+            anchor,
             b0,
             b1,
             strip,
@@ -707,7 +742,7 @@ impl<'a> RulingProbe<'a> {
     /// Signed distance from the ruling's point at `t` to the surface.
     pub(crate) fn on_ruling(&self, t: f64) -> f64 {
         let x = self.point(t);
-        surface_distance(self.sectioner, self.g, x, self.seed(x)).0
+        surface_distance(self.sectioner, self.g, self.anchor, x, self.seed(x)).0
     }
 
     /// The middle of the strip at `t` (`None` without a strip).
@@ -795,7 +830,7 @@ impl<'a> RulingProbe<'a> {
                 }
                 _ => self.seed(x),
             };
-            let (d, foot) = surface_distance(self.sectioner, self.g, x, seed);
+            let (d, foot) = surface_distance(self.sectioner, self.g, self.anchor, x, seed);
             hints.offsets[slot] = foot.map(|f| f - self.g.at.uv);
             out[slot] = Some((d, t, on_strip));
         }
@@ -859,7 +894,14 @@ fn cusp(
                     on_rulings = on_rulings.max(d.abs());
                 }
                 if d.abs() > worst.0 {
-                    worst = (d.abs(), t, probe.point(t));
+                    // (Where it is: on the ruling, or on the strip to the
+                    // next one.)
+                    let at = if on_strip {
+                        probe.strip_point(t)
+                    } else {
+                        Some(probe.point(t))
+                    };
+                    worst = (d.abs(), t, at.unwrap_or_else(|| probe.point(t)));
                 }
             }
             // An interior maximum along the ruling: refined.

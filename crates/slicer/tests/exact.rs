@@ -415,6 +415,86 @@ fn a_layer_made_to_measure_over_the_tolerance_gives_way_to_stock_sheets() {
     }
 }
 
+/// The distance from `p` to each of `m`'s faces: the nearest of a 200 x
+/// 200 grid and of a global closest-point projection (the geometry
+/// crate's, seeded from its own grid over the whole face), not the
+/// plan's feet seeded from the previous ruling's.
+fn distances_to_faces(m: &trusurf_geometry::Model, p: trusurf_geometry::glam::DVec3) -> Vec<f64> {
+    const N: usize = 200;
+    // (Sliding along a face's edge where Newton's step points out of it,
+    // to the face's nearest point there.)
+    let opts = trusurf_geometry::ProjectOptions {
+        slide_on_edges: true,
+        ..Default::default()
+    };
+    m.faces
+        .iter()
+        .map(|f| {
+            let s = &f.surface;
+            let [(u0, u1), (v0, v1)] = s.domain();
+            let mut nearest = f64::INFINITY;
+            for i in 0..=N {
+                for j in 0..=N {
+                    let u = u0 + (u1 - u0) * i as f64 / N as f64;
+                    let v = v0 + (v1 - v0) * j as f64 / N as f64;
+                    if f.contains_uv(u, v) {
+                        nearest = nearest.min((s.point(u, v) - p).length());
+                    }
+                }
+            }
+            let q = trusurf_geometry::closest_point(s, p, &opts);
+            if f.contains_uv(q.u, q.v) {
+                nearest = nearest.min(q.distance);
+            }
+            nearest
+        })
+        .collect()
+}
+
+/// The cusp height is a true distance to the part: on the twisted loft's
+/// tilted cap (a planar patch ruled between two curves), Newton's method
+/// from the previous ruling's foot stopped at local minima up to 12 mm
+/// from points that lie on the cap itself (a layer reported 12.16 mm off).
+/// Every layer by the cap (above z = 140): its cusp height's worst point
+/// is that far from the part, to 1e-6 mm (the distance to each face found
+/// by a dense grid and a global projection). (Newton's method held on a
+/// face's domain edge also put feet beside the junction of a wall and the
+/// cap up to 1.2e-3 mm too far, until it slid along the edge.)
+#[test]
+fn the_cusp_height_is_the_distance_to_the_nearest_point_of_the_part() {
+    let Some(dir) =
+        fixtures_or_skip("the_cusp_height_is_the_distance_to_the_nearest_point_of_the_part")
+    else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("twisted_loft_b128.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+    settings.inflection = Inflection::Exact;
+    let p = Planner::new(&s, settings).unwrap();
+    let plan = p.plan(&mut |_| {}).unwrap();
+    let mut compared = 0;
+    for l in plan.layers.iter().filter(|l| l.z_bottom >= 140.0) {
+        let (e, _) = p.exact_layer(l.z_bottom, l.thickness).unwrap();
+        let Some(at) = e.cusp_at else {
+            continue;
+        };
+        let ds = distances_to_faces(&m, trusurf_geometry::glam::DVec3::from_array(at.xyz));
+        let nearest = ds.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(
+            (e.cusp - nearest).abs() <= 1e-6,
+            "layer {} [{}, {}]: cusp {} at {:?}, the faces are {ds:?} away",
+            l.index,
+            l.z_bottom,
+            l.z_top,
+            e.cusp,
+            at.xyz
+        );
+        compared += 1;
+    }
+    assert!(compared >= 20, "only {compared} layers compared");
+}
+
 #[test]
 fn verification_flags_what_the_prediction_lets_through() {
     let Some(dir) = fixtures_or_skip("verification_flags_what_the_prediction_lets_through") else {

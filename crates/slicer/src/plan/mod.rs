@@ -394,9 +394,19 @@ struct Contour {
 /// Heights of horizontal edges (joins, horizontal faces) of the model and
 /// its bottom and top.
 pub fn boundary_heights(model: &Model, z_range: (f64, f64)) -> Vec<f64> {
+    let mut hs = vec![z_range.0, z_range.1];
+    hs.extend(flat_edge_heights(model, z_range));
+    hs.sort_by(f64::total_cmp);
+    hs.dedup_by(|a, b| (*a - *b).abs() <= BOUNDARY_MERGE);
+    hs
+}
+
+/// Heights of the model's horizontal edges (joins, the rims of horizontal
+/// faces), sorted.
+fn flat_edge_heights(model: &Model, z_range: (f64, f64)) -> Vec<f64> {
     let size = (z_range.1 - z_range.0).abs().max(1.0);
     let flat = FLAT_EDGE * size;
-    let mut hs = vec![z_range.0, z_range.1];
+    let mut hs = Vec::new();
     for f in &model.faces {
         let mut edges: Vec<(f64, trusurf_geometry::glam::DVec3)> = Vec::new();
         // (Seams inside a face are no boundary: `boundary` leaves them out.)
@@ -520,6 +530,59 @@ fn summit_planes(points: &[HorizontalPoint], merge: f64) -> Vec<SummitPlane> {
     out
 }
 
+/// The part's very top and bottom where only vertices or edge extremes
+/// reach them (a cone's apex, a tilted cap's highest point: no horizontal
+/// edge or face, ridge or saddle there), as planes whose section is those
+/// points (beside the summits already among `summits` at that height);
+/// with those points on every face whose boundary has them.
+fn end_vertex_planes(
+    sectioner: &Sectioner<'_>,
+    horizontal: &[HorizontalPoint],
+    summits: &[SummitPlane],
+) -> (
+    Vec<SummitPlane>,
+    Vec<(trusurf_geometry::glam::DVec3, usize)>,
+) {
+    let model = sectioner.model();
+    let (zmin, zmax) = sectioner.z_range();
+    let near = |z: f64, h: f64| (z - h).abs() <= BOUNDARY_MERGE;
+    let flat_edges = flat_edge_heights(model, (zmin, zmax));
+    let vertices = crate::topology::candidate_points(sectioner);
+    let opts = trusurf_geometry::ProjectOptions::default();
+    let (mut out, mut on_faces) = (Vec::new(), Vec::new());
+    for (z, side) in [(zmin, -1.0), (zmax, 1.0)] {
+        let flat = flat_edges.iter().any(|&h| near(h, z))
+            || horizontal
+                .iter()
+                .any(|h| h.kind == HorizontalKind::Other && near(h.point.xyz.z, z));
+        if flat || summits.iter().any(|p| near(p.z, z)) {
+            continue;
+        }
+        let mut points: Vec<SectionPoint> = Vec::new();
+        for &(p, face) in vertices.iter().filter(|v| near(v.0.z, z)) {
+            on_faces.push((p, face));
+            if points
+                .iter()
+                .any(|q| (q.xyz - p).length() <= BOUNDARY_MERGE)
+            {
+                continue;
+            }
+            let pr = trusurf_geometry::closest_point(&model.faces[face].surface, p, &opts);
+            points.push(SectionPoint {
+                xyz: p,
+                face,
+                uv: trusurf_geometry::glam::DVec2::new(pr.u, pr.v),
+                junction: false,
+                alt: None,
+            });
+        }
+        if !points.is_empty() {
+            out.push(SummitPlane { z, points, side });
+        }
+    }
+    (out, on_faces)
+}
+
 /// The layers of one gap between layer boundaries, with its warnings.
 type FilledGap = (Vec<Layer>, Vec<String>);
 
@@ -546,7 +609,10 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
         let (zmin, zmax) = sectioner.z_range();
         let mut flat_heights = sectioner.horizontal_heights();
-        let summits = summit_planes(&sectioner.horizontal_points(), BOUNDARY_MERGE);
+        let horizontal = sectioner.horizontal_points();
+        let mut summits = summit_planes(&horizontal, BOUNDARY_MERGE);
+        let (ends, end_vertices) = end_vertex_planes(sectioner, &horizontal, &summits);
+        summits.extend(ends);
         flat_heights.extend(boundary_heights(sectioner.model(), (zmin, zmax)));
         // One section per generic height serves the faces' sides and the
         // topology events.
@@ -558,11 +624,13 @@ impl<'s, 'm> Planner<'s, 'm> {
             settings.crease_angle,
             survey.looks().flatten().copied(),
         );
-        let (topology_events, vertex_points) = if settings.uniform.is_some() {
+        let (topology_events, mut vertex_points) = if settings.uniform.is_some() {
             (Vec::new(), Vec::new())
         } else {
             (survey.events(), survey.event_points())
         };
+        // (A crease's chord ends on the part's top or bottom vertex too.)
+        vertex_points.extend(end_vertices);
         let inner_vertices = survey.candidates();
         flat_heights.extend(&topology_events);
         Ok(Self {
