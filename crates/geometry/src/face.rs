@@ -262,7 +262,11 @@ impl TrimLoop {
                 } else {
                     TRIM_POLYGON_SAMPLES_PER_SPAN
                 };
-                polygon.extend(c.sample(per).into_iter().map(|(_, p)| p.truncate()));
+                polygon.extend(
+                    with_height_extremes(surface, c, c.sample(per))
+                        .into_iter()
+                        .map(|(_, p)| p.truncate()),
+                );
             }
         } else if !model.is_empty() {
             let opts = ProjectOptions::default();
@@ -478,6 +482,51 @@ impl TrimLoop {
         count
     }
 }
+
+/// The samples `(t, uv)` of the parameter-space curve `c` on `surface`
+/// with the points inserted where the height along it turns (a local
+/// extreme of `z` between two samples): the polygon then reaches the
+/// curve's own highest and lowest points, so a plane just under a trimming
+/// circle's top (the cap of a cylinder lying down) still crosses it where
+/// a chord between samples would pass below the plane.
+fn with_height_extremes(
+    surface: &NurbsSurface,
+    c: &NurbsCurve,
+    samples: Vec<(f64, DVec3)>,
+) -> Vec<(f64, DVec3)> {
+    let slope = |t: f64| {
+        let d = c.derivs(t);
+        let (u, v) = surface.wrap_uv(d.point.x, d.point.y);
+        let sd = surface.derivs1(u, v);
+        sd.su.z * d.d1.x + sd.sv.z * d.d1.y
+    };
+    let mut out = Vec::with_capacity(samples.len() + 4);
+    let mut prev: Option<(f64, f64)> = None;
+    for (t, p) in samples {
+        let here = slope(t);
+        if let Some((t0, s0)) = prev {
+            if s0 * here < 0.0 {
+                let (mut lo, mut hi) = (t0, t);
+                for _ in 0..HEIGHT_EXTREME_BISECTIONS {
+                    let m = 0.5 * (lo + hi);
+                    if (slope(m) < 0.0) == (s0 < 0.0) {
+                        lo = m;
+                    } else {
+                        hi = m;
+                    }
+                }
+                let m = 0.5 * (lo + hi);
+                out.push((m, c.point(m)));
+            }
+        }
+        out.push((t, p));
+        prev = Some((t, here));
+    }
+    out
+}
+
+/// Bisections putting a height extreme of a trimming curve on the curve.
+pub const HEIGHT_EXTREME_BISECTIONS: usize = 60;
 
 /// Least share of the parameter-space loop's area that the projection of
 /// the model-space loop must enclose to replace it.

@@ -668,3 +668,37 @@ fn real_sections_match_the_references() {
     assert!(checked >= 150, "only {checked} sections checked");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// OpenCASCADE's lying cylinder from I-DEAS (radius 25, 150 long, planar
+/// caps trimmed by circles): just under its top the section is the two
+/// generators and a short chord on each cap, 300 + 4 sqrt(25^2 - z^2)
+/// (closed form). The caps' chords lie between samples of their trimming
+/// circles that are all below the plane (and inside the inside-test
+/// polygon's chord of the circle's top) and were lost, leaving two open
+/// generators, within some 0.02 mm of the top (the top layer's in-plane
+/// difference was unbounded for want of them).
+#[test]
+fn just_under_a_lying_cylinders_top_the_caps_close_the_loop() {
+    let Some(dir) = fixtures_or_skip("just_under_a_lying_cylinders_top_the_caps_close_the_loop")
+    else {
+        return;
+    };
+    let model = trusurf_iges::read_file(&dir.join("real/occt/OCC8842_cylinder_Ideas.igs")).unwrap();
+    let (options, _) = SectionOptions::for_model(&model);
+    let s = Sectioner::new(&model, options);
+    for depth in [1e-1, 1e-2, 1e-3, 2e-7] {
+        for z in [25.0 - depth, depth - 25.0] {
+            let sec = s.section(z);
+            let want = 300.0 + 4.0 * (625.0 - z * z).sqrt();
+            assert!(
+                sec.loops.len() == 1
+                    && sec.open_pieces.is_empty()
+                    && rel(sec.total_length(), want) <= CLOSED_REL,
+                "z = {z}: {} loops, {} open, length {} against {want}",
+                sec.loops.len(),
+                sec.open_pieces.len(),
+                sec.total_length()
+            );
+        }
+    }
+}

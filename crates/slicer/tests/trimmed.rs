@@ -229,3 +229,54 @@ fn seams_given_as_trimming_edges_are_no_boundary() {
         );
     }
 }
+
+/// A vertical disc: the plane y = 0 over -30 <= x, z <= 30, trimmed by a
+/// circle of radius 25 about the origin given in its parameters. A plane
+/// just under the circle's top cuts a chord of 2 sqrt(2 R d - d^2) that no
+/// sample of the trimming circle straddles (they all lie below the plane:
+/// the top falls between two of them), so its two crossings must be
+/// found at the circle's own highest point: the chord is a piece of the
+/// section, never lost (the top layer of OpenCASCADE's lying cylinder
+/// `OCC8842_cylinder_Ideas` had its in-plane difference unbounded for want
+/// of it).
+#[test]
+fn a_chord_just_under_a_trimming_circles_top_is_found() {
+    let s = NurbsSurface::planar_patch(
+        DVec3::new(-30.0, 0.0, -30.0),
+        DVec3::X * 60.0,
+        DVec3::Z * 60.0,
+    );
+    let r = 25.0;
+    let circle = NurbsCurve::arc(
+        DVec3::new(0.5, 0.5, 0.0),
+        DVec3::X,
+        DVec3::Y,
+        r / 60.0,
+        // (Begun off the axes, so no sample of it falls on its top.)
+        0.05,
+        0.05 + std::f64::consts::TAU,
+    )
+    .unwrap();
+    let outer = TrimLoop::new(&s, vec![circle], Vec::new());
+    let m = Model {
+        faces: vec![Face {
+            surface: s,
+            outer: Some(outer),
+            holes: Vec::new(),
+            reversed: false,
+            origin: FaceOrigin::default(),
+        }],
+        info: Default::default(),
+    };
+    for depth in [1e-3, 1e-5] {
+        let sec = section_at(&m, r - depth);
+        let want = 2.0 * (2.0 * r * depth - depth * depth).sqrt();
+        let got = sec.total_length() + sec.open_length();
+        assert!(
+            (got - want).abs() <= 1e-6 * want.max(1.0),
+            "depth {depth}: {got} against the chord {want} ({} loops, {} open)",
+            sec.loops.len(),
+            sec.open_pieces.len()
+        );
+    }
+}

@@ -7,7 +7,7 @@ use trusurf_geometry::bezier::PieceNets;
 use trusurf_geometry::numeric::{dist_point_segment, CONVERGED_STEP, POLE_NUDGE, VERTICAL_NORMAL};
 use trusurf_geometry::{BoundaryCurve, Face, NurbsSurface, TrimSource};
 
-use super::trim::BOUNDARY_SAMPLES_PER_SPAN;
+use super::trim::{with_height_extremes, BOUNDARY_SAMPLES_PER_SPAN};
 use super::*;
 
 /// Rounds of splitting cells that are not certified (see
@@ -403,7 +403,7 @@ impl<'m> Sectioner<'m> {
             f.boundary()
                 .into_iter()
                 .map(|c| {
-                    let pts = c.sample(BOUNDARY_SAMPLES_PER_SPAN);
+                    let pts = with_height_extremes(&c, c.sample(BOUNDARY_SAMPLES_PER_SPAN));
                     (c, pts)
                 })
                 .collect()
