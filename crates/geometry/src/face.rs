@@ -485,7 +485,8 @@ impl TrimLoop {
 
 /// The samples `(t, uv)` of the parameter-space curve `c` on `surface`
 /// with the points inserted where the height along it turns (a local
-/// extreme of `z` between two samples): the polygon then reaches the
+/// extreme of `z` near a sampled one, by golden-section search between
+/// its neighbours): the polygon then reaches the
 /// curve's own highest and lowest points, so a plane just under a trimming
 /// circle's top (the cap of a cylinder lying down) still crosses it where
 /// a chord between samples would pass below the plane.
@@ -494,39 +495,28 @@ fn with_height_extremes(
     c: &NurbsCurve,
     samples: Vec<(f64, DVec3)>,
 ) -> Vec<(f64, DVec3)> {
-    let slope = |t: f64| {
-        let d = c.derivs(t);
-        let (u, v) = surface.wrap_uv(d.point.x, d.point.y);
-        let sd = surface.derivs1(u, v);
-        sd.su.z * d.d1.x + sd.sv.z * d.d1.y
+    let height = |t: f64| {
+        let q = c.point(t);
+        let (u, v) = surface.wrap_uv(q.x, q.y);
+        surface.point(u, v).z
     };
-    let mut out = Vec::with_capacity(samples.len() + 4);
-    let mut prev: Option<(f64, f64)> = None;
-    for (t, p) in samples {
-        let here = slope(t);
-        if let Some((t0, s0)) = prev {
-            if s0 * here < 0.0 {
-                let (mut lo, mut hi) = (t0, t);
-                for _ in 0..HEIGHT_EXTREME_BISECTIONS {
-                    let m = 0.5 * (lo + hi);
-                    if (slope(m) < 0.0) == (s0 < 0.0) {
-                        lo = m;
-                    } else {
-                        hi = m;
-                    }
-                }
-                let m = 0.5 * (lo + hi);
-                out.push((m, c.point(m)));
-            }
-        }
-        out.push((t, p));
-        prev = Some((t, here));
+    let ts: Vec<f64> = samples.iter().map(|s| s.0).collect();
+    let z: Vec<f64> = ts.iter().map(|&t| height(t)).collect();
+    let mut out = samples;
+    for t in crate::numeric::extremes_between_samples(&ts, &z, height, HEIGHT_EXTREME_STEPS) {
+        out.push((t, c.point(t)));
     }
+    // (In order along the curve.)
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out.dedup_by(|a, b| a.0 == b.0);
     out
 }
 
-/// Bisections putting a height extreme of a trimming curve on the curve.
-pub const HEIGHT_EXTREME_BISECTIONS: usize = 60;
+/// Golden-section steps putting a height extreme of a trimming curve,
+/// between the samples either side of a sampled one, on the curve (24
+/// leave 1e-5 of that bracket: the extreme's height is then off by 1e-10
+/// of the samples' own sagitta).
+pub const HEIGHT_EXTREME_STEPS: usize = 24;
 
 /// Least share of the parameter-space loop's area that the projection of
 /// the model-space loop must enclose to replace it.

@@ -55,6 +55,32 @@ pub fn golden_section_max(
     (t, f(t))
 }
 
+/// The parameters of the local extremes of `f` near its sampled ones:
+/// where a sample `values[k]` (of `f` at `ts[k]`) is above or below both
+/// neighbours, the extreme by golden-section search between them
+/// (`steps`), where it lies off the sample and beyond it.
+pub fn extremes_between_samples(
+    ts: &[f64],
+    values: &[f64],
+    f: impl Fn(f64) -> f64,
+    steps: usize,
+) -> Vec<f64> {
+    let mut out = Vec::new();
+    for k in 1..ts.len().min(values.len()).saturating_sub(1) {
+        for sign in [1.0, -1.0] {
+            let here = sign * values[k];
+            if !(here > sign * values[k - 1] && here > sign * values[k + 1]) {
+                continue;
+            }
+            let (t, v) = golden_section_max(|t| sign * f(t), ts[k - 1], ts[k + 1], steps);
+            if t != ts[k] && v > here {
+                out.push(t);
+            }
+        }
+    }
+    out
+}
+
 /// Golden-section steps that shrink a bracket by at least `ratio` (at
 /// most `most`): each step keeps 0.618 of it.
 pub fn golden_steps(ratio: f64, most: usize) -> usize {
@@ -93,6 +119,26 @@ pub fn dist_point_segment(p: glam::DVec3, a: glam::DVec3, b: glam::DVec3) -> f64
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The top and bottom of a sine between its samples, where they are
+    /// beyond the samples; none where the samples rise throughout.
+    #[test]
+    fn extremes_hidden_between_samples_are_found() {
+        let f = |t: f64| (t + 0.3).sin();
+        let ts: Vec<f64> = (0..=12).map(|k| k as f64 * 0.5).collect();
+        let vs: Vec<f64> = ts.iter().map(|&t| f(t)).collect();
+        let found = extremes_between_samples(&ts, &vs, f, 60);
+        let want = [
+            std::f64::consts::FRAC_PI_2 - 0.3,
+            1.5 * std::f64::consts::PI - 0.3,
+        ];
+        assert_eq!(found.len(), 2, "{found:?}");
+        for (t, w) in found.iter().zip(want) {
+            assert!((t - w).abs() < 1e-6, "{t} against {w}");
+        }
+        let rising: Vec<f64> = ts.iter().map(|&t| t * t).collect();
+        assert!(extremes_between_samples(&ts, &rising, |t| t * t, 60).is_empty());
+    }
 
     #[test]
     fn finds_the_extremes_of_a_parabola() {

@@ -3,7 +3,7 @@
 //! section curve between crossings no grid chain reached.
 
 use glam::{DVec2, DVec3};
-use trusurf_geometry::numeric::{golden_section_max, golden_section_min, golden_steps};
+use trusurf_geometry::numeric::{extremes_between_samples, golden_section_min, golden_steps};
 use trusurf_geometry::BoundaryCurve;
 
 use super::chain::dist_point_segment;
@@ -57,7 +57,7 @@ pub(super) fn boundary_crossings(
 
 /// Golden-section steps putting a boundary curve's height extreme between
 /// three samples on the curve ([`with_height_extremes`]).
-pub(super) const HEIGHT_EXTREME_STEPS: usize = 60;
+pub(super) const HEIGHT_EXTREME_STEPS: usize = 24;
 
 /// Samples `(t, xyz)` of a boundary curve with its local extremes of
 /// height inserted, each found by golden-section search between the
@@ -69,24 +69,11 @@ pub(super) fn with_height_extremes(
     c: &BoundaryCurve<'_>,
     samples: Vec<(f64, DVec3)>,
 ) -> Vec<(f64, DVec3)> {
-    let mut out = Vec::with_capacity(samples.len() + 4);
-    for (k, &(t, p)) in samples.iter().enumerate() {
-        out.push((t, p));
-        let (Some(&(ta, pa)), Some(&(tb, pb))) =
-            (samples.get(k.wrapping_sub(1)), samples.get(k + 1))
-        else {
-            continue;
-        };
-        for sign in [1.0, -1.0] {
-            if !(sign * p.z > sign * pa.z && sign * p.z > sign * pb.z) {
-                continue;
-            }
-            let (te, _) = golden_section_max(|s| sign * c.point(s).z, ta, tb, HEIGHT_EXTREME_STEPS);
-            let pe = c.point(te);
-            if te != t && sign * pe.z > sign * p.z {
-                out.push((te, pe));
-            }
-        }
+    let ts: Vec<f64> = samples.iter().map(|s| s.0).collect();
+    let z: Vec<f64> = samples.iter().map(|s| s.1.z).collect();
+    let mut out = samples;
+    for t in extremes_between_samples(&ts, &z, |t| c.point(t).z, HEIGHT_EXTREME_STEPS) {
+        out.push((t, c.point(t)));
     }
     // (In order along the curve.)
     out.sort_by(|a, b| a.0.total_cmp(&b.0));
