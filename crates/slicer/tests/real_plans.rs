@@ -52,6 +52,27 @@ fn closed_real_models_plan_at_0_1_mm() {
         if open > 0 {
             failures.push(format!("{name}: {open} layers with open pieces"));
         }
+        // The layers stack: each starts where the last ended, from the
+        // part's bottom to its top to the plan's height resolution (the
+        // bearing's boundaries less than half a fill quantum apart left
+        // slivers of up to 0.5 um unfilled).
+        let (zmin, zmax) = s.z_range();
+        let ends = (plan.layers[0].z_bottom, plan.layers.last().unwrap().z_top);
+        let quantum = trusurf_slicer::plan::FILL_QUANTUM;
+        if (ends.0 - zmin).abs() > quantum || (ends.1 - zmax).abs() > quantum {
+            failures.push(format!(
+                "{name}: layers span {ends:?}, the part {:?}",
+                (zmin, zmax)
+            ));
+        }
+        for w in plan.layers.windows(2) {
+            if w[0].z_top != w[1].z_bottom {
+                failures.push(format!(
+                    "{name}: layer {} ends at {}, layer {} starts at {}",
+                    w[0].index, w[0].z_top, w[1].index, w[1].z_bottom
+                ));
+            }
+        }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -583,6 +583,34 @@ fn end_vertex_planes(
     (out, on_faces)
 }
 
+/// Makes `layers` stack without gaps: a gap between layer boundaries
+/// thinner than half a fill quantum holds no layer (heights come in whole
+/// quanta), so the layer below reaches up across it (the bearing, 0.03 mm
+/// tall, left five such slivers of up to 0.5 um). A layer made to measure
+/// takes its new thickness. Returns the layers stretched. (The first and
+/// last layers keep the boundaries nearest the part's bottom and top,
+/// within a quantum of them: occ22470's faces dip 15 nm below its base.)
+fn close_slivers(layers: &mut [Layer]) -> Vec<usize> {
+    let mut stretched = Vec::new();
+    let sliver = |gap: f64| gap > 0.0 && gap <= FILL_QUANTUM;
+    let stretch = |l: &mut Layer, z0: f64, z1: f64| {
+        (l.z_bottom, l.z_top) = (z0, z1);
+        if l.limited_by == LimitedBy::Custom || l.sheet.is_none() {
+            l.thickness = z1 - z0;
+        }
+    };
+    for k in 1..layers.len() {
+        let above = layers[k].z_bottom;
+        let below = &mut layers[k - 1];
+        if sliver(above - below.z_top) {
+            let bottom = below.z_bottom;
+            stretch(below, bottom, above);
+            stretched.push(k - 1);
+        }
+    }
+    stretched
+}
+
 /// The layers of one gap between layer boundaries, with its warnings.
 type FilledGap = (Vec<Layer>, Vec<String>);
 
@@ -1067,6 +1095,14 @@ impl<'s, 'm> Planner<'s, 'm> {
                 layers.extend(l);
                 warnings.extend(said);
             }
+        }
+        // (A layer stretched across a sliver is judged again as it is.)
+        for k in close_slivers(&mut layers) {
+            let l = &layers[k];
+            let j = self.judge(l.z_bottom, l.z_top - l.z_bottom, false)?;
+            let mut judged = self.layer(l.z_bottom, l.z_top, l.sheet.clone(), l.limited_by, &j);
+            judged.thickness = l.thickness;
+            layers[k] = judged;
         }
         for (k, l) in layers.iter_mut().enumerate() {
             l.index = k;
