@@ -291,21 +291,17 @@ fn extreme_kind(
     definite: bool,
 ) -> HorizontalKind {
     let d = s.derivs(u, v);
-    let pole = d.natural_normal().is_none();
-    let [(u0, u1), (v0, v1)] = s.domain();
-    let (um, vm) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
-    let nudge = trusurf_geometry::numeric::POLE_NUDGE;
-    let near = s.derivs(u + nudge * (um - u), v + nudge * (vm - v));
-    let extreme = if pole {
-        near.natural_normal()
-            .is_some_and(|n| near.mean_gaussian(n).1 > 0.0)
+    let (extreme, falls) = if d.natural_normal().is_some() {
+        (definite, d.suu.z + d.svv.z < 0.0)
     } else {
-        definite
-    };
-    let falls = if pole {
-        near.point.z < d.point.z
-    } else {
-        d.suu.z + d.svv.z < 0.0
+        let [(u0, u1), (v0, v1)] = s.domain();
+        let (um, vm) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
+        let nudge = trusurf_geometry::numeric::POLE_NUDGE;
+        let near = s.derivs(u + nudge * (um - u), v + nudge * (vm - v));
+        let curved = near
+            .natural_normal()
+            .is_some_and(|n| near.mean_gaussian(n).1 > 0.0);
+        (curved, near.point.z < d.point.z)
     };
     match (extreme, falls) {
         (false, _) => HorizontalKind::Other,
@@ -530,11 +526,7 @@ impl<'m> Sectioner<'m> {
     /// Heights where the real part of some face is horizontal (its summits,
     /// hollows, saddles, flat ridges and horizontal regions), sorted.
     pub fn horizontal_heights(&self) -> Vec<f64> {
-        let mut hs: Vec<f64> = self
-            .horizontal_points()
-            .iter()
-            .map(|h| h.point.xyz.z)
-            .collect();
+        let mut hs: Vec<f64> = self.real_horizontal().map(|(_, _, p, _)| p.z).collect();
         hs.sort_by(f64::total_cmp);
         hs.dedup_by(|a, b| (*a - *b).abs() <= self.z_eps);
         hs
@@ -545,35 +537,34 @@ impl<'m> Sectioner<'m> {
     /// the least slope: a summit, hollow or saddle, or one point of a
     /// ridge or horizontal region).
     pub fn horizontal_points(&self) -> Vec<HorizontalPoint> {
-        let mut out = Vec::new();
-        for (fi, g) in self.grids.iter().enumerate() {
+        self.real_horizontal()
+            .map(|(fi, uv, p, definite)| HorizontalPoint {
+                point: SectionPoint {
+                    xyz: p,
+                    face: fi,
+                    uv,
+                    junction: false,
+                    alt: None,
+                },
+                kind: extreme_kind(&self.model.faces[fi].surface, uv.x, uv.y, definite),
+            })
+            .collect()
+    }
+
+    /// The horizontal points found where the faces were prepared that lie
+    /// on the real part of their face: (face, parameters, point, whether
+    /// the height's Hessian is definite there).
+    fn real_horizontal(&self) -> impl Iterator<Item = (usize, DVec2, DVec3, bool)> + '_ {
+        self.grids.iter().enumerate().flat_map(move |(fi, g)| {
             let face = &self.model.faces[fi];
-            for &(u, v, _, definite) in &g.horizontal {
+            g.horizontal.iter().filter_map(move |&(u, v, _, definite)| {
                 let p = face.surface.point(u, v);
-                // At a pole the parameterisation hides the height's
-                // Hessian: there the surface's Gaussian curvature just
-                // inside the domain says whether it is a summit (or
-                // hollow), as its sign does at any point with a vertical
-                // normal.
-                let kind = extreme_kind(&face.surface, u, v, definite);
-                if !g.trimmed
+                (!g.trimmed
                     || face.contains_uv(u, v)
-                    || self.near_boundary(fi, p, self.on_boundary)
-                {
-                    out.push(HorizontalPoint {
-                        point: SectionPoint {
-                            xyz: p,
-                            face: fi,
-                            uv: DVec2::new(u, v),
-                            junction: false,
-                            alt: None,
-                        },
-                        kind,
-                    });
-                }
-            }
-        }
-        out
+                    || self.near_boundary(fi, p, self.on_boundary))
+                .then_some((fi, DVec2::new(u, v), p, definite))
+            })
+        })
     }
 
     /// Height range of face `fi` (of its sampling grid).
