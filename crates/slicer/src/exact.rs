@@ -19,7 +19,7 @@ use glam::{DVec2, DVec3};
 use serde::Serialize;
 
 use crate::contour::PointGeometry;
-use crate::section::{Section, SectionPoint, Sectioner, FOOT_STEP};
+use crate::section::{segment_face, Section, SectionPoint, Sectioner, FOOT_STEP};
 use crate::segment_index::SegmentIndex;
 
 /// Relative slack by which a foot on the surface may be farther from a
@@ -29,6 +29,13 @@ use crate::segment_index::SegmentIndex;
 pub const FOOT_REACH_SLACK: f64 = 1e-9;
 /// Golden-section steps refining one local maximum of a distance.
 pub const REFINE_STEPS: usize = 40;
+/// Half-width (a fraction of an edge) of the bracket about the modelled
+/// peak of an edge's distance in which it is refined.
+pub const PEAK_BRACKET: f64 = 0.5;
+/// Distance from a curve, as a share of an edge's length, below which the
+/// direction from a point's foot gives no slope for the edge's model (the
+/// edge's middle is measured instead).
+pub const SLOPE_FLOOR: f64 = 1e-6;
 /// Where along each ruling (a fraction of its length, bottom to top) it is
 /// measured against the surface before the largest is refined: its ends
 /// and its quarter points (its middle is the contour point, on the
@@ -186,9 +193,9 @@ impl LayerRulings {
 }
 
 /// The peak of the parabola through `(0, a)`, `(1/2, m)`, `(1, b)` where
-/// it lies strictly inside and above both ends; `None` otherwise (the
-/// largest value is at an end).
-fn parabola_peak(a: f64, m: f64, b: f64) -> Option<f64> {
+/// it lies strictly inside and above both ends: `(value, t)`; `None`
+/// otherwise (the largest value is at an end).
+fn parabola_peak(a: f64, m: f64, b: f64) -> Option<(f64, f64)> {
     // f(t) = a + p t + q t^2 with f(1/2) = m, f(1) = b.
     let q = 2.0 * (a + b) - 4.0 * m;
     let p = b - a - q;
@@ -196,7 +203,76 @@ fn parabola_peak(a: f64, m: f64, b: f64) -> Option<f64> {
         return None;
     }
     let t = -p / (2.0 * q);
-    (t > 0.0 && t < 1.0).then_some(a + p * t + q * t * t)
+    (t > 0.0 && t < 1.0).then_some((a + p * t + q * t * t, t))
+}
+
+/// The interior local maximum of the cubic with values `f0`, `f1` and
+/// slopes `g0`, `g1` at 0 and 1 (Hermite's), where it lies above both
+/// ends: `(value, t)`; `None` otherwise (the largest value is at an end).
+fn hermite_peak(f0: f64, g0: f64, f1: f64, g1: f64) -> Option<(f64, f64)> {
+    // H(t) = f0 + g0 t + c2 t^2 + c3 t^3.
+    let c2 = 3.0 * (f1 - f0) - 2.0 * g0 - g1;
+    let c3 = 2.0 * (f0 - f1) + g0 + g1;
+    let h = |t: f64| f0 + t * (g0 + t * (c2 + t * c3));
+    // H'(t) = g0 + 2 c2 t + 3 c3 t^2 = 0 where H'' = 2 c2 + 6 c3 t < 0.
+    let (qa, qb, qc) = (3.0 * c3, 2.0 * c2, g0);
+    let roots: [Option<f64>; 2] = if qa.abs() <= f64::EPSILON * (qb.abs() + qc.abs()) {
+        [(qb != 0.0).then(|| -qc / qb), None]
+    } else {
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc < 0.0 {
+            [None, None]
+        } else {
+            // (The root of larger magnitude first, the other from their
+            // product, against cancellation.)
+            let q = -0.5 * (qb + disc.sqrt().copysign(qb));
+            [Some(q / qa), (q != 0.0).then(|| qc / q)]
+        }
+    };
+    roots
+        .into_iter()
+        .flatten()
+        .filter(|&t| t > 0.0 && t < 1.0 && 2.0 * c2 + 6.0 * c3 * t < 0.0)
+        .map(|t| (h(t), t))
+        .filter(|&(v, _)| v > f0 && v > f1)
+        .max_by(|x, y| x.0.total_cmp(&y.0))
+}
+
+/// A point's distance from a curve: its value, and the unit vector from
+/// its foot where the foot is an exact point of the curve (the distance's
+/// gradient there).
+#[derive(Clone, Copy, Debug)]
+struct Distance {
+    value: f64,
+    from_foot: Option<DVec2>,
+}
+
+impl Distance {
+    /// The distance `d` of `q` from the curve's point `foot`.
+    fn to_point(q: DVec2, foot: DVec2, d: f64) -> Self {
+        Self {
+            value: d,
+            from_foot: (d > 0.0).then(|| (q - foot) / d),
+        }
+    }
+
+    /// A distance known without its foot.
+    fn bound(d: f64) -> Self {
+        Self {
+            value: d,
+            from_foot: None,
+        }
+    }
+
+    /// The rate of change of the distance along the displacement `e`,
+    /// where it is known well: the foot known and the point farther from
+    /// the curve than [`SLOPE_FLOOR`] of `e` (closer, the direction from
+    /// the foot is rounding).
+    fn slope_along(&self, e: DVec2) -> Option<f64> {
+        self.from_foot
+            .filter(|_| self.value > SLOPE_FLOOR * e.length())
+            .map(|u| u.dot(e))
+    }
 }
 
 /// The maximum of `f` on `[0, 1]` near `t0` (golden-section search on the
@@ -300,14 +376,11 @@ fn inplane_at(
         .collect();
     let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
     let in_plane = |li: usize, k: usize| !r.by_cusp[li][k];
-    let poly_xy: Vec<Vec<DVec2>> = polys
-        .iter()
-        .map(|l| l.iter().map(|p| p.0.truncate()).collect())
-        .collect();
-    let (cad_index, poly_index) = (&plane.index, SegmentIndex::of_closed_loops(&poly_xy));
-    if cad_index.segments.is_empty() || poly_index.segments.is_empty() {
+    let cad_index = &plane.index;
+    let no_poly = polys.iter().all(|l| l.is_empty());
+    if cad_index.segments.is_empty() || no_poly {
         // Nothing to compare with: the whole other side is the error.
-        let e = if cad_index.segments.is_empty() == poly_index.segments.is_empty() {
+        let e = if cad_index.segments.is_empty() == no_poly {
             PlaneError::NONE
         } else {
             PlaneError::UNBOUNDED
@@ -317,20 +390,28 @@ fn inplane_at(
     // Distance from a point of the plane to the exact CAD section: the
     // nearest polyline segment, then Newton's method on the exact curve
     // from its nearer end.
-    let to_cad = |q: DVec2| -> Option<f64> {
+    let to_cad = |q: DVec2| -> Option<Distance> {
         let (d_poly, k, t) = cad_index.nearest(q)?;
         let (a, b, li, i) = cad_index.segments[k];
         let l = cad[li];
         let n = l.len();
+        if n == 1 {
+            // A summit's point: the distance is to the point itself.
+            return Some(Distance::to_point(q, a, d_poly));
+        }
         let chord = sectioner.options().chord_tolerance;
         if d_poly <= (b - a).length() {
             // Near the curve against its own polyline's spacing: Newton's
             // method along the curve from the polyline's foot (its
-            // parameters interpolated on one face, else the nearer end).
+            // parameters interpolated on the face the segment runs on,
+            // else the nearer end).
             let (pa, pb) = (&l[i], &l[(i + 1) % n]);
-            let from = match pb.uv_on(pa.face, pa.uv) {
-                Some(uv) if !pa.junction => SectionPoint {
-                    uv: pa.uv.lerp(uv, t),
+            let on_face =
+                segment_face(pa, pb).and_then(|f| pa.params_with(pb, f).map(|uv| (f, uv)));
+            let from = match on_face {
+                Some((face, (ua, ub))) => SectionPoint {
+                    face,
+                    uv: ua.lerp(ub, t),
                     ..*pa
                 },
                 _ if t < 0.5 => *pa,
@@ -343,29 +424,34 @@ fn inplane_at(
             let newton = |from: &SectionPoint| {
                 let foot = sectioner.nearest_on_section(from, q).xyz.truncate();
                 let d = (foot - q).length();
-                (d.is_finite() && (foot - poly_foot).length() <= (b - a).length()).then_some(d)
+                (d.is_finite() && (foot - poly_foot).length() <= (b - a).length())
+                    .then(|| Distance::to_point(q, foot, d))
             };
             // The exact curve is within the chord tolerance of its chords.
-            let plausible = |d: f64| (d - d_poly).abs() <= chord;
+            let plausible = |d: &Distance| (d.value - d_poly).abs() <= chord;
             let mut d = newton(&from);
-            if !d.is_some_and(plausible) {
+            if !d.as_ref().is_some_and(plausible) {
                 // Off this face's piece: the foot may lie across the
                 // junction at the nearer end, on the other face.
                 let end = if t < 0.5 { pa } else { pb };
                 if let Some((face, uv)) = end.alt.filter(|_| end.junction) {
                     let across = newton(&SectionPoint { face, uv, ..*end });
-                    if across.is_some_and(plausible) {
+                    if across.as_ref().is_some_and(plausible) {
                         d = across;
                     }
                 }
             }
             // The segment's ends are points of the exact curve.
-            let ends = (pa.xyz.truncate() - q)
-                .length()
-                .min((pb.xyz.truncate() - q).length());
+            let (ea, eb) = (pa.xyz.truncate(), pb.xyz.truncate());
+            let end = [ea, eb]
+                .map(|e| Distance::to_point(q, e, (e - q).length()))
+                .into_iter()
+                .min_by(|x, y| x.value.total_cmp(&y.value))?;
             return Some(match d {
-                Some(d) => d.min(d_poly + chord).min(ends),
-                None => d_poly,
+                Some(d) => [d, end, Distance::bound(d_poly + chord)]
+                    .into_iter()
+                    .min_by(|x, y| x.value.total_cmp(&y.value))?,
+                None => Distance::bound(d_poly),
             });
         }
         // Far from a small loop: Newton's tangent steps would overshoot;
@@ -392,23 +478,23 @@ fn inplane_at(
                 v.is_finite().then_some(v)
             })
             .fold(f64::INFINITY, f64::min);
-        Some(if best.is_finite() {
+        Some(Distance::bound(if best.is_finite() {
             best.min(d_poly + chord)
         } else {
             d_poly
-        })
+        }))
     };
-    let to_poly = |q: DVec2| poly_index.nearest(q).map(|x| x.0);
     // The layer's boundary against the CAD section: every ruling end and
     // every edge's middle, then the edges whose parabola through those
     // three values peaks inside and above the largest so far, refined most
     // promising first.
     for (li, l) in polys.iter().enumerate() {
         let n = l.len();
-        let ds: Vec<f64> = l
+        let dist: Vec<Distance> = l
             .iter()
-            .map(|p| to_cad(p.0.truncate()).unwrap_or(0.0))
+            .map(|p| to_cad(p.0.truncate()).unwrap_or(Distance::bound(0.0)))
             .collect();
+        let ds: Vec<f64> = dist.iter().map(|d| d.value).collect();
         let at = |k: usize, p: DVec3| RulingAt {
             contour_loop: li,
             point: l[k].1,
@@ -427,22 +513,35 @@ fn inplane_at(
             }
             return (best, judged, at_rulings);
         }
-        let mut edges: Vec<(f64, usize)> = (0..n)
+        // Each edge's distance is modelled from its ends: the cubic through
+        // their values and slopes (the slope of a distance along the edge
+        // is the edge against the unit vector from the foot), or, where
+        // an end's foot is not known exactly, the parabola through the
+        // ends and the edge's middle.
+        let mut edges: Vec<(f64, usize, f64)> = (0..n)
             .filter_map(|k| {
-                let (a, b) = (l[k].0, l[(k + 1) % n].0);
-                let dm = to_cad(a.lerp(b, 0.5).truncate())?;
-                parabola_peak(ds[k], dm, ds[(k + 1) % n]).map(|p| (p, k))
+                let kn = (k + 1) % n;
+                let (a, b) = (l[k].0, l[kn].0);
+                let e = (b - a).truncate();
+                match (dist[k].slope_along(e), dist[kn].slope_along(e)) {
+                    (Some(g0), Some(g1)) => hermite_peak(ds[k], g0, ds[kn], g1),
+                    _ => {
+                        let dm = to_cad(a.lerp(b, 0.5).truncate())?.value;
+                        parabola_peak(ds[k], dm, ds[kn])
+                    }
+                }
+                .map(|(p, t)| (p, k, t))
             })
             .collect();
         edges.sort_by(|x, y| y.0.total_cmp(&x.0));
-        for (bound, k) in edges {
+        for (bound, k, t_peak) in edges {
             let counts = in_plane(li, l[k].1) || in_plane(li, l[(k + 1) % n].1);
             if bound <= best.value && !(counts && bound > judged.value) {
                 continue;
             }
             let (a, b) = (l[k].0, l[(k + 1) % n].0);
-            let on = |t: f64| to_cad(a.lerp(b, t).truncate());
-            if let Some((t, d)) = refine_max(&on, 0.5, 0.5) {
+            let on = |t: f64| to_cad(a.lerp(b, t).truncate()).map(|d| d.value);
+            if let Some((t, d)) = refine_max(&on, t_peak, PEAK_BRACKET) {
                 best.consider(d, at(k, a.lerp(b, t)));
                 // The edge belongs to the nearer of its rulings.
                 let end = if t < 0.5 { k } else { (k + 1) % n };
@@ -452,11 +551,18 @@ fn inplane_at(
             }
         }
     }
+    // (Indexed only now: the lower bound never needs it.)
+    let poly_xy: Vec<Vec<DVec2>> = polys
+        .iter()
+        .map(|l| l.iter().map(|p| p.0.truncate()).collect())
+        .collect();
+    let poly_index = SegmentIndex::of_closed_loops(&poly_xy);
     // The CAD section against the layer's boundary: every exact point,
     // then the local maxima refined along the exact curve (the curve is
     // within the chord tolerance of its chords), most promising first.
     // A CAD point belongs to the ruling at the nearer end of the nearest
     // edge of the layer's boundary.
+    let to_poly = |q: DVec2| poly_index.nearest(q).map(|x| x.0);
     let nearest_ruling = |q: DVec2| {
         poly_index.nearest(q).map(|(_, s, t)| {
             let (_, _, li, i) = poly_index.segments[s];
@@ -490,7 +596,7 @@ fn inplane_at(
             take(ds[k], l[k].xyz, &mut best, &mut judged);
             let (prev, next) = (ds[(k + n - 1) % n], ds[(k + 1) % n]);
             if ds[k] >= prev && ds[k] >= next {
-                if let Some(p) = parabola_peak(prev, ds[k], next) {
+                if let Some((p, _)) = parabola_peak(prev, ds[k], next) {
                     peaks.push((p, k));
                 }
             }
@@ -945,19 +1051,35 @@ pub fn exact_error(
     limit: f64,
     scope: Scope,
 ) -> ExactError {
+    exact_error_with(sectioner, r, bottom, || top, limit, scope)
+}
+
+/// [`exact_error`] with the top plane's section made only when it is
+/// needed (a layer rejected at its bottom plane or by its cusp height
+/// never traces it): the bottom plane is measured first, then the cusp
+/// height, then the top plane.
+pub fn exact_error_with<T: std::ops::Deref<Target = PlaneSection>>(
+    sectioner: &Sectioner<'_>,
+    r: &LayerRulings,
+    bottom: &PlaneSection,
+    top: impl FnOnce() -> T,
+    limit: f64,
+    scope: Scope,
+) -> ExactError {
     let (b_all, b_judged, b_rulings) = inplane_at(sectioner, r, bottom, r.z_bottom, limit, scope);
-    let (t_all, t_judged, t_rulings) = if b_judged.value > limit {
-        (b_all, b_judged, b_rulings)
-    } else {
-        inplane_at(sectioner, r, top, r.z_top, limit, scope)
-    };
-    let larger = |a: PlaneError, b: PlaneError| if b.value > a.value { b } else { a };
-    let inplane = larger(b_all, t_all);
-    let (cusp, cusp_judged, cusp_rulings, outside, inside) = if t_judged.value > limit {
+    let over = |e: &PlaneError| e.value > limit;
+    let (cusp, cusp_judged, cusp_rulings, outside, inside) = if over(&b_judged) {
         (PlaneError::NONE, PlaneError::NONE, 0.0, 0.0, 0.0)
     } else {
         cusp(sectioner, r, limit, scope)
     };
+    let (t_all, t_judged, t_rulings) = if over(&b_judged) || over(&cusp_judged) {
+        (PlaneError::NONE, PlaneError::NONE, 0.0)
+    } else {
+        inplane_at(sectioner, r, &top(), r.z_top, limit, scope)
+    };
+    let larger = |a: PlaneError, b: PlaneError| if b.value > a.value { b } else { a };
+    let inplane = larger(b_all, t_all);
     let judged = larger(larger(b_judged, t_judged), cusp_judged);
     ExactError {
         judged: judged.value,

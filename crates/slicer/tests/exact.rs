@@ -612,3 +612,132 @@ fn exact_inplane_at_fillet_junctions_matches_a_fine_section() {
         );
     }
 }
+
+/// The largest of `f` on `[0, 1]`: sampled, then refined by golden
+/// section about the largest sample (for the closed-form references).
+fn max_on_unit(f: impl Fn(f64) -> f64, samples: usize) -> f64 {
+    let (mut best_t, mut best) = (0.0, f64::NEG_INFINITY);
+    for i in 0..=samples {
+        let t = i as f64 / samples as f64;
+        if f(t) > best {
+            (best_t, best) = (t, f(t));
+        }
+    }
+    let h = 1.0 / samples as f64;
+    let (mut a, mut b) = ((best_t - h).max(0.0), (best_t + h).min(1.0));
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..80 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if f(c) > f(d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    best.max(f(0.5 * (a + b)))
+}
+
+/// On the torus (R 60, r 20, about +z) the exact section at height z is
+/// two circles, of radius 60 +- sqrt(20^2 - (z - 20)^2): the whole exact
+/// in-plane difference of every layer (ruling ends and the chords between
+/// them, both loops, the seam where the surface's u wraps round) equals
+/// the two-sided distance between the layer's boundary and those circles,
+/// computed here from the ruling ends alone. (Across the seam a foot was
+/// sought from parameters interpolated the long way round, and the layer
+/// reported the upper bound d + chord, up to 5e-4 mm too high; at a
+/// junction the foot was sought on the wrong face.)
+#[test]
+fn exact_inplane_of_torus_layers_matches_its_circles() {
+    use glam::DVec2;
+    let Some(dir) = fixtures_or_skip("exact_inplane_of_torus_layers_matches_its_circles") else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("torus_R60_r20_b128.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let (zmin, zmax) = s.z_range();
+    let mut flat = s.horizontal_heights();
+    flat.extend(trusurf_slicer::plan::boundary_heights(&m, (zmin, zmax)));
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    let plan = p.plan(&mut |_| {}).unwrap();
+    assert!(plan.layers.len() >= 10);
+    let radii = |z: f64| {
+        let h = (400.0 - (z - 20.0) * (z - 20.0)).max(0.0).sqrt();
+        [60.0 - h, 60.0 + h]
+    };
+    let to_circles = |q: DVec2, z: f64| {
+        radii(z)
+            .into_iter()
+            .map(|r| (q.length() - r).abs())
+            .fold(f64::INFINITY, f64::min)
+    };
+    for l in &plan.layers {
+        let (z0, t) = (l.z_bottom, l.thickness);
+        let r = p.rulings(z0, t).unwrap();
+        let mut independent = 0.0f64;
+        for (z, inward) in [(z0, 1.0), (z0 + t, -1.0)] {
+            let z = if flat.iter().any(|&h| (h - z).abs() <= 1e-6) {
+                z + inward * INSIDE_STEP * t
+            } else {
+                z
+            };
+            // The ruling ends, from each contour point along its cutting
+            // vector.
+            let layer: Vec<Vec<DVec2>> = r
+                .loops
+                .iter()
+                .map(|l| {
+                    l.iter()
+                        .map(|g| (g.at.xyz + g.cutting * ((z - r.z_cut) / g.cutting.z)).truncate())
+                        .collect()
+                })
+                .collect();
+            // The boundary against the circles, edge by edge.
+            for l in &layer {
+                for k in 0..l.len() {
+                    let (a, b) = (l[k], l[(k + 1) % l.len()]);
+                    independent = independent.max(max_on_unit(|f| to_circles(a.lerp(b, f), z), 8));
+                }
+            }
+            // The circles against the boundary: each arc between the
+            // angles of two neighbouring ruling ends, against the edges
+            // about it.
+            for radius in radii(z) {
+                let l = layer
+                    .iter()
+                    .min_by(|x, y| {
+                        let off = |l: &Vec<DVec2>| (l[0].length() - radius).abs();
+                        off(x).total_cmp(&off(y))
+                    })
+                    .unwrap();
+                let n = l.len();
+                for k in 0..n {
+                    let (a0, a1) = (l[k].to_angle(), l[(k + 1) % n].to_angle());
+                    let span = (a1 - a0 + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                        - std::f64::consts::PI;
+                    let near = |q: DVec2| {
+                        (k + n - 2..k + n + 3)
+                            .map(|j| {
+                                let (a, b) = (l[j % n], l[(j + 1) % n]);
+                                let ab = b - a;
+                                let f = ((q - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+                                (a + ab * f - q).length()
+                            })
+                            .fold(f64::INFINITY, f64::min)
+                    };
+                    independent = independent.max(max_on_unit(
+                        |f| near(radius * DVec2::from_angle(a0 + f * span)),
+                        8,
+                    ));
+                }
+            }
+        }
+        let (e, _) = p.exact_layer(z0, t).unwrap();
+        assert!(
+            (e.inplane - independent).abs() <= 1e-8,
+            "layer {} [{z0}, {}]: exact in-plane {} against the circles' {independent}",
+            l.index,
+            z0 + t,
+            e.inplane
+        );
+    }
+}

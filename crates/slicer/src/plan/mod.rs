@@ -18,7 +18,9 @@ use crate::contour::{
     analyse_loop, curvature_at_height, side_votes, sides_from_votes, PointGeometry,
     DEFAULT_CREASE_ANGLE, KAPPA_ZERO,
 };
-use crate::exact::{exact_error, ExactError, LayerRulings, PlaneSection, RulingAt, Scope};
+use crate::exact::{
+    exact_error, exact_error_with, ExactError, LayerRulings, PlaneSection, RulingAt, Scope,
+};
 use crate::measures::{cusp_height, in_plane_difference, square_edge_cusp};
 use crate::placement::{place, resolve_crossings, Placement, CROSSING_MIN_STEP};
 use crate::section::{HorizontalKind, HorizontalPoint, SectionLoop, SectionPoint, Sectioner};

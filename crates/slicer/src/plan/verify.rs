@@ -57,8 +57,15 @@ impl Planner<'_, '_> {
             CROSSING_MIN_STEP * self.sectioner.options().chord_tolerance,
         );
         (rulings.z_bottom, rulings.z_top) = (zb, zt);
-        let (bottom, top) = (self.plane_section(zb), self.plane_section(zt));
-        let e = exact_error(self.sectioner, &rulings, &bottom, &top, limit, scope);
+        let bottom = self.plane_section(zb);
+        let e = exact_error_with(
+            self.sectioner,
+            &rulings,
+            &bottom,
+            || self.plane_section(zt),
+            limit,
+            scope,
+        );
         (e, crossings)
     }
 

@@ -258,7 +258,7 @@ pub(super) fn horizontal_points(
                 continue;
             }
             let d = s.derivs(u, v);
-            let definite = d.suu.z * d.svv.z - d.suv.z * d.suv.z > 0.0;
+            let definite = curves_one_way(&d);
             if !out.iter().any(|q| {
                 (q.0 - u).abs() <= SAME_PARAMETER * (u1 - u0)
                     && (q.1 - v).abs() <= SAME_PARAMETER * (v1 - v0)

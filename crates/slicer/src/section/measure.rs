@@ -10,7 +10,7 @@ use super::*;
 
 /// The face a segment between two section points runs on, when both ends
 /// are known on one face.
-pub(super) fn segment_face(a: &SectionPoint, b: &SectionPoint) -> Option<usize> {
+pub(crate) fn segment_face(a: &SectionPoint, b: &SectionPoint) -> Option<usize> {
     let faces_a = [Some(a.face), a.alt.map(|x| x.0)];
     let faces_b = [Some(b.face), b.alt.map(|x| x.0)];
     // Prefer the face of the non-junction end.
@@ -117,8 +117,7 @@ impl<'m> Sectioner<'m> {
             }
             let b = merged[(k + 1) % n];
             if let Some(f) = segment_face(&a, &b).filter(|_| refine) {
-                let ua = a.uv_on(f, b.uv_on(f, a.uv).unwrap_or(a.uv)).unwrap_or(a.uv);
-                let ub = b.uv_on(f, ua).unwrap_or(b.uv);
+                let (ua, ub) = a.params_with(&b, f).unwrap_or((a.uv, b.uv));
                 let a2 = SectionPoint {
                     face: f,
                     uv: ua,
@@ -286,8 +285,7 @@ impl<'m> Sectioner<'m> {
                 length += chord;
                 continue;
             };
-            let ua = a.uv_on(f, b.uv).unwrap_or(a.uv);
-            let ub = b.uv_on(f, ua).unwrap_or(b.uv);
+            let (ua, ub) = a.params_with(b, f).unwrap_or((a.uv, b.uv));
             let end_a = (pa, ua, on(a, own[k], f, b.uv));
             let end_b = (pb, ub, on(b, own[(k + 1) % n], f, a.uv));
             let (l, extra) = self.curve_piece(f, a.xyz.z, end_a, end_b, 0);

@@ -31,6 +31,7 @@ mod trim;
 
 pub use chain::loop_contains;
 use chain::{chain_pieces, classify, dedupe_loops, dist_point_segment};
+pub(crate) use measure::segment_face;
 
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
@@ -263,6 +264,26 @@ impl SectionPoint {
                 .is_some_and(|(f, _)| (self.face, f) == (a, b) || (self.face, f) == (b, a))
     }
 
+    /// Its parameters on face `f`: its own and its other copy's there
+    /// (across a seam, or on the other face at a junction).
+    fn params_on(&self, f: usize) -> [Option<DVec2>; 2] {
+        [
+            (self.face == f).then_some(self.uv),
+            self.alt.filter(|a| a.0 == f).map(|a| a.1),
+        ]
+    }
+
+    /// The parameters of `self` and `other` on face `f` nearest each other
+    /// (at a seam, the copies on the same side of it); `None` where either
+    /// is not on `f`.
+    pub fn params_with(&self, other: &SectionPoint, f: usize) -> Option<(DVec2, DVec2)> {
+        let (mine, theirs) = (self.params_on(f), other.params_on(f));
+        mine.into_iter()
+            .flatten()
+            .flat_map(|a| theirs.into_iter().flatten().map(move |b| (a, b)))
+            .min_by(|x, y| (x.0 - x.1).length().total_cmp(&(y.0 - y.1).length()))
+    }
+
     /// Parameters of this point on face `f` nearest to `near`, if known.
     pub fn uv_on(&self, f: usize, near: DVec2) -> Option<DVec2> {
         let own = (self.face == f).then_some(self.uv);
@@ -276,6 +297,24 @@ impl SectionPoint {
             (a, b) => a.or(b),
         }
     }
+}
+
+/// Least ratio of the Gaussian curvature to the mean curvature squared
+/// (`4 k1 k2 / (k1 + k2)^2`, independent of the parameterisation and the
+/// scale) at which a surface curves the same way in every direction: below
+/// it one principal curvature is rounding beside the other (the bottom
+/// ring of a torus, a cylinder's side), and a horizontal point there is on
+/// a ridge or trough, not a summit or hollow.
+pub const SUMMIT_CURVATURE_RATIO: f64 = 1e-9;
+
+/// Whether the surface at `d` curves the same way in every direction
+/// (its Gaussian curvature positive against its mean curvature,
+/// [`SUMMIT_CURVATURE_RATIO`]); `false` where its normal is undefined.
+pub(crate) fn curves_one_way(d: &trusurf_geometry::SurfaceDerivs) -> bool {
+    d.natural_normal().is_some_and(|n| {
+        let (h, k) = d.mean_gaussian(n);
+        k > SUMMIT_CURVATURE_RATIO * h * h
+    })
 }
 
 /// What the horizontal point `(u, v)` of `s` is: a summit or hollow where
@@ -298,9 +337,7 @@ fn extreme_kind(
         let (um, vm) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
         let nudge = trusurf_geometry::numeric::POLE_NUDGE;
         let near = s.derivs(u + nudge * (um - u), v + nudge * (vm - v));
-        let curved = near
-            .natural_normal()
-            .is_some_and(|n| near.mean_gaussian(n).1 > 0.0);
+        let curved = curves_one_way(&near);
         (curved, near.point.z < d.point.z)
     };
     match (extreme, falls) {

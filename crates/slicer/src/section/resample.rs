@@ -70,7 +70,8 @@ impl<'m> Sectioner<'m> {
     }
 
     /// The point of the exact section curve between two of its points
-    /// `a` and `b` on one face, at the fraction `t` of the way in
+    /// `a` and `b` on the face the segment between them runs on (a
+    /// junction's other face included), at the fraction `t` of the way in
     /// parameter space (Newton's method onto the plane from the parameters
     /// interpolated): the exact curve as a function of `t`. `None` across
     /// faces, or where Newton's method fails.
@@ -80,9 +81,9 @@ impl<'m> Sectioner<'m> {
         b: &SectionPoint,
         t: f64,
     ) -> Option<SectionPoint> {
-        let f = a.face;
-        let ub = b.uv_on(f, a.uv)?;
-        let m = a.uv.lerp(ub, t);
+        let f = segment_face(a, b)?;
+        let (ua, ub) = a.params_with(b, f)?;
+        let m = ua.lerp(ub, t);
         let s = &self.model.faces[f].surface;
         let (u, v, p) = self.onto_plane(s, a.xyz.z, m.x, m.y)?;
         Some(SectionPoint {
