@@ -32,6 +32,11 @@ pub const REFINE_STEPS: usize = 40;
 /// Half-width (a fraction of an edge) of the bracket about the modelled
 /// peak of an edge's distance in which it is refined.
 pub const PEAK_BRACKET: f64 = 0.5;
+/// Share of the chord tolerance by which a modelled peak of a distance
+/// must rise above what is already measured to be refined: the exact
+/// errors are reported to this resolution (1e-9 mm at the default chord
+/// tolerance), below what Newton's method leaves of a foot.
+pub const PEAK_RESOLUTION: f64 = 1e-6;
 /// Distance from a curve, as a share of an edge's length, below which the
 /// direction from a point's foot gives no slope for the edge's model (the
 /// edge's middle is measured instead).
@@ -534,9 +539,10 @@ fn inplane_at(
             })
             .collect();
         edges.sort_by(|x, y| y.0.total_cmp(&x.0));
+        let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
         for (bound, k, t_peak) in edges {
             let counts = in_plane(li, l[k].1) || in_plane(li, l[(k + 1) % n].1);
-            if bound <= best.value && !(counts && bound > judged.value) {
+            if bound <= best.value + resolution && !(counts && bound > judged.value + resolution) {
                 continue;
             }
             let (a, b) = (l[k].0, l[(k + 1) % n].0);
@@ -640,7 +646,7 @@ fn surface_distance(
     anchor: DVec3,
     x: DVec3,
     uv: DVec2,
-) -> (f64, Option<DVec2>) {
+) -> Foot {
     let faces = &sectioner.model().faces;
     let s = &faces[g.at.face].surface;
     // Newton's method onto the surface stops once its step is a small
@@ -708,10 +714,29 @@ fn surface_distance(
             pr = q;
         }
     }
-    let own = signed(&pr);
-    let own_foot = Some(DVec2::new(pr.u, pr.v));
-    if !on_edge && !lost {
-        return (own, own_foot);
+    // A foot off the face's trimmed region is no point of the part: the
+    // nearest point of the face is then on its boundary, which it shares
+    // with its neighbours (measured below); the anchor bounds the distance.
+    let off_trim = !faces[g.at.face].contains_uv(pr.u, pr.v);
+    let own = if off_trim {
+        sectioner
+            .trim_distance(g.at.face, x)
+            .min(reach)
+            .copysign(signed(&pr))
+    } else {
+        signed(&pr)
+    };
+    let own_foot = Foot {
+        signed: own,
+        uv: Some(DVec2::new(pr.u, pr.v)),
+        // (The signed distance's gradient is the outward normal at the
+        // foot, on either side.)
+        gradient: pr
+            .normal
+            .map(|n| if n.dot(g.normal) >= 0.0 { n } else { -n }),
+    };
+    if !on_edge && !lost && !off_trim {
+        return own_foot;
     }
     let mut best = own;
     for (fi, f) in faces.iter().enumerate() {
@@ -757,7 +782,37 @@ fn surface_distance(
     } else {
         best
     };
-    (best, if best == own { own_foot } else { None })
+    if best == own && !off_trim {
+        own_foot
+    } else {
+        Foot {
+            signed: best,
+            uv: None,
+            gradient: None,
+        }
+    }
+}
+
+/// A signed distance to the CAD surface, with the foot's parameters and
+/// the distance's gradient (the oriented normal there) where the contour
+/// point's own face decides it.
+#[derive(Clone, Copy, Debug)]
+struct Foot {
+    signed: f64,
+    uv: Option<DVec2>,
+    gradient: Option<DVec3>,
+}
+
+/// A signed distance (positive outside the part) sampled on a layer's
+/// boundary: where (`t` along the ruling), and its gradient where it is
+/// known.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Sample {
+    /// The signed distance (mm).
+    pub(crate) d: f64,
+    /// Fraction of the ruling's length, bottom to top.
+    pub(crate) t: f64,
+    gradient: Option<DVec3>,
 }
 
 /// One ruling of a layer measured against the CAD surface: signed
@@ -845,25 +900,59 @@ impl<'a> RulingProbe<'a> {
         }
     }
 
+    /// Signed distance from the point `x` (by this ruling) to the surface.
+    fn distance(&self, x: DVec3) -> f64 {
+        surface_distance(self.sectioner, self.g, self.anchor, x, self.seed(x)).signed
+    }
+
     /// Signed distance from the ruling's point at `t` to the surface.
     pub(crate) fn on_ruling(&self, t: f64) -> f64 {
-        let x = self.point(t);
-        surface_distance(self.sectioner, self.g, self.anchor, x, self.seed(x)).0
+        self.distance(self.point(t))
+    }
+
+    /// The point of the strip at `t` along the rulings, `s` of the way
+    /// to the next ruling (`None` without a strip).
+    fn strip_at(&self, t: f64, s: f64) -> Option<DVec3> {
+        self.strip
+            .map(|(c0, c1)| self.point(t).lerp(c0.lerp(c1, t), s))
     }
 
     /// The middle of the strip at `t` (`None` without a strip).
     fn strip_point(&self, t: f64) -> Option<DVec3> {
-        self.strip
-            .map(|(c0, c1)| 0.5 * (self.point(t) + c0.lerp(c1, t)))
+        self.strip_at(t, 0.5)
     }
 
-    /// Every sampled signed distance with its `t` and whether it is on
-    /// the strip: the ruling at [`RULING_SAMPLES`], the strip at its two
-    /// ends.
-    pub(crate) fn samples(&self) -> impl Iterator<Item = (f64, f64, bool)> + '_ {
+    /// The strip's end at `t` (along the layer's plane there, from this
+    /// ruling to the next) as a cubic in `s`: the signed distances at
+    /// both rulings' ends there (`here`, `next`) and their slopes along
+    /// it, `(f0, g0, f1, g1)`; `None` without a strip or where a gradient
+    /// is not known.
+    fn strip_model(&self, here: &Sample, next: &Sample, t: f64) -> Option<(f64, f64, f64, f64)> {
+        let e = self.strip_at(t, 1.0)? - self.strip_at(t, 0.0)?;
+        Some((here.d, here.gradient?.dot(e), next.d, next.gradient?.dot(e)))
+    }
+
+    /// The least and largest signed distance along the strip's two ends,
+    /// measured at [`STRIP_SAMPLES`] of the way along each; empty
+    /// (`+inf, -inf`) without a strip. (The placement moves rulings by
+    /// these: measured values, smooth in the moves, where a model of the
+    /// strip from its rulings' ends made the iteration diverge.)
+    pub(crate) fn strip_range(&self) -> (f64, f64) {
+        let mut range = (f64::INFINITY, f64::NEG_INFINITY);
+        for t in [0.0, 1.0] {
+            for s in STRIP_SAMPLES {
+                if let Some(x) = self.strip_at(t, s) {
+                    let d = self.distance(x);
+                    range = (range.0.min(d), range.1.max(d));
+                }
+            }
+        }
+        range
+    }
+
+    /// The signed distances along the ruling at [`RULING_SAMPLES`].
+    pub(crate) fn samples(&self) -> [Option<Sample>; SAMPLES] {
         self.samples_hinted(&mut FootHints::default(), false)
-            .into_iter()
-            .flatten()
     }
 
     /// Whether the distances `d0`, `d1` of the ruling's ends say it lies
@@ -897,31 +986,20 @@ impl<'a> RulingProbe<'a> {
         &self,
         hints: &mut FootHints,
         tangent: bool,
-    ) -> [Option<(f64, f64, bool)>; SAMPLES] {
+    ) -> [Option<Sample>; SAMPLES] {
         let face = self.g.at.face;
         let [(u0, u1), (v0, v1)] = self.sectioner.model().faces[face].surface.domain();
         let span = HINT_SPAN * DVec2::new(u1 - u0, v1 - v0);
-        let mut out: [Option<(f64, f64, bool)>; SAMPLES] = [None; SAMPLES];
-        // Ends first, then the quarter points, then the strip.
+        let mut out: [Option<Sample>; SAMPLES] = [None; SAMPLES];
+        // Ends first, then the quarter points.
         let order = [0, 3, 1, 2];
         let slots = order
             .into_iter()
-            .map(|i| {
-                (
-                    i,
-                    RULING_SAMPLES[i],
-                    Some(self.point(RULING_SAMPLES[i])),
-                    false,
-                )
-            })
-            .chain([
-                (4, 0.0, self.strip_point(0.0), true),
-                (5, 1.0, self.strip_point(1.0), true),
-            ]);
-        for (slot, t, x, on_strip) in slots {
+            .map(|i| (i, RULING_SAMPLES[i], Some(self.point(RULING_SAMPLES[i]))));
+        for (slot, t, x) in slots {
             if (slot == 1 || slot == 2) && tangent {
-                if let (Some((d0, ..)), Some((d1, ..))) = (out[0], out[3]) {
-                    if self.ends_as_tangent(d0, d1) {
+                if let (Some(a), Some(b)) = (out[0], out[3]) {
+                    if self.ends_as_tangent(a.d, b.d) {
                         continue;
                     }
                 }
@@ -936,18 +1014,24 @@ impl<'a> RulingProbe<'a> {
                 }
                 _ => self.seed(x),
             };
-            let (d, foot) = surface_distance(self.sectioner, self.g, self.anchor, x, seed);
-            hints.offsets[slot] = foot.map(|f| f - self.g.at.uv);
-            out[slot] = Some((d, t, on_strip));
+            let foot = surface_distance(self.sectioner, self.g, self.anchor, x, seed);
+            hints.offsets[slot] = foot.uv.map(|f| f - self.g.at.uv);
+            out[slot] = Some(Sample {
+                d: foot.signed,
+                t,
+                gradient: foot.gradient,
+            });
         }
         hints.face = Some(face);
         out
     }
 }
 
-/// Samples of a ruling and its strip: the ruling at [`RULING_SAMPLES`], the
-/// strip at its two ends.
-pub(crate) const SAMPLES: usize = RULING_SAMPLES.len() + 2;
+/// Where along a strip's ends (a fraction of the way to the next ruling)
+/// the placement measures it.
+pub const STRIP_SAMPLES: [f64; 3] = [0.25, 0.5, 0.75];
+/// Samples of a ruling: at [`RULING_SAMPLES`].
+pub(crate) const SAMPLES: usize = RULING_SAMPLES.len();
 
 /// Largest offset (a share of the face's parameter ranges) of a previous
 /// ruling's foot from its contour point that still starts the next
@@ -963,10 +1047,14 @@ pub(crate) struct FootHints {
 }
 
 /// The exact cusp height of a layer: the rulings sampled along their
-/// length and the strips between neighbours at their middles, each
-/// measured against the surface; the largest refined along its ruling.
-/// Returns the largest over all rulings, over those judged by the cusp,
-/// on the rulings alone, and the most outside and inside.
+/// length, each measured against the surface, the largest refined along
+/// its ruling; then the strips between neighbours along their two ends
+/// (the layer's boundary at its planes), each modelled from its rulings'
+/// ends (their distances and gradients) and refined where the model
+/// rises above what is already measured (or measured at its middle where
+/// an end's gradient is not known). Returns the largest over all rulings,
+/// over those judged by the cusp, on the rulings alone, and the most
+/// outside and inside.
 fn cusp(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
@@ -975,8 +1063,11 @@ fn cusp(
 ) -> (PlaneError, PlaneError, f64, f64, f64) {
     let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
     let (mut outside, mut inside, mut on_rulings) = (0.0f64, 0.0f64, 0.0f64);
+    let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
     for (li, l) in r.loops.iter().enumerate() {
         let mut hints = FootHints::default();
+        let mut probes = Vec::with_capacity(l.len());
+        let mut ends = Vec::with_capacity(l.len());
         for k in 0..l.len() {
             let Some(probe) = RulingProbe::new(sectioner, r, li, k, scope == Scope::Full) else {
                 return (
@@ -989,25 +1080,13 @@ fn cusp(
             };
             let mut worst = (0.0f64, 0.0f64, probe.point(0.0));
             let tangent = !r.by_cusp[li][k] && r.shift[li][k] == 0.0;
-            for (d, t, on_strip) in probe
-                .samples_hinted(&mut hints, tangent)
-                .into_iter()
-                .flatten()
-            {
-                outside = outside.max(d);
-                inside = inside.max(-d);
-                if !on_strip {
-                    on_rulings = on_rulings.max(d.abs());
-                }
-                if d.abs() > worst.0 {
-                    // (Where it is: on the ruling, or on the strip to the
-                    // next one.)
-                    let at = if on_strip {
-                        probe.strip_point(t)
-                    } else {
-                        Some(probe.point(t))
-                    };
-                    worst = (d.abs(), t, at.unwrap_or_else(|| probe.point(t)));
+            let samples = probe.samples_hinted(&mut hints, tangent);
+            for x in samples.iter().flatten() {
+                outside = outside.max(x.d);
+                inside = inside.max(-x.d);
+                on_rulings = on_rulings.max(x.d.abs());
+                if x.d.abs() > worst.0 {
+                    worst = (x.d.abs(), x.t, probe.point(x.t));
                 }
             }
             // An interior maximum along the ruling: refined.
@@ -1032,6 +1111,82 @@ fn cusp(
                 if judged.value > limit {
                     return (best, judged, on_rulings, outside, inside);
                 }
+            }
+            ends.push([samples[0], samples[RULING_SAMPLES.len() - 1]]);
+            probes.push(probe);
+        }
+        // The strips along the layer's planes: measured where the model
+        // of an edge cannot be made, else modelled, highest first.
+        let n = probes.len();
+        let mut peaks: Vec<(f64, f64, usize, f64, f64)> = Vec::new();
+        // A signed distance `d` at `x` on the strip after ruling `k`.
+        let take = |d: f64,
+                    k: usize,
+                    x: DVec3,
+                    sides: &mut [&mut f64; 2],
+                    found: &mut [&mut PlaneError; 2]| {
+            *sides[0] = sides[0].max(d);
+            *sides[1] = sides[1].max(-d);
+            let at = RulingAt {
+                contour_loop: li,
+                point: k,
+                xyz: x.to_array(),
+            };
+            found[0].consider(d.abs(), at);
+            if r.by_cusp[li][k] {
+                found[1].consider(d.abs(), at);
+            }
+        };
+        for (k, probe) in probes.iter().enumerate() {
+            for (end, t) in [(0, 0.0), (1, 1.0)] {
+                let Some(x) = probe.strip_point(t) else {
+                    continue;
+                };
+                let model = ends[k][end]
+                    .zip(ends[(k + 1) % n][end])
+                    .and_then(|(a, b)| probe.strip_model(&a, &b, t));
+                match model {
+                    Some((f0, g0, f1, g1)) => {
+                        if let Some((v, s)) = hermite_peak(f0, g0, f1, g1) {
+                            peaks.push((v, 1.0, k, t, s));
+                        }
+                        if let Some((v, s)) = hermite_peak(-f0, -g0, -f1, -g1) {
+                            peaks.push((v, -1.0, k, t, s));
+                        }
+                    }
+                    None => {
+                        take(
+                            probe.distance(x),
+                            k,
+                            x,
+                            &mut [&mut outside, &mut inside],
+                            &mut [&mut best, &mut judged],
+                        );
+                    }
+                }
+            }
+        }
+        peaks.sort_by(|x, y| y.0.total_cmp(&x.0));
+        for (bound, sign, k, t, s) in peaks {
+            let side = if sign > 0.0 { outside } else { inside };
+            let counts = r.by_cusp[li][k] && bound > judged.value + resolution;
+            if bound <= best.value + resolution && bound <= side + resolution && !counts {
+                continue;
+            }
+            let probe = &probes[k];
+            let f = |s: f64| probe.strip_at(t, s).map(|x| sign * probe.distance(x));
+            if let Some((s, v)) = refine_max(&f, s, PEAK_BRACKET) {
+                let x = probe.strip_at(t, s).unwrap_or_else(|| probe.point(t));
+                take(
+                    sign * v,
+                    k,
+                    x,
+                    &mut [&mut outside, &mut inside],
+                    &mut [&mut best, &mut judged],
+                );
+            }
+            if judged.value > limit {
+                return (best, judged, on_rulings, outside, inside);
             }
         }
     }

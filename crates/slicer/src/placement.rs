@@ -165,7 +165,9 @@ struct Range {
     cos: f64,
 }
 
-/// The [`Range`] of ruling `k` of loop `li` (`None` when it cannot move).
+/// The [`Range`] of ruling `k` of loop `li` (`None` when it cannot move):
+/// its own samples, and its strip to the next ruling along the layer's
+/// planes ([`RulingProbe::strip_range`]).
 fn ruling_range(sectioner: &Sectioner<'_>, r: &LayerRulings, li: usize, k: usize) -> Option<Range> {
     let g = &r.loops[li][k];
     let cos = LayerRulings::shift_direction(g).dot(g.normal);
@@ -173,12 +175,14 @@ fn ruling_range(sectioner: &Sectioner<'_>, r: &LayerRulings, li: usize, k: usize
         return None;
     }
     let probe = RulingProbe::new(sectioner, r, li, k, true)?;
-    let empty = (f64::INFINITY, f64::NEG_INFINITY);
-    let (mut ruling, mut strip) = (empty, empty);
-    for (d, _, on_strip) in probe.samples() {
-        let s = if on_strip { &mut strip } else { &mut ruling };
-        *s = (s.0.min(d), s.1.max(d));
-    }
+    let ruling = probe
+        .samples()
+        .iter()
+        .flatten()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+            (lo.min(x.d), hi.max(x.d))
+        });
+    let strip = probe.strip_range();
     ruling.0.is_finite().then_some(Range { ruling, strip, cos })
 }
 

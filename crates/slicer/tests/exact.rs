@@ -741,3 +741,66 @@ fn exact_inplane_of_torus_layers_matches_its_circles() {
         );
     }
 }
+
+/// The cusp height is the largest along the strips: on the lying cone of
+/// `OCC8842_cone_Ideas` (its layers beside the plane of its axis, where
+/// neighbouring rulings' ends lie unevenly), the layer's boundary at its
+/// two planes, sampled 16 times along every strip between rulings of one
+/// face, is nowhere farther from the part (a global closest-point
+/// projection onto each face) than the reported cusp height, and that is
+/// a true distance there. (The strips were measured at their middles
+/// alone: 0.08541 mm for the 0.08549 mm a quarter of the way along.)
+#[test]
+fn the_cusp_height_is_the_largest_along_the_strips() {
+    use trusurf_geometry::glam::DVec3;
+    let Some(dir) = fixtures_or_skip("the_cusp_height_is_the_largest_along_the_strips") else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/OCC8842_cone_Ideas.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    let opts = trusurf_geometry::ProjectOptions {
+        slide_on_edges: true,
+        ..Default::default()
+    };
+    let to_part = |x: DVec3| {
+        m.faces
+            .iter()
+            .filter_map(|f| {
+                let q = trusurf_geometry::closest_point(&f.surface, x, &opts);
+                f.contains_uv(q.u, q.v).then_some(q.distance)
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    for (z0, t) in [(-0.8, 0.2), (-0.6, 0.2), (-0.4, 0.2)] {
+        let (e, _) = p.exact_layer(z0, t).unwrap();
+        let r = p.rulings(z0, t).unwrap();
+        let mut independent = 0.0f64;
+        for l in &r.loops {
+            let n = l.len();
+            for k in 0..n {
+                let (g, h) = (&l[k], &l[(k + 1) % n]);
+                if g.at.face != h.at.face {
+                    continue;
+                }
+                for z in [z0, z0 + t] {
+                    let end = |g: &trusurf_slicer::contour::PointGeometry| {
+                        g.at.xyz + g.cutting * ((z - r.z_cut) / g.cutting.z)
+                    };
+                    let (a, b) = (end(g), end(h));
+                    for i in 0..=16 {
+                        independent = independent.max(to_part(a.lerp(b, i as f64 / 16.0)));
+                    }
+                }
+            }
+        }
+        let at = DVec3::from_array(e.cusp_at.unwrap().xyz);
+        assert!(
+            e.cusp >= independent - 1e-9 && (e.cusp - to_part(at)).abs() <= 1e-9,
+            "layer [{z0}, {}]: cusp {} (the part {} away there) against the strips' {independent}",
+            z0 + t,
+            e.cusp,
+            to_part(at)
+        );
+    }
+}

@@ -459,6 +459,11 @@ fn plus_zero(x: f64) -> f64 {
     x + 0.0
 }
 
+/// Golden-section steps refining the nearest point of a trimming curve
+/// ([`Sectioner::trim_distance`]): the bracket of two sample spacings
+/// shrinks by 0.618^40.
+pub const TRIM_DISTANCE_STEPS: usize = 40;
+
 /// One face prepared for sectioning.
 #[derive(Clone, Debug)]
 struct FaceGrid<'m> {
@@ -618,6 +623,37 @@ impl<'m> Sectioner<'m> {
     /// seam), as measured when it was prepared.
     pub fn seams(&self, f: usize) -> [bool; 2] {
         self.grids[f].half_period.map(f64::is_finite)
+    }
+
+    /// Distance from `x` to the trimming curves of face `f` (infinite for
+    /// an untrimmed face): the nearest of the curves' samples kept from
+    /// preparing the face, refined by golden section between its
+    /// neighbours.
+    pub fn trim_distance(&self, f: usize, x: DVec3) -> f64 {
+        self.grids[f]
+            .boundary
+            .iter()
+            .map(|(c, samples)| {
+                let Some(k) = (0..samples.len()).min_by(|&i, &j| {
+                    (samples[i].1 - x)
+                        .length_squared()
+                        .total_cmp(&(samples[j].1 - x).length_squared())
+                }) else {
+                    return f64::INFINITY;
+                };
+                let (a, b) = (
+                    samples[k.saturating_sub(1)].0,
+                    samples[(k + 1).min(samples.len() - 1)].0,
+                );
+                let (_, d) = trusurf_geometry::numeric::golden_section_min(
+                    |t| (c.point(t) - x).length(),
+                    a.min(b),
+                    a.max(b),
+                    TRIM_DISTANCE_STEPS,
+                );
+                d.min((samples[k].1 - x).length())
+            })
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// The exact section at height `h`.
