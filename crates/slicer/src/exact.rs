@@ -865,9 +865,16 @@ impl<'a> RulingProbe<'a> {
         } else {
             (DVec3::ZERO, DVec3::ZERO)
         };
-        let anchor = sectioner.model().faces[g.at.face]
-            .surface
-            .point(g.at.uv.x, g.at.uv.y);
+        // (A traced point inside one face's piece is on that face, to the
+        // section's height tolerance; a junction's is shared by two faces
+        // that may meet with a gap.)
+        let anchor = if g.at.junction {
+            sectioner.model().faces[g.at.face]
+                .surface
+                .point(g.at.uv.x, g.at.uv.y)
+        } else {
+            g.at.xyz
+        };
         Some(Self {
             sectioner,
             g,
