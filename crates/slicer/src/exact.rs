@@ -825,8 +825,10 @@ pub(crate) struct RulingProbe<'a> {
     b1: DVec3,
     strip: Option<(DVec3, DVec3)>,
     /// The linear map from a displacement at the contour point to the
-    /// parameter step of its part in the tangent plane: rows for u, v.
-    to_param: (DVec3, DVec3),
+    /// parameter step of its part in the tangent plane: rows for u, v
+    /// (made when first needed: most projections start from the previous
+    /// ruling's feet).
+    to_param: std::cell::OnceCell<(DVec3, DVec3)>,
     /// The surface at the contour point's parameters (a point of the
     /// part, where a moved ruling's own point no longer is).
     anchor: DVec3,
@@ -850,21 +852,6 @@ impl<'a> RulingProbe<'a> {
             Some(c) if strip && l[kn].at.face == g.at.face => Some(c),
             _ => None,
         };
-        // Each projection starts where the displacement from the contour
-        // point, in its tangent plane, takes the point's parameters.
-        let d1 = sectioner.model().faces[g.at.face]
-            .surface
-            .derivs1(g.at.uv.x, g.at.uv.y);
-        let ff = d1.first_form();
-        let det = ff.e * ff.g - ff.f * ff.f;
-        let to_param = if det > 0.0 {
-            (
-                (ff.g * d1.su - ff.f * d1.sv) / det,
-                (ff.e * d1.sv - ff.f * d1.su) / det,
-            )
-        } else {
-            (DVec3::ZERO, DVec3::ZERO)
-        };
         // (A traced point inside one face's piece is on that face, to the
         // section's height tolerance; a junction's is shared by two faces
         // that may meet with a gap.)
@@ -882,7 +869,7 @@ impl<'a> RulingProbe<'a> {
             b0,
             b1,
             strip,
-            to_param,
+            to_param: std::cell::OnceCell::new(),
         })
     }
 
@@ -896,7 +883,24 @@ impl<'a> RulingProbe<'a> {
     /// face's domain.
     fn seed(&self, x: DVec3) -> DVec2 {
         let d = x - self.g.at.xyz;
-        let uv = self.g.at.uv + DVec2::new(self.to_param.0.dot(d), self.to_param.1.dot(d));
+        // Each projection starts where the displacement from the contour
+        // point, in its tangent plane, takes the point's parameters.
+        let to_param = self.to_param.get_or_init(|| {
+            let d1 = self.sectioner.model().faces[self.g.at.face]
+                .surface
+                .derivs1(self.g.at.uv.x, self.g.at.uv.y);
+            let ff = d1.first_form();
+            let det = ff.e * ff.g - ff.f * ff.f;
+            if det > 0.0 {
+                (
+                    (ff.g * d1.su - ff.f * d1.sv) / det,
+                    (ff.e * d1.sv - ff.f * d1.su) / det,
+                )
+            } else {
+                (DVec3::ZERO, DVec3::ZERO)
+            }
+        });
+        let uv = self.g.at.uv + DVec2::new(to_param.0.dot(d), to_param.1.dot(d));
         let [(u0, u1), (v0, v1)] = self.sectioner.model().faces[self.g.at.face]
             .surface
             .domain();

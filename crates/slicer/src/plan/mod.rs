@@ -747,11 +747,14 @@ impl<'s, 'm> Planner<'s, 'm> {
         let model = self.sectioner.model();
         let mut points = Vec::new();
         let mut per_loop = Vec::new();
-        for l in &sec.loops {
+        let loops = sec.loops.len();
+        for l in sec.loops {
             let l = match self.settings.points {
-                None => l.clone(),
-                Some(ContourPoints::PerLoop(n)) => self.sectioner.resample_loop(l, Some(n), None),
-                Some(ContourPoints::Spacing(mm)) => self.sectioner.resample_loop(l, None, Some(mm)),
+                None => l,
+                Some(ContourPoints::PerLoop(n)) => self.sectioner.resample_loop(&l, Some(n), None),
+                Some(ContourPoints::Spacing(mm)) => {
+                    self.sectioner.resample_loop(&l, None, Some(mm))
+                }
             };
             let before = points.len();
             points.extend(analyse_loop(model, &l, self.settings.crease_angle));
@@ -760,7 +763,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         Ok(Contour {
             points,
             per_loop,
-            loops: sec.loops.len(),
+            loops,
             open_gap,
             open,
         })
