@@ -326,12 +326,6 @@ pub const CUSTOM_REFILL_LAYERS: usize = 8;
 /// Relative height step (of the layer's thickness) used to look just
 /// inside a layer's bottom and top where the part is horizontal there.
 pub const INSIDE_STEP: f64 = 1e-6;
-/// Share of the tolerance over which a layer's predicted error makes its
-/// exact lower bound (the rulings through the grid's crossings) worth
-/// measuring before the whole layer: on `revolved_3surf` at 0.01 mm the
-/// bound rejected 3 of the 142 candidates predicted under 0.9 of the
-/// tolerance and every one predicted over it.
-pub const LOWER_BOUND_FROM: f64 = 0.9;
 /// How far (a share of the distance from a crease's contour point to where
 /// its tangent meets a layer plane) the edge's point in that plane's
 /// section may lie from the tangent's end to be taken for it
@@ -936,11 +930,8 @@ impl<'s, 'm> Planner<'s, 'm> {
             };
             // First the rulings through the grid's crossings alone (a
             // subset of the rulings cut, so a lower bound of the error):
-            // over the tolerance, the layer is rejected at once. (Only
-            // where the prediction is near or over the tolerance: below
-            // it the bound almost never rejects, and the layer is measured
-            // whole anyway; the outcome is the same either way.)
-            let lower = (screen && error > LOWER_BOUND_FROM * limit).then(|| {
+            // over the tolerance, the layer is rejected at once.
+            let lower = screen.then(|| {
                 self.exact_of(z0, t, &pts, &per_loop, limit, Scope::Rulings)
                     .0
             });
