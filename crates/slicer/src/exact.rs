@@ -368,6 +368,7 @@ fn inplane_at(
     z: f64,
     limit: f64,
     scope: Scope,
+    ends: &mut Vec<Vec<f64>>,
 ) -> (PlaneError, PlaneError, f64) {
     let Some(polys) = ruling_polygons(r, z) else {
         return (PlaneError::UNBOUNDED, PlaneError::UNBOUNDED, f64::INFINITY);
@@ -500,6 +501,16 @@ fn inplane_at(
             .map(|p| to_cad(p.0.truncate()).unwrap_or(Distance::bound(0.0)))
             .collect();
         let ds: Vec<f64> = dist.iter().map(|d| d.value).collect();
+        // (Each ruling end's distance from a point of the part, where its
+        // foot is one: a bound for the cusp height's foot there.)
+        ends.push(
+            dist.iter()
+                .map(|d| match d.from_foot {
+                    Some(_) => d.value,
+                    None => f64::INFINITY,
+                })
+                .collect(),
+        );
         let at = |k: usize, p: DVec3| RulingAt {
             contour_loop: li,
             point: l[k].1,
@@ -646,6 +657,7 @@ fn surface_distance(
     anchor: DVec3,
     x: DVec3,
     uv: DVec2,
+    bound: f64,
 ) -> Foot {
     let faces = &sectioner.model().faces;
     let s = &faces[g.at.face].surface;
@@ -704,8 +716,13 @@ fn surface_distance(
     // point; the face is then searched whole, and the other faces too.
     // A foot stopped on the face's own domain edge may be one too (Newton
     // stepped out and was held there, where the nearest point is inside).
-    let reach = (x - anchor).length();
-    let lost = pr.distance > reach * (1.0 + FOOT_REACH_SLACK);
+    // (`bound`, where the caller knows one, is another such point's
+    // distance.)
+    let reach = (x - anchor).length().min(bound);
+    // (Rounding aside: a point on the part is some 1e-14 mm from both.)
+    let lost = pr.distance
+        > reach * (1.0 + FOOT_REACH_SLACK)
+            + trusurf_geometry::numeric::SAME_POINT * (1.0 + x.length());
     let edge = at_edge(pr.u, pr.v);
     let on_edge = (edge[0] && !seams[0]) || (edge[1] && !seams[1]);
     if lost || on_edge {
@@ -832,6 +849,10 @@ pub(crate) struct RulingProbe<'a> {
     /// The surface at the contour point's parameters (a point of the
     /// part, where a moved ruling's own point no longer is).
     anchor: DVec3,
+    /// Bounds of the distances of the ruling's bottom and top ends from
+    /// the part, where known (their distances from the exact sections at
+    /// the layer's planes); infinite otherwise.
+    pub(crate) end_bounds: [f64; 2],
 }
 
 impl<'a> RulingProbe<'a> {
@@ -870,6 +891,7 @@ impl<'a> RulingProbe<'a> {
             b1,
             strip,
             to_param: std::cell::OnceCell::new(),
+            end_bounds: [f64::INFINITY; 2],
         })
     }
 
@@ -913,7 +935,15 @@ impl<'a> RulingProbe<'a> {
 
     /// Signed distance from the point `x` (by this ruling) to the surface.
     fn distance(&self, x: DVec3) -> f64 {
-        surface_distance(self.sectioner, self.g, self.anchor, x, self.seed(x)).signed
+        surface_distance(
+            self.sectioner,
+            self.g,
+            self.anchor,
+            x,
+            self.seed(x),
+            f64::INFINITY,
+        )
+        .signed
     }
 
     /// Signed distance from the ruling's point at `t` to the surface.
@@ -1025,7 +1055,12 @@ impl<'a> RulingProbe<'a> {
                 }
                 _ => self.seed(x),
             };
-            let foot = surface_distance(self.sectioner, self.g, self.anchor, x, seed);
+            let bound = match slot {
+                0 => self.end_bounds[0],
+                3 => self.end_bounds[1],
+                _ => f64::INFINITY,
+            };
+            let foot = surface_distance(self.sectioner, self.g, self.anchor, x, seed, bound);
             hints.offsets[slot] = foot.uv.map(|f| f - self.g.at.uv);
             out[slot] = Some(Sample {
                 d: foot.signed,
@@ -1069,6 +1104,7 @@ pub(crate) struct FootHints {
 fn cusp(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
+    ends_in_plane: &[Vec<Vec<f64>>; 2],
     limit: f64,
     scope: Scope,
 ) -> (PlaneError, PlaneError, f64, f64, f64) {
@@ -1080,7 +1116,8 @@ fn cusp(
         let mut probes = Vec::with_capacity(l.len());
         let mut ends = Vec::with_capacity(l.len());
         for k in 0..l.len() {
-            let Some(probe) = RulingProbe::new(sectioner, r, li, k, scope == Scope::Full) else {
+            let Some(mut probe) = RulingProbe::new(sectioner, r, li, k, scope == Scope::Full)
+            else {
                 return (
                     PlaneError::UNBOUNDED,
                     PlaneError::UNBOUNDED,
@@ -1089,6 +1126,14 @@ fn cusp(
                     f64::INFINITY,
                 );
             };
+            // Each end lies in a layer plane: its distance from the exact
+            // section there (from a point of the part) bounds its distance
+            // from the part.
+            for (end, planes) in ends_in_plane.iter().enumerate() {
+                if let Some(&d) = planes.get(li).and_then(|l| l.get(k)) {
+                    probe.end_bounds[end] = d;
+                }
+            }
             let mut worst = (0.0f64, 0.0f64, probe.point(0.0));
             let tangent = !r.by_cusp[li][k] && r.shift[li][k] == 0.0;
             let samples = probe.samples_hinted(&mut hints, tangent);
@@ -1222,8 +1267,9 @@ pub fn exact_error(
 
 /// [`exact_error`] with the top plane's section made only when it is
 /// needed (a layer rejected at its bottom plane or by its cusp height
-/// never traces it): the bottom plane is measured first, then the cusp
-/// height, then the top plane.
+/// never traces it): the bottom plane is measured first, then (for the
+/// whole layer) the top plane, then the cusp height, and for the lower
+/// bound the top plane last.
 pub fn exact_error_with<T: std::ops::Deref<Target = PlaneSection>>(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
@@ -1232,17 +1278,41 @@ pub fn exact_error_with<T: std::ops::Deref<Target = PlaneSection>>(
     limit: f64,
     scope: Scope,
 ) -> ExactError {
-    let (b_all, b_judged, b_rulings) = inplane_at(sectioner, r, bottom, r.z_bottom, limit, scope);
+    let mut ends: [Vec<Vec<f64>>; 2] = [Vec::new(), Vec::new()];
+    let (b_all, b_judged, b_rulings) =
+        inplane_at(sectioner, r, bottom, r.z_bottom, limit, scope, &mut ends[0]);
     let over = |e: &PlaneError| e.value > limit;
-    let (cusp, cusp_judged, cusp_rulings, outside, inside) = if over(&b_judged) {
+    let none = (PlaneError::NONE, PlaneError::NONE, 0.0);
+    // The whole layer needs its top plane anyway: measured before the
+    // cusp height, whose feet at the rulings' ends both planes bound.
+    let mut top = Some(top);
+    let mut at_top = None;
+    if scope == Scope::Full && !over(&b_judged) {
+        if let Some(plane) = top.take().map(|f| f()) {
+            at_top = Some(inplane_at(
+                sectioner,
+                r,
+                &plane,
+                r.z_top,
+                limit,
+                scope,
+                &mut ends[1],
+            ));
+        }
+    }
+    let top_over = at_top.as_ref().is_some_and(|t| over(&t.1));
+    let (cusp, cusp_judged, cusp_rulings, outside, inside) = if over(&b_judged) || top_over {
         (PlaneError::NONE, PlaneError::NONE, 0.0, 0.0, 0.0)
     } else {
-        cusp(sectioner, r, limit, scope)
+        cusp(sectioner, r, &ends, limit, scope)
     };
-    let (t_all, t_judged, t_rulings) = if over(&b_judged) || over(&cusp_judged) {
-        (PlaneError::NONE, PlaneError::NONE, 0.0)
-    } else {
-        inplane_at(sectioner, r, &top(), r.z_top, limit, scope)
+    let (t_all, t_judged, t_rulings) = match at_top {
+        Some(t) => t,
+        None if over(&b_judged) || over(&cusp_judged) => none,
+        None => match top.take().map(|f| f()) {
+            Some(plane) => inplane_at(sectioner, r, &plane, r.z_top, limit, scope, &mut ends[1]),
+            None => none,
+        },
     };
     let larger = |a: PlaneError, b: PlaneError| if b.value > a.value { b } else { a };
     let inplane = larger(b_all, t_all);

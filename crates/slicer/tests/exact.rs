@@ -474,8 +474,21 @@ fn the_cusp_height_is_the_distance_to_the_nearest_point_of_the_part() {
     let p = Planner::new(&s, settings).unwrap();
     let plan = p.plan(&mut |_| {}).unwrap();
     let mut compared = 0;
-    for l in plan.layers.iter().filter(|l| l.z_bottom >= 140.0) {
-        let (e, _) = p.exact_layer(l.z_bottom, l.thickness).unwrap();
+    // (The plan's layers by the cap, and one whose bottom ruling end lies
+    // on the part where Newton's method, from the previous ruling's foot,
+    // stopped in a local minimum 1.273 mm away, nearer than the
+    // surface point at the contour point's own parameters: the end's
+    // distance from the layer plane's exact section, a curve of the
+    // part, bounds it too.)
+    let layers: Vec<(f64, f64)> = plan
+        .layers
+        .iter()
+        .filter(|l| l.z_bottom >= 140.0)
+        .map(|l| (l.z_bottom, l.thickness))
+        .chain([(147.301, 0.5)])
+        .collect();
+    for (z0, t) in layers {
+        let (e, _) = p.exact_layer(z0, t).unwrap();
         let Some(at) = e.cusp_at else {
             continue;
         };
@@ -483,10 +496,8 @@ fn the_cusp_height_is_the_distance_to_the_nearest_point_of_the_part() {
         let nearest = ds.iter().copied().fold(f64::INFINITY, f64::min);
         assert!(
             (e.cusp - nearest).abs() <= 1e-6,
-            "layer {} [{}, {}]: cusp {} at {:?}, the faces are {ds:?} away",
-            l.index,
-            l.z_bottom,
-            l.z_top,
+            "layer [{z0}, {}]: cusp {} at {:?}, the faces are {ds:?} away",
+            z0 + t,
             e.cusp,
             at.xyz
         );
