@@ -726,7 +726,7 @@ fn surface_distance(
     let edge = at_edge(pr.u, pr.v);
     let on_edge = (edge[0] && !seams[0]) || (edge[1] && !seams[1]);
     if lost || on_edge {
-        let q = trusurf_geometry::project::closest_point(s, x, &project);
+        let q = sectioner.closest_point(g.at.face, x, &project);
         if q.distance < pr.distance {
             pr = q;
         }
@@ -764,7 +764,7 @@ fn surface_distance(
         if (b.min - x).max(x - b.max).max(DVec3::ZERO).length() >= best.abs() {
             continue;
         }
-        let q = trusurf_geometry::project::closest_point(&f.surface, x, &project);
+        let q = sectioner.closest_point(fi, x, &project);
         // (A foot outside the face's trimmed region is no point of the
         // part: the nearest point of that face is on its boundary, which
         // it shares with a face already measured.)
@@ -1266,10 +1266,10 @@ pub fn exact_error(
 }
 
 /// [`exact_error`] with the top plane's section made only when it is
-/// needed (a layer rejected at its bottom plane or by its cusp height
-/// never traces it): the bottom plane is measured first, then (for the
-/// whole layer) the top plane, then the cusp height, and for the lower
-/// bound the top plane last.
+/// needed (a layer rejected at its bottom plane never traces it, nor does
+/// a lower bound rejected by its cusp height): the bottom plane is
+/// measured first, then (for the whole layer) the top plane, then the
+/// cusp height, and for the lower bound the top plane last.
 pub fn exact_error_with<T: std::ops::Deref<Target = PlaneSection>>(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,

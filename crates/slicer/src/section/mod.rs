@@ -459,9 +459,9 @@ fn plus_zero(x: f64) -> f64 {
     x + 0.0
 }
 
-/// Golden-section steps refining the nearest point of a trimming curve
-/// ([`Sectioner::trim_distance`]): the bracket of two sample spacings
-/// shrinks by 0.618^40.
+/// Golden-section steps at most refining the nearest point of a trimming
+/// curve ([`Sectioner::trim_distance`]; fewer where the bracket of two
+/// sample spacings is short).
 pub const TRIM_DISTANCE_STEPS: usize = 40;
 
 /// One face prepared for sectioning.
@@ -512,6 +512,9 @@ pub struct Sectioner<'m> {
     bbox: Aabb,
     /// Distance (mm) within which a point counts as on a trimming edge.
     on_boundary: f64,
+    /// Each face's seed grid for closest-point projections onto the whole
+    /// face (made on the first).
+    seed_grids: Vec<std::sync::OnceLock<trusurf_geometry::SeedGrid>>,
 }
 
 impl<'m> Sectioner<'m> {
@@ -547,7 +550,24 @@ impl<'m> Sectioner<'m> {
             on_boundary: (ON_BOUNDARY_RESOLUTIONS * model.info.resolution_mm)
                 .max(1e-9 * size)
                 .min(ON_BOUNDARY_CAP.min(ON_BOUNDARY_CAP_RELATIVE * model_size(model))),
+            seed_grids: (0..model.faces.len())
+                .map(|_| std::sync::OnceLock::new())
+                .collect(),
         }
+    }
+
+    /// The closest point of face `f`'s surface to `x`, from the face's
+    /// seed grid (kept for the next: building it is most of the work),
+    /// refined by `options`, whose seeding all calls share.
+    pub fn closest_point(
+        &self,
+        f: usize,
+        x: DVec3,
+        options: &trusurf_geometry::ProjectOptions,
+    ) -> trusurf_geometry::Projection {
+        let s = &self.model.faces[f].surface;
+        let grid = self.seed_grids[f].get_or_init(|| trusurf_geometry::SeedGrid::new(s, options));
+        trusurf_geometry::project::closest_point_with(s, grid, x, options)
     }
 
     /// The model being sectioned.
@@ -630,26 +650,46 @@ impl<'m> Sectioner<'m> {
     /// preparing the face, refined by golden section between its
     /// neighbours.
     pub fn trim_distance(&self, f: usize, x: DVec3) -> f64 {
-        self.grids[f]
-            .boundary
+        let g = &self.grids[f];
+        g.boundary
             .iter()
-            .map(|(c, samples)| {
-                let Some(k) = (0..samples.len()).min_by(|&i, &j| {
-                    (samples[i].1 - x)
-                        .length_squared()
-                        .total_cmp(&(samples[j].1 - x).length_squared())
-                }) else {
+            .zip(&g.boundary_boxes)
+            .map(|((c, samples), boxes)| {
+                // The nearest sample, skipping the chunks whose boxes lie
+                // farther than the nearest so far.
+                let mut nearest: Option<(usize, f64)> = None;
+                for (chunk, (b, _)) in boxes.iter().enumerate() {
+                    let outside = (b.min - x).max(x - b.max).max(DVec3::ZERO).length();
+                    if nearest.is_some_and(|(_, d)| outside >= d) {
+                        continue;
+                    }
+                    let first = chunk * BOUNDARY_CHUNK;
+                    let last = (first + BOUNDARY_CHUNK).min(samples.len().saturating_sub(1));
+                    for (i, sample) in samples.iter().enumerate().take(last + 1).skip(first) {
+                        let d = (sample.1 - x).length();
+                        if nearest.is_none_or(|(_, best)| d < best) {
+                            nearest = Some((i, d));
+                        }
+                    }
+                }
+                let Some((k, _)) = nearest else {
                     return f64::INFINITY;
                 };
-                let (a, b) = (
-                    samples[k.saturating_sub(1)].0,
-                    samples[(k + 1).min(samples.len() - 1)].0,
+                let (ka, kb) = (k.saturating_sub(1), (k + 1).min(samples.len() - 1));
+                let (a, b) = (samples[ka].0, samples[kb].0);
+                // Searched until the bracket is as short as a Newton foot's
+                // last step (the distance is stationary there, so what is
+                // left of it is of the order of that squared).
+                let span = (samples[kb].1 - samples[ka].1).length();
+                let steps = trusurf_geometry::numeric::golden_steps(
+                    span / (FOOT_STEP * self.options.chord_tolerance),
+                    TRIM_DISTANCE_STEPS,
                 );
                 let (_, d) = trusurf_geometry::numeric::golden_section_min(
                     |t| (c.point(t) - x).length(),
                     a.min(b),
                     a.max(b),
-                    TRIM_DISTANCE_STEPS,
+                    steps,
                 );
                 d.min((samples[k].1 - x).length())
             })
