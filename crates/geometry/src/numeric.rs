@@ -55,6 +55,101 @@ pub fn golden_section_max(
     (t, f(t))
 }
 
+/// Brent's search for the maximum of `f` on `[a, b]` from `x0` inside
+/// it: parabolas through the best three points where they step well
+/// inside the bracket, golden sections where they do not, until the
+/// bracket around the best point is within `tol` (absolute, in `t`) or
+/// after `iters` evaluations. `(t, f(t))` of the best point evaluated.
+/// On a smooth peak it converges superlinearly (a few evaluations where
+/// [`golden_section_max`] takes forty); on a kink or a plateau it is no
+/// worse than golden sections. `f` may return `-inf` (no value there).
+pub fn brent_max(
+    f: impl Fn(f64) -> f64,
+    mut a: f64,
+    mut b: f64,
+    x0: f64,
+    tol: f64,
+    iters: usize,
+) -> (f64, f64) {
+    // (Minimises g = -f.)
+    let golden = 0.5 * (3.0 - 5f64.sqrt());
+    let x_start = if x0 > a && x0 < b {
+        x0
+    } else {
+        a + golden * (b - a)
+    };
+    let (mut x, mut w, mut v) = (x_start, x_start, x_start);
+    let gx0 = -f(x);
+    let (mut gx, mut gw, mut gv) = (gx0, gx0, gx0);
+    let (mut d, mut e) = (0.0f64, 0.0f64);
+    let tol = tol.max(f64::EPSILON * (a.abs() + b.abs()));
+    for _ in 1..iters {
+        let m = 0.5 * (a + b);
+        let tol2 = 2.0 * tol;
+        if (x - m).abs() <= tol2 - 0.5 * (b - a) {
+            break;
+        }
+        let golden_step = |x: f64| if x >= m { a - x } else { b - x };
+        let mut parabolic = false;
+        if e.abs() > tol {
+            let r = (x - w) * (gx - gv);
+            let q = (x - v) * (gx - gw);
+            let mut p = (x - v) * q - (x - w) * r;
+            let mut q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            } else {
+                q = -q;
+            }
+            let last = e;
+            if p.is_finite()
+                && q.is_finite()
+                && p.abs() < (0.5 * q * last).abs()
+                && p > q * (a - x)
+                && p < q * (b - x)
+            {
+                e = d;
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = tol.copysign(m - x);
+                }
+                parabolic = true;
+            }
+        }
+        if !parabolic {
+            e = golden_step(x);
+            d = golden * e;
+        }
+        let u = if d.abs() >= tol {
+            x + d
+        } else {
+            x + tol.copysign(d)
+        };
+        let gu = -f(u);
+        if gu <= gx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            (v, gv, w, gw, x, gx) = (w, gw, x, gx, u, gu);
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if gu <= gw || w == x {
+                (v, gv, w, gw) = (w, gw, u, gu);
+            } else if gu <= gv || v == x || v == w {
+                (v, gv) = (u, gu);
+            }
+        }
+    }
+    (x, -gx)
+}
+
 /// The parameters of the local extremes of `f` near its sampled ones:
 /// where a sample `values[k]` (of `f` at `ts[k]`) is above or below both
 /// neighbours, the extreme by golden-section search between them
@@ -119,6 +214,50 @@ pub fn dist_point_segment(p: glam::DVec3, a: glam::DVec3, b: glam::DVec3) -> f64
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Brent's search finds smooth peaks to its tolerance in a few
+    /// evaluations, a kink's peak as golden sections do, a peak at the
+    /// bracket's end, and skips points where `f` has no value.
+    #[test]
+    fn brent_finds_peaks_in_few_evaluations() {
+        use std::cell::Cell;
+        let calls = Cell::new(0);
+        let smooth = |t: f64| {
+            calls.set(calls.get() + 1);
+            (3.0 * t + 0.2).sin() + 0.1 * t * t * t
+        };
+        // The peak: 3 cos(3t + 0.2) + 0.3 t^2 = 0, by bisection here.
+        let (mut lo, mut hi) = (0.3f64, 0.6f64);
+        for _ in 0..100 {
+            let m = 0.5 * (lo + hi);
+            if 3.0 * (3.0 * m + 0.2).cos() + 0.3 * m * m > 0.0 {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        let (t, v) = brent_max(smooth, 0.0, 1.0, 0.5, 1e-10, 100);
+        assert!((t - lo).abs() <= 1e-8, "{t} vs {lo}");
+        assert!((v - smooth(lo)).abs() <= 1e-15);
+        assert!(calls.get() <= 20, "{} evaluations", calls.get());
+        // A kink (no parabola fits): as good as golden sections.
+        let kink = |t: f64| -(t - 0.3141).abs();
+        let (t, v) = brent_max(kink, 0.0, 1.0, 0.9, 1e-10, 200);
+        assert!((t - 0.3141).abs() <= 1e-8 && v <= 0.0, "{t}");
+        // Rising to the bracket's end.
+        let (t, _) = brent_max(|t| t, 0.0, 1.0, 0.5, 1e-10, 200);
+        assert!(t >= 1.0 - 1e-8, "{t}");
+        // No value on the left half: the peak on the right is found.
+        let holed = |t: f64| {
+            if t < 0.5 {
+                f64::NEG_INFINITY
+            } else {
+                -(t - 0.7) * (t - 0.7)
+            }
+        };
+        let (t, v) = brent_max(holed, 0.0, 1.0, 0.2, 1e-10, 200);
+        assert!((t - 0.7).abs() <= 1e-6 && v.is_finite(), "{t} {v}");
+    }
 
     /// The top and bottom of a sine between its samples, where they are
     /// beyond the samples; none where the samples rise throughout.

@@ -27,8 +27,15 @@ use crate::segment_index::SegmentIndex;
 /// for a lost local minimum (rounding only: the contour point bounds the
 /// distance exactly).
 pub const FOOT_REACH_SLACK: f64 = 1e-9;
-/// Golden-section steps refining one local maximum of a distance.
+/// Evaluations at most refining one local maximum of a distance (forty
+/// golden sections shrink a bracket 1e8-fold; Brent's parabolas take a
+/// handful on a smooth peak).
 pub const REFINE_STEPS: usize = 40;
+/// Width (a share of the refined parameter's unit span: an edge, a strip)
+/// to which a local maximum of a distance is bracketed: at a peak the
+/// distance is flat to second order, so its value is then exact to far
+/// below [`PEAK_RESOLUTION`].
+pub const PEAK_PARAMETER: f64 = 1e-9;
 /// Half-width (a fraction of an edge) of the bracket about the modelled
 /// peak of an edge's distance in which it is refined.
 pub const PEAK_BRACKET: f64 = 0.5;
@@ -280,14 +287,16 @@ impl Distance {
     }
 }
 
-/// The maximum of `f` on `[0, 1]` near `t0` (golden-section search on the
-/// bracket `[t0 - w, t0 + w]` clipped to `[0, 1]`): `(t, f(t))`.
+/// The maximum of `f` on `[0, 1]` near `t0` (Brent's search from `t0` on
+/// the bracket `[t0 - w, t0 + w]` clipped to `[0, 1]`): `(t, f(t))`.
 fn refine_max(f: &dyn Fn(f64) -> Option<f64>, t0: f64, w: f64) -> Option<(f64, f64)> {
     let (a, b) = ((t0 - w).max(0.0), (t0 + w).min(1.0));
-    let (t, v) = trusurf_geometry::numeric::golden_section_max(
+    let (t, v) = trusurf_geometry::numeric::brent_max(
         |t| f(t).unwrap_or(f64::NEG_INFINITY),
         a,
         b,
+        t0,
+        PEAK_PARAMETER,
         REFINE_STEPS,
     );
     v.is_finite().then_some((t, v))

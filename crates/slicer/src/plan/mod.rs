@@ -886,39 +886,45 @@ impl<'s, 'm> Planner<'s, 'm> {
             open,
         } = self.contour(zm)?;
         let creases = pts.iter().filter(|p| p.crease).count();
-        // Curvatures at the bottom and top, for the inflection test.
-        let mut inflection = false;
-        let mut kappas = Vec::with_capacity(pts.len());
-        for p in pts.iter().filter(|p| !p.crease) {
+        // Whether the layer holds an inflection: the curvature along the
+        // cutting vector changing sign between its bottom, middle and top.
+        let sign = |k: f64| {
+            if k > KAPPA_ZERO {
+                1
+            } else if k < -KAPPA_ZERO {
+                -1
+            } else {
+                0
+            }
+        };
+        let curvatures = |p: &PointGeometry| {
             let km = p.kappa.unwrap_or(0.0);
             let kb = curvature_at_height(model, p, z0).unwrap_or(km);
             let kt = curvature_at_height(model, p, z0 + t).unwrap_or(km);
-            let sign = |k: f64| {
-                if k > KAPPA_ZERO {
-                    1
-                } else if k < -KAPPA_ZERO {
-                    -1
-                } else {
-                    0
-                }
-            };
-            let s = [sign(kb), sign(km), sign(kt)];
-            if s.contains(&1) && s.contains(&-1) {
-                inflection = true;
-            }
-            kappas.push((p.alpha, kb, km, kt));
-        }
-        let max3 = inflection && self.settings.inflection == Inflection::Max3;
+            [kb, km, kt]
+        };
+        let has_inflection = || {
+            pts.iter().filter(|p| !p.crease).any(|p| {
+                let s = curvatures(p).map(sign);
+                s.contains(&1) && s.contains(&-1)
+            })
+        };
+        // (Judged by the exact error, only a layer that may be laid needs
+        // to know: see below.)
+        let inflection = (!exact_mode).then(has_inflection);
+        // The prediction: from the curvature at mid-height, or with
+        // `max3` across an inflection the largest of the three.
+        let max3 = self.settings.inflection == Inflection::Max3 && inflection == Some(true);
         let mut error: f64 = 0.0;
-        for &(alpha, kb, km, kt) in &kappas {
+        for p in pts.iter().filter(|p| !p.crease) {
             let k = if max3 {
-                [kb, km, kt]
+                curvatures(p)
                     .into_iter()
                     .fold(0.0, |a: f64, b: f64| if b.abs() > a.abs() { b } else { a })
             } else {
-                km
+                p.kappa.unwrap_or(0.0)
             };
-            error = error.max(self.point_error(t, alpha, k));
+            error = error.max(self.point_error(t, p.alpha, k));
         }
         // By the exact error: measured until it is known to be over the
         // tolerance (screened candidates are rejected by that lower bound).
@@ -942,6 +948,12 @@ impl<'s, 'm> Planner<'s, 'm> {
         } else {
             None
         };
+        // (A candidate the exact error rejects is never laid: its
+        // inflection is not looked for.)
+        let rejected = exact
+            .as_ref()
+            .is_some_and(|e| screen && e.0.judged > self.settings.tolerance);
+        let inflection = inflection.unwrap_or_else(|| !rejected && has_inflection());
         let decisive = exact.as_ref().map_or(error, |e| e.0.judged);
         let (exact, crossings) = match exact {
             Some((e, c)) => (Some(e), c),
