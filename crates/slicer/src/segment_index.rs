@@ -3,7 +3,6 @@
 //! by ring outwards from the query until no nearer cell is left.
 
 use glam::DVec2;
-use trusurf_geometry::numeric::foot_on_segment;
 
 /// A segment of a polyline: its ends, its loop and the index of its first
 /// end in that loop.
@@ -64,24 +63,31 @@ impl SegmentIndex {
             starts: vec![0; dims.0 * dims.1 + 1],
             members: Vec::new(),
         };
-        // Two passes over the cells each segment passes: count, then fill.
-        let mut count = vec![0u32; dims.0 * dims.1];
-        for s in &index.segments {
-            index.cells_of(s.0, s.1, |c| count[c] += 1);
-        }
-        let mut at = 0u32;
-        for (c, k) in count.iter().enumerate() {
-            index.starts[c] = at;
-            at += k;
-        }
-        index.starts[dims.0 * dims.1] = at;
-        let mut fill: Vec<u32> = index.starts[..dims.0 * dims.1].to_vec();
-        let mut members = vec![0u32; at as usize];
+        // The cells each segment passes (most lie in one), then sorted by
+        // cell (counting sort) into compressed rows.
+        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(index.segments.len() * 2);
         for (k, s) in index.segments.iter().enumerate() {
-            index.cells_of(s.0, s.1, |c| {
-                members[fill[c] as usize] = k as u32;
-                fill[c] += 1;
-            });
+            let (ca, cb) = (index.cell_of(s.0), index.cell_of(s.1));
+            if ca == cb {
+                pairs.push(((ca.1 * dims.0 + ca.0) as u32, k as u32));
+            } else {
+                index.cells_of(s.0, s.1, |c| pairs.push((c as u32, k as u32)));
+            }
+        }
+        let cells = dims.0 * dims.1;
+        let mut count = vec![0u32; cells + 1];
+        for &(c, _) in &pairs {
+            count[c as usize + 1] += 1;
+        }
+        for c in 0..cells {
+            count[c + 1] += count[c];
+        }
+        index.starts.copy_from_slice(&count);
+        let mut members = vec![0u32; pairs.len()];
+        for &(c, k) in &pairs {
+            let at = &mut count[c as usize];
+            members[*at as usize] = k;
+            *at += 1;
         }
         index.members = members;
         index
@@ -150,47 +156,53 @@ impl SegmentIndex {
             return None;
         }
         let (ci, cj) = self.cell_of(q);
-        let (ci, cj) = (ci as i64, cj as i64);
+        // (Squared distances while searching.)
         let mut best: Option<(f64, usize, f64)> = None;
+        let scan = |c: usize, best: &mut Option<(f64, usize, f64)>| {
+            let run = self.starts[c] as usize..self.starts[c + 1] as usize;
+            for &k in &self.members[run] {
+                let (a, b, _, _) = self.segments[k as usize];
+                let (d2, t) = point_segment_squared(q, a, b);
+                if best.is_none_or(|x| d2 < x.0) {
+                    *best = Some((d2, k as usize, t));
+                }
+            }
+        };
+        // The query's own cell first: a point near the polylines mostly
+        // finds its nearest segment there, nearer than the cell's sides.
+        scan(cj * self.dims.0 + ci, &mut best);
+        let (ci, cj) = (ci as i64, cj as i64);
         let max_ring = self.dims.0.max(self.dims.1) as i64;
-        for ring in 0..=max_ring {
+        for ring in 1..=max_ring {
             if let Some(b) = best {
                 // Every cell of this ring and beyond is at least this far.
-                if b.0 <= self.ring_distance(q, ring) {
+                let r = self.ring_distance(q, (ci, cj), ring);
+                if b.0 <= r * r {
                     break;
                 }
             }
             for j in (cj - ring).max(0)..=(cj + ring).min(self.dims.1 as i64 - 1) {
                 let edge_row = (j - cj).abs() == ring;
-                let step = if edge_row { 1 } else { (2 * ring).max(1) };
+                let step = if edge_row { 1 } else { 2 * ring };
                 let mut i = ci - ring;
                 while i <= ci + ring {
                     if i >= 0 && i < self.dims.0 as i64 {
-                        let c = j as usize * self.dims.0 + i as usize;
-                        let run = self.starts[c] as usize..self.starts[c + 1] as usize;
-                        for &k in &self.members[run] {
-                            let (a, b, _, _) = self.segments[k as usize];
-                            let (d, t) = point_segment(q, a, b);
-                            if best.is_none_or(|x| d < x.0) {
-                                best = Some((d, k as usize, t));
-                            }
-                        }
+                        scan(j as usize * self.dims.0 + i as usize, &mut best);
                     }
                     i += step;
                 }
             }
         }
-        best
+        best.map(|(d2, k, t)| (d2.sqrt(), k, t))
     }
 
     /// Distance from `q` to the nearest point outside the square of
     /// `ring` - 1 rings of cells around `q`'s cell: a lower bound of the
     /// distance to anything in ring `ring` or beyond.
-    fn ring_distance(&self, q: DVec2, ring: i64) -> f64 {
+    fn ring_distance(&self, q: DVec2, (ci, cj): (i64, i64), ring: i64) -> f64 {
         if ring == 0 {
             return 0.0;
         }
-        let (ci, cj) = self.cell_of(q);
         let r = (ring - 1) as f64;
         let lo = self.origin + self.cell * (DVec2::new(ci as f64, cj as f64) - r);
         let hi = self.origin + self.cell * (DVec2::new(ci as f64, cj as f64) + r + 1.0);
@@ -202,10 +214,18 @@ impl SegmentIndex {
     }
 }
 
-/// Distance from `q` to the segment `a-b` and the parameter of its foot.
-fn point_segment(q: DVec2, a: DVec2, b: DVec2) -> (f64, f64) {
-    let t = foot_on_segment(q.extend(0.0), a.extend(0.0), b.extend(0.0));
-    ((a.lerp(b, t) - q).length(), t)
+/// Squared distance from `q` to the segment `a-b` and the parameter of
+/// its foot (0 for a segment of no length).
+#[inline]
+fn point_segment_squared(q: DVec2, a: DVec2, b: DVec2) -> (f64, f64) {
+    let ab = b - a;
+    let l2 = ab.length_squared();
+    let t = if l2 > 0.0 {
+        ((q - a).dot(ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    ((a + t * ab - q).length_squared(), t)
 }
 
 #[cfg(test)]
@@ -223,7 +243,7 @@ mod tests {
     fn brute(segments: &[Segment], q: DVec2) -> f64 {
         segments
             .iter()
-            .map(|&(a, b, _, _)| point_segment(q, a, b).0)
+            .map(|&(a, b, _, _)| point_segment_squared(q, a, b).0.sqrt())
             .fold(f64::INFINITY, f64::min)
     }
 
