@@ -97,11 +97,11 @@ pub struct SurfaceSpec {
 /// (`bv`, degree `q`) and its homogeneous net, row `l` (along `u`) given
 /// by `row(l)`; the second derivatives only when `SECOND` (else zero).
 #[inline]
-fn combine<'a, const N: usize, const SECOND: bool>(
+fn combine<'a, const NU: usize, const NV: usize, const SECOND: bool>(
     row: impl Fn(usize) -> &'a [DVec4],
     q: usize,
-    bu: &[[f64; N]; 3],
-    bv: &[[f64; N]; 3],
+    bu: &[[f64; NU]; 3],
+    bv: &[[f64; NV]; 3],
 ) -> SurfaceDerivs {
     let mut a = [DVec4::ZERO; 6]; // 00, 10, 01, 20, 11, 02
     for l in 0..=q {
@@ -128,6 +128,22 @@ fn combine<'a, const N: usize, const SECOND: bool>(
         (d.suu, d.suv, d.svv) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
     }
     d
+}
+
+/// Derivatives from the Bezier piece holding `(u, v)` of a surface of
+/// orders `LU`, `LV` (degree plus one) known at compile time, so the
+/// loops over the piece's net are unrolled.
+#[inline]
+fn bezier_derivs_of<const LU: usize, const LV: usize, const SECOND: bool>(
+    b: &BezierPieces,
+    u: f64,
+    v: f64,
+) -> SurfaceDerivs {
+    let (net, [(su, iu), (sv, iv)]) = b.locate(u, v);
+    let net = &net[..LU * LV];
+    let bu = bernstein::<LU, SECOND>(LU - 1, su, iu);
+    let bv = bernstein::<LV, SECOND>(LV - 1, sv, iv);
+    combine::<LU, LV, SECOND>(|l| &net[l * LU..][..LU], LV - 1, &bu, &bv)
 }
 
 impl NurbsSurface {
@@ -329,7 +345,23 @@ impl NurbsSurface {
     #[inline]
     fn base_derivs<const SECOND: bool>(&self, u: f64, v: f64) -> SurfaceDerivs {
         let order = self.degree_u.max(self.degree_v) + 1;
-        match self.bezier_pieces() {
+        let pieces = self.bezier_pieces();
+        // The commonest degrees with their loops fixed at compile time.
+        if let Some(b) = pieces {
+            match (self.degree_u, self.degree_v) {
+                (1, 1) => return bezier_derivs_of::<2, 2, SECOND>(b, u, v),
+                (1, 2) => return bezier_derivs_of::<2, 3, SECOND>(b, u, v),
+                (1, 3) => return bezier_derivs_of::<2, 4, SECOND>(b, u, v),
+                (2, 1) => return bezier_derivs_of::<3, 2, SECOND>(b, u, v),
+                (2, 2) => return bezier_derivs_of::<3, 3, SECOND>(b, u, v),
+                (2, 3) => return bezier_derivs_of::<3, 4, SECOND>(b, u, v),
+                (3, 1) => return bezier_derivs_of::<4, 2, SECOND>(b, u, v),
+                (3, 2) => return bezier_derivs_of::<4, 3, SECOND>(b, u, v),
+                (3, 3) => return bezier_derivs_of::<4, 4, SECOND>(b, u, v),
+                _ => {}
+            }
+        }
+        match pieces {
             Some(b) if order <= CUBIC_ORDER => self.bezier_derivs::<CUBIC_ORDER, SECOND>(b, u, v),
             Some(b) if order <= SMALL_ORDER => self.bezier_derivs::<SMALL_ORDER, SECOND>(b, u, v),
             Some(b) => self.bezier_derivs::<MAX_ORDER, SECOND>(b, u, v),
@@ -372,7 +404,7 @@ impl NurbsSurface {
         let (net, [(su, iu), (sv, iv)]) = b.locate(u, v);
         let bu = bernstein::<N, SECOND>(p, su, iu);
         let bv = bernstein::<N, SECOND>(q, sv, iv);
-        combine::<N, SECOND>(|l| &net[l * (p + 1)..][..=p], q, &bu, &bv)
+        combine::<N, N, SECOND>(|l| &net[l * (p + 1)..][..=p], q, &bu, &bv)
     }
 
     /// The unit natural normal of the base and its first derivatives at
@@ -445,7 +477,7 @@ impl NurbsSurface {
         let bu = basis_derivs_upto::<N, SECOND>(&self.knots_u, p, self.n_u, u);
         let bv = basis_derivs_upto::<N, SECOND>(&self.knots_v, q, self.n_v, v);
         let (u0, v0) = (bu.span - p, bv.span - q);
-        combine::<N, SECOND>(
+        combine::<N, N, SECOND>(
             |l| &self.control[(v0 + l) * self.n_u + u0..][..=p],
             q,
             &bu.values,
