@@ -543,6 +543,7 @@ fn inplane_at(
         // is the edge against the unit vector from the foot), or, where
         // an end's foot is not known exactly, the parabola through the
         // ends and the edge's middle.
+        let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
         let mut edges: Vec<(f64, usize, f64)> = (0..n)
             .filter_map(|k| {
                 let kn = (k + 1) % n;
@@ -557,9 +558,11 @@ fn inplane_at(
                 }
                 .map(|(p, t)| (p, k, t))
             })
+            // (A peak below what is judged so far is never refined: the
+            // largest so far only grows.)
+            .filter(|e| e.0 > judged.value + resolution)
             .collect();
         edges.sort_by(|x, y| y.0.total_cmp(&x.0));
-        let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
         for (bound, k, t_peak) in edges {
             let counts = in_plane(li, l[k].1) || in_plane(li, l[(k + 1) % n].1);
             if bound <= best.value + resolution && !(counts && bound > judged.value + resolution) {
@@ -623,7 +626,10 @@ fn inplane_at(
             let (prev, next) = (ds[(k + n - 1) % n], ds[(k + 1) % n]);
             if ds[k] >= prev && ds[k] >= next {
                 if let Some((p, _)) = parabola_peak(prev, ds[k], next) {
-                    peaks.push((p, k));
+                    // (Below what is judged so far, never refined.)
+                    if p > judged.value {
+                        peaks.push((p, k));
+                    }
                 }
             }
         }
@@ -1173,9 +1179,16 @@ fn cusp(
             best.consider(worst.0, at);
             if r.by_cusp[li][k] {
                 judged.consider(worst.0, at);
-                if judged.value > limit {
-                    return (best, judged, on_rulings, outside, inside);
-                }
+            } else if let Some(top) = samples[SAMPLES - 1].filter(|_| scope == Scope::Rulings) {
+                // The lower bound before its top plane is traced: the top
+                // end's distance from the part is at most its distance
+                // from the section there (a point of the part), so it
+                // bounds that plane's in-plane difference from below.
+                let xyz = probe.point(1.0).to_array();
+                judged.consider(top.d.abs(), RulingAt { xyz, ..at });
+            }
+            if judged.value > limit {
+                return (best, judged, on_rulings, outside, inside);
             }
             ends.push([samples[0], samples[RULING_SAMPLES.len() - 1]]);
             probes.push(probe);
@@ -1212,11 +1225,15 @@ fn cusp(
                     .and_then(|(a, b)| probe.strip_model(&a, &b, t));
                 match model {
                     Some((f0, g0, f1, g1)) => {
-                        if let Some((v, s)) = hermite_peak(f0, g0, f1, g1) {
-                            peaks.push((v, 1.0, k, t, s));
-                        }
-                        if let Some((v, s)) = hermite_peak(-f0, -g0, -f1, -g1) {
-                            peaks.push((v, -1.0, k, t, s));
+                        let peak_up = hermite_peak(f0, g0, f1, g1).map(|p| (p, 1.0, outside));
+                        let peak_down = hermite_peak(-f0, -g0, -f1, -g1).map(|p| (p, -1.0, inside));
+                        for ((v, s), sign, side) in peak_up.into_iter().chain(peak_down) {
+                            // (A peak that would not be refined now never
+                            // will be: what it is compared with only grows.)
+                            let counts = r.by_cusp[li][k] && v > judged.value + resolution;
+                            if v > best.value.min(side) + resolution || counts {
+                                peaks.push((v, sign, k, t, s));
+                            }
                         }
                     }
                     None => {
