@@ -287,18 +287,40 @@ impl Distance {
     }
 }
 
-/// The maximum of `f` on `[0, 1]` near `t0` (Brent's search from `t0` on
-/// the bracket `[t0 - w, t0 + w]` clipped to `[0, 1]`): `(t, f(t))`.
-fn refine_max(f: &dyn Fn(f64) -> Option<f64>, t0: f64, w: f64) -> Option<(f64, f64)> {
+/// How a local maximum of a distance is refined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum PeakSearch {
+    /// Brent's search from the modelled peak: for distances from the
+    /// exact sections, whose feet are the nearest points found through
+    /// the section's segment grid (a smooth function but at kinks).
+    Brent,
+    /// Golden sections over the whole bracket: for distances from the
+    /// surface, whose Newton feet can jump to a far local minimum on a
+    /// long, nearly horizontal ruling (where the contour point's own
+    /// distance is a weak bound); Brent's steps land on such jumps where
+    /// the golden sections' do not (the twisted loft's layer at z =
+    /// 150.201 read 2.94 mm at a point lying on the part).
+    Golden,
+}
+
+/// The maximum of `f` on `[0, 1]` near `t0` on the bracket
+/// `[t0 - w, t0 + w]` clipped to `[0, 1]`: `(t, f(t))`.
+fn refine_max(
+    f: &dyn Fn(f64) -> Option<f64>,
+    t0: f64,
+    w: f64,
+    search: PeakSearch,
+) -> Option<(f64, f64)> {
     let (a, b) = ((t0 - w).max(0.0), (t0 + w).min(1.0));
-    let (t, v) = trusurf_geometry::numeric::brent_max(
-        |t| f(t).unwrap_or(f64::NEG_INFINITY),
-        a,
-        b,
-        t0,
-        PEAK_PARAMETER,
-        REFINE_STEPS,
-    );
+    let value = |t: f64| f(t).unwrap_or(f64::NEG_INFINITY);
+    let (t, v) = match search {
+        PeakSearch::Brent => {
+            trusurf_geometry::numeric::brent_max(value, a, b, t0, PEAK_PARAMETER, REFINE_STEPS)
+        }
+        PeakSearch::Golden => {
+            trusurf_geometry::numeric::golden_section_max(value, a, b, REFINE_STEPS)
+        }
+    };
     v.is_finite().then_some((t, v))
 }
 
@@ -570,7 +592,7 @@ fn inplane_at(
             }
             let (a, b) = (l[k].0, l[(k + 1) % n].0);
             let on = |t: f64| to_cad(a.lerp(b, t).truncate()).map(|d| d.value);
-            if let Some((t, d)) = refine_max(&on, t_peak, PEAK_BRACKET) {
+            if let Some((t, d)) = refine_max(&on, t_peak, PEAK_BRACKET, PeakSearch::Brent) {
                 best.consider(d, at(k, a.lerp(b, t)));
                 // The edge belongs to the nearer of its rulings.
                 let end = if t < 0.5 { k } else { (k + 1) % n };
@@ -649,7 +671,7 @@ fn inplane_at(
                         .point_between(a, b, t)
                         .and_then(|p| to_poly(p.xyz.truncate()))
                 };
-                if let Some((t, d)) = refine_max(&on, 0.5, 0.5) {
+                if let Some((t, d)) = refine_max(&on, 0.5, 0.5, PeakSearch::Brent) {
                     let p = sectioner.point_between(a, b, t).map_or(a.xyz, |p| p.xyz);
                     take(d, p, &mut best, &mut judged);
                 }
@@ -1164,7 +1186,7 @@ fn cusp(
             let (t0, w) = (worst.1, 0.25);
             if t0 > 0.0 && t0 < 1.0 {
                 let f = |t: f64| Some(probe.on_ruling(t).abs());
-                if let Some((t, d)) = refine_max(&f, t0, w) {
+                if let Some((t, d)) = refine_max(&f, t0, w, PeakSearch::Golden) {
                     on_rulings = on_rulings.max(d);
                     if d > worst.0 {
                         worst = (d, t, probe.point(t));
@@ -1179,16 +1201,9 @@ fn cusp(
             best.consider(worst.0, at);
             if r.by_cusp[li][k] {
                 judged.consider(worst.0, at);
-            } else if let Some(top) = samples[SAMPLES - 1].filter(|_| scope == Scope::Rulings) {
-                // The lower bound before its top plane is traced: the top
-                // end's distance from the part is at most its distance
-                // from the section there (a point of the part), so it
-                // bounds that plane's in-plane difference from below.
-                let xyz = probe.point(1.0).to_array();
-                judged.consider(top.d.abs(), RulingAt { xyz, ..at });
-            }
-            if judged.value > limit {
-                return (best, judged, on_rulings, outside, inside);
+                if judged.value > limit {
+                    return (best, judged, on_rulings, outside, inside);
+                }
             }
             ends.push([samples[0], samples[RULING_SAMPLES.len() - 1]]);
             probes.push(probe);
@@ -1257,7 +1272,7 @@ fn cusp(
             }
             let probe = &probes[k];
             let f = |s: f64| probe.strip_at(t, s).map(|x| sign * probe.distance(x));
-            if let Some((s, v)) = refine_max(&f, s, PEAK_BRACKET) {
+            if let Some((s, v)) = refine_max(&f, s, PEAK_BRACKET, PeakSearch::Golden) {
                 let x = probe.strip_at(t, s).unwrap_or_else(|| probe.point(t));
                 take(
                     sign * v,

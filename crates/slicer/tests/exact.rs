@@ -479,13 +479,16 @@ fn the_cusp_height_is_the_distance_to_the_nearest_point_of_the_part() {
     // stopped in a local minimum 1.273 mm away, nearer than the
     // surface point at the contour point's own parameters: the end's
     // distance from the layer plane's exact section, a curve of the
-    // part, bounds it too.)
+    // part, bounds it too. And a 1.5 mm layer whose long, nearly
+    // horizontal rulings pass through the part: refined by Brent's steps
+    // along a ruling, its cusp height read 2.94 mm at a point lying on
+    // the part, a far local minimum nearer than the contour point.)
     let layers: Vec<(f64, f64)> = plan
         .layers
         .iter()
         .filter(|l| l.z_bottom >= 140.0)
         .map(|l| (l.z_bottom, l.thickness))
-        .chain([(147.301, 0.5)])
+        .chain([(147.301, 0.5), (150.201, 1.5)])
         .collect();
     for (z0, t) in layers {
         let (e, _) = p.exact_layer(z0, t).unwrap();
