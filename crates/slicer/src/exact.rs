@@ -970,6 +970,18 @@ impl<'a> RulingProbe<'a> {
         }
     }
 
+    /// A bound of the distance from `x` to the part: through either end
+    /// of the ruling whose own distance is bounded (`end_bounds`), by the
+    /// triangle inequality. (On a long ruling, nearly horizontal, the
+    /// contour point is far from most of it, and a far local minimum of
+    /// the distance could pass for the nearest point below that bound.)
+    fn reach_bound(&self, x: DVec3) -> f64 {
+        [(self.b0, self.end_bounds[0]), (self.b1, self.end_bounds[1])]
+            .into_iter()
+            .map(|(end, d)| (x - end).length() + d)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Signed distance from the point `x` (by this ruling) to the surface.
     fn distance(&self, x: DVec3) -> f64 {
         surface_distance(
@@ -978,7 +990,7 @@ impl<'a> RulingProbe<'a> {
             self.anchor,
             x,
             self.seed(x),
-            f64::INFINITY,
+            self.reach_bound(x),
         )
         .signed
     }
@@ -1092,11 +1104,7 @@ impl<'a> RulingProbe<'a> {
                 }
                 _ => self.seed(x),
             };
-            let bound = match slot {
-                0 => self.end_bounds[0],
-                3 => self.end_bounds[1],
-                _ => f64::INFINITY,
-            };
+            let bound = self.reach_bound(x);
             let foot = surface_distance(self.sectioner, self.g, self.anchor, x, seed, bound);
             hints.offsets[slot] = foot.uv.map(|f| f - self.g.at.uv);
             out[slot] = Some(Sample {

@@ -482,13 +482,16 @@ fn the_cusp_height_is_the_distance_to_the_nearest_point_of_the_part() {
     // part, bounds it too. And a 1.5 mm layer whose long, nearly
     // horizontal rulings pass through the part: refined by Brent's steps
     // along a ruling, its cusp height read 2.94 mm at a point lying on
-    // the part, a far local minimum nearer than the contour point.)
+    // the part, a far local minimum nearer than the contour point. And a
+    // 1 mm layer below it, whose cusp height read 2.94 mm until the
+    // ruling's ends bounded every sample's distance, not only their own:
+    // it is 0.0356 mm.)
     let layers: Vec<(f64, f64)> = plan
         .layers
         .iter()
         .filter(|l| l.z_bottom >= 140.0)
         .map(|l| (l.z_bottom, l.thickness))
-        .chain([(147.301, 0.5), (150.201, 1.5)])
+        .chain([(147.301, 0.5), (150.201, 1.5), (149.0, 1.0)])
         .collect();
     for (z0, t) in layers {
         let (e, _) = p.exact_layer(z0, t).unwrap();
