@@ -25,6 +25,7 @@ use serde::Serialize;
 
 use crate::exact::{LayerRulings, RulingAt, RulingProbe};
 use crate::section::Sectioner;
+use glam::DVec3;
 
 /// Most passes of measuring and moving every ruling of a layer (each pass
 /// moves by what is still needed, by the secant; neighbours share their
@@ -198,10 +199,19 @@ pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
     let mut found = Vec::new();
     for li in 0..r.loops.len() {
         let mut k = 0;
+        // (The next ruling's ends, kept for the step after where nothing
+        // was removed.)
+        let mut next: Option<(usize, Option<(DVec3, DVec3)>)> = None;
         while r.loops[li].len() > 3 && k < r.loops[li].len() {
             let n = r.loops[li].len();
             let kn = (k + 1) % n;
-            let (Some((b0, t0)), Some((b1, t1))) = (r.ends(li, k), r.ends(li, kn)) else {
+            let here = match next.take() {
+                Some((at, ends)) if at == k => ends,
+                _ => r.ends(li, k),
+            };
+            let there = r.ends(li, kn);
+            next = Some((kn, there));
+            let (Some((b0, t0)), Some((b1, t1))) = (here, there) else {
                 k += 1;
                 continue;
             };
@@ -221,6 +231,7 @@ pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
             // against it); else the later of the two goes.
             let vertex = |g: &crate::contour::PointGeometry| g.crease || g.at.junction;
             let drop_first = vertex(&r.loops[li][kn]) && !vertex(&r.loops[li][k]);
+            next = None;
             if drop_first {
                 r.remove(li, k);
                 k = if k == 0 { 0 } else { k - 1 };
