@@ -695,6 +695,7 @@ fn surface_distance(
     x: DVec3,
     uv: DVec2,
     bound: f64,
+    every_face: bool,
 ) -> Foot {
     let faces = &sectioner.model().faces;
     let s = &faces[g.at.face].surface;
@@ -757,9 +758,10 @@ fn surface_distance(
     // distance.)
     let reach = (x - anchor).length().min(bound);
     // (Rounding aside: a point on the part is some 1e-14 mm from both.)
-    let lost = pr.distance
-        > reach * (1.0 + FOOT_REACH_SLACK)
-            + trusurf_geometry::numeric::SAME_POINT * (1.0 + x.length());
+    let lost = every_face
+        || pr.distance
+            > reach * (1.0 + FOOT_REACH_SLACK)
+                + trusurf_geometry::numeric::SAME_POINT * (1.0 + x.length());
     let edge = at_edge(pr.u, pr.v);
     let on_edge = (edge[0] && !seams[0]) || (edge[1] && !seams[1]);
     if lost || on_edge {
@@ -991,8 +993,29 @@ impl<'a> RulingProbe<'a> {
             x,
             self.seed(x),
             self.reach_bound(x),
+            false,
         )
         .signed
+    }
+
+    /// [`Self::distance`] with the whole face and every other searched
+    /// (slower: for the values that decide), where that is nearer.
+    fn confirmed(&self, x: DVec3, d: f64) -> f64 {
+        let c = surface_distance(
+            self.sectioner,
+            self.g,
+            self.anchor,
+            x,
+            self.seed(x),
+            self.reach_bound(x),
+            true,
+        )
+        .signed;
+        if c.abs() < d.abs() {
+            c
+        } else {
+            d
+        }
     }
 
     /// Signed distance from the ruling's point at `t` to the surface.
@@ -1105,7 +1128,7 @@ impl<'a> RulingProbe<'a> {
                 _ => self.seed(x),
             };
             let bound = self.reach_bound(x);
-            let foot = surface_distance(self.sectioner, self.g, self.anchor, x, seed, bound);
+            let foot = surface_distance(self.sectioner, self.g, self.anchor, x, seed, bound, false);
             hints.offsets[slot] = foot.uv.map(|f| f - self.g.at.uv);
             out[slot] = Some(Sample {
                 d: foot.signed,
@@ -1151,6 +1174,7 @@ fn cusp(
     r: &LayerRulings,
     ends_in_plane: &[Vec<Vec<f64>>; 2],
     limit: f64,
+    confirm_above: f64,
     scope: Scope,
 ) -> (PlaneError, PlaneError, f64, f64, f64) {
     let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
@@ -1201,6 +1225,14 @@ fn cusp(
                     }
                 }
             }
+            // A value over `confirm_above` that would raise the largest so
+            // far is confirmed by a search of the whole face and every
+            // other: a Newton foot can be a far local minimum that no known
+            // point of the part exposes.
+            let raises = |d: f64| d > best.value || (r.by_cusp[li][k] && d > judged.value);
+            if worst.0 > confirm_above && raises(worst.0) {
+                worst.0 = probe.confirmed(worst.2, worst.0).abs();
+            }
             let at = RulingAt {
                 contour_loop: li,
                 point: k,
@@ -1221,6 +1253,20 @@ fn cusp(
         let n = probes.len();
         let mut peaks: Vec<(f64, f64, usize, f64, f64)> = Vec::new();
         // A signed distance `d` at `x` on the strip after ruling `k`.
+        // (A strip's value that would raise the largest so far over
+        // `confirm_above`, confirmed as a ruling's is.)
+        let decisive = |probe: &RulingProbe<'_>,
+                        k: usize,
+                        d: f64,
+                        x: DVec3,
+                        (best, judged): (&PlaneError, &PlaneError)| {
+            let raises = d.abs() > best.value || (r.by_cusp[li][k] && d.abs() > judged.value);
+            if d.abs() > confirm_above && raises {
+                probe.confirmed(x, d)
+            } else {
+                d
+            }
+        };
         let take = |d: f64,
                     k: usize,
                     x: DVec3,
@@ -1261,7 +1307,7 @@ fn cusp(
                     }
                     None => {
                         take(
-                            probe.distance(x),
+                            decisive(probe, k, probe.distance(x), x, (&best, &judged)),
                             k,
                             x,
                             &mut [&mut outside, &mut inside],
@@ -1283,7 +1329,7 @@ fn cusp(
             if let Some((s, v)) = refine_max(&f, s, PEAK_BRACKET, PeakSearch::Golden) {
                 let x = probe.strip_at(t, s).unwrap_or_else(|| probe.point(t));
                 take(
-                    sign * v,
+                    decisive(probe, k, sign * v, x, (&best, &judged)),
                     k,
                     x,
                     &mut [&mut outside, &mut inside],
@@ -1302,16 +1348,20 @@ fn cusp(
 /// are the exact CAD sections at its two planes. Once the error of the
 /// layer's measure is found over `limit` the search stops: the values are
 /// then lower bounds (enough to reject the layer; `f64::INFINITY` for the
-/// full measurement).
+/// full measurement). A distance from the surface over `confirm_above`
+/// that would raise the cusp height or the layer's measure is confirmed
+/// by a search of every face (the tolerance: the values that decide, or
+/// that a report shows over it).
 pub fn exact_error(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
     bottom: &PlaneSection,
     top: &PlaneSection,
     limit: f64,
+    confirm_above: f64,
     scope: Scope,
 ) -> ExactError {
-    exact_error_with(sectioner, r, bottom, || top, limit, scope)
+    exact_error_with(sectioner, r, bottom, || top, limit, confirm_above, scope)
 }
 
 /// [`exact_error`] with the top plane's section made only when it is
@@ -1325,6 +1375,7 @@ pub fn exact_error_with<T: std::ops::Deref<Target = PlaneSection>>(
     bottom: &PlaneSection,
     top: impl FnOnce() -> T,
     limit: f64,
+    confirm_above: f64,
     scope: Scope,
 ) -> ExactError {
     let mut ends: [Vec<Vec<f64>>; 2] = [Vec::new(), Vec::new()];
@@ -1353,7 +1404,7 @@ pub fn exact_error_with<T: std::ops::Deref<Target = PlaneSection>>(
     let (cusp, cusp_judged, cusp_rulings, outside, inside) = if over(&b_judged) || top_over {
         (PlaneError::NONE, PlaneError::NONE, 0.0, 0.0, 0.0)
     } else {
-        cusp(sectioner, r, &ends, limit, scope)
+        cusp(sectioner, r, &ends, limit, confirm_above, scope)
     };
     let (t_all, t_judged, t_rulings) = match at_top {
         Some(t) => t,

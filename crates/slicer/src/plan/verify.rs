@@ -64,6 +64,7 @@ impl Planner<'_, '_> {
             &bottom,
             || self.plane_section(zt),
             limit,
+            limit.min(self.settings.tolerance),
             scope,
         );
         (e, crossings)
@@ -189,6 +190,7 @@ impl Planner<'_, '_> {
                     &bottom,
                     &top,
                     f64::INFINITY,
+                    self.settings.tolerance,
                     Scope::Full,
                 )
             })
@@ -225,4 +227,60 @@ pub(super) fn fill_actual(l: &mut Layer, e: &ExactError, actual: f64, at: Option
     l.worst_at = at;
     l.actual_outside = finite(e.outside);
     l.actual_inside = finite(e.inside);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{SectionOptions, ThicknessDb};
+
+    /// The lower bound that rejects candidates cheaply (the rulings
+    /// through the grid's crossings, measured against the surface before
+    /// their top plane is traced) rejects no layer whose whole exact error
+    /// is within the tolerance: on the twisted loft's upper part, every
+    /// candidate sheet from 0.2 to 2 mm. (The 1 mm layer at z = 148.201 is
+    /// 0.074 mm off; its lower bound read 3.59 mm at a ruling's top end,
+    /// a far local minimum of the distance, until values that decide were
+    /// confirmed by a search of every face.)
+    #[test]
+    fn the_lower_bound_rejects_no_layer_within_the_tolerance() {
+        let Some(dir) = trusurf_testkit::fixtures_or_skip(
+            "the_lower_bound_rejects_no_layer_within_the_tolerance",
+        ) else {
+            return;
+        };
+        let m = trusurf_iges::read_file(&dir.join("twisted_loft_b128.igs")).unwrap();
+        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+        let tol = 0.1;
+        let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
+        settings.inflection = Inflection::Exact;
+        let p = Planner::new(&s, settings).unwrap();
+        let (mut compared, mut within) = (0, 0);
+        for k in 0..=20 {
+            let z0 = 145.001 + 0.4 * k as f64;
+            for t in [0.2, 0.5, 1.0, 2.0] {
+                let Ok(c) = p.contour(z0 + 0.5 * t) else {
+                    continue;
+                };
+                let (lower, _) = p.exact_of(z0, t, &c.points, &c.per_loop, tol, Scope::Rulings);
+                let (whole, _) = p.exact_layer(z0, t).unwrap();
+                if whole.judged <= tol {
+                    assert!(
+                        lower.judged <= tol,
+                        "[{z0}, {}]: lower bound {} at {:?} over the tolerance, the layer {}",
+                        z0 + t,
+                        lower.judged,
+                        lower.judged_at,
+                        whole.judged
+                    );
+                    within += 1;
+                }
+                compared += 1;
+            }
+        }
+        assert!(
+            compared >= 60 && within >= 20,
+            "{compared} candidates compared, {within} within the tolerance"
+        );
+    }
 }
