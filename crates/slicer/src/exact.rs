@@ -1181,6 +1181,22 @@ fn cusp(
     let (mut outside, mut inside, mut on_rulings) = (0.0f64, 0.0f64, 0.0f64);
     let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
     for (li, l) in r.loops.iter().enumerate() {
+        // A distance `d` at `x` by ruling `k` (on it or on its strip) over
+        // `confirm_above` that would raise the largest so far is confirmed
+        // by a search of the whole face and every other: a Newton foot can
+        // be a far local minimum that no known point of the part exposes.
+        let decisive = |probe: &RulingProbe<'_>,
+                        k: usize,
+                        d: f64,
+                        x: DVec3,
+                        (best, judged): (&PlaneError, &PlaneError)| {
+            let raises = d.abs() > best.value || (r.by_cusp[li][k] && d.abs() > judged.value);
+            if d.abs() > confirm_above && raises {
+                probe.confirmed(x, d)
+            } else {
+                d
+            }
+        };
         let mut hints = FootHints::default();
         let mut probes = Vec::with_capacity(l.len());
         let mut ends = Vec::with_capacity(l.len());
@@ -1225,14 +1241,7 @@ fn cusp(
                     }
                 }
             }
-            // A value over `confirm_above` that would raise the largest so
-            // far is confirmed by a search of the whole face and every
-            // other: a Newton foot can be a far local minimum that no known
-            // point of the part exposes.
-            let raises = |d: f64| d > best.value || (r.by_cusp[li][k] && d > judged.value);
-            if worst.0 > confirm_above && raises(worst.0) {
-                worst.0 = probe.confirmed(worst.2, worst.0).abs();
-            }
+            worst.0 = decisive(&probe, k, worst.0, worst.2, (&best, &judged)).abs();
             let at = RulingAt {
                 contour_loop: li,
                 point: k,
@@ -1253,20 +1262,6 @@ fn cusp(
         let n = probes.len();
         let mut peaks: Vec<(f64, f64, usize, f64, f64)> = Vec::new();
         // A signed distance `d` at `x` on the strip after ruling `k`.
-        // (A strip's value that would raise the largest so far over
-        // `confirm_above`, confirmed as a ruling's is.)
-        let decisive = |probe: &RulingProbe<'_>,
-                        k: usize,
-                        d: f64,
-                        x: DVec3,
-                        (best, judged): (&PlaneError, &PlaneError)| {
-            let raises = d.abs() > best.value || (r.by_cusp[li][k] && d.abs() > judged.value);
-            if d.abs() > confirm_above && raises {
-                probe.confirmed(x, d)
-            } else {
-                d
-            }
-        };
         let take = |d: f64,
                     k: usize,
                     x: DVec3,

@@ -84,14 +84,9 @@ impl Planner<'_, '_> {
             return Ok(None);
         }
         let n = (gap_q / g) as usize;
-        // Which rests sheets fill exactly: a layer that leaves a rest they
-        // cannot is on no fill, so it is not judged.
-        let steps: Vec<usize> = quanta.iter().map(|&q| (q / g) as usize).collect();
-        let mut fills = vec![false; n + 1];
-        fills[0] = true;
-        for r in 1..=n {
-            fills[r] = steps.iter().any(|&q| q > 0 && q <= r && fills[r - q]);
-        }
+        // A layer that leaves a rest no sheets fill exactly is on no fill,
+        // so it is not judged.
+        let fillable = FillTable::new(quanta, gap_q);
         let mut prev: Vec<Option<(usize, usize, Judged)>> = vec![None; n + 1];
         let mut seen = vec![false; n + 1];
         seen[0] = true;
@@ -102,7 +97,7 @@ impl Planner<'_, '_> {
                 let z = a + (st as u64 * g) as f64 * FILL_QUANTUM;
                 for (i, &q) in quanta.iter().enumerate() {
                     let to = st + (q / g) as usize;
-                    if to > n || seen[to] || !fills[n - to] {
+                    if to > n || seen[to] || !fillable.reaches((n - to) as u64 * g) {
                         continue;
                     }
                     let key = (from_q + st as u64 * g, i);

@@ -903,26 +903,26 @@ impl<'s, 'm> Planner<'s, 'm> {
             let kt = curvature_at_height(model, p, z0 + t).unwrap_or(km);
             [kb, km, kt]
         };
-        let has_inflection = || {
-            pts.iter().filter(|p| !p.crease).any(|p| {
-                let s = curvatures(p).map(sign);
-                s.contains(&1) && s.contains(&-1)
-            })
+        let crosses = |k: [f64; 3]| {
+            let s = k.map(sign);
+            s.contains(&1) && s.contains(&-1)
         };
-        // (Judged by the exact error, only a layer that may be laid needs
-        // to know: see below.)
-        let inflection = (!exact_mode).then(has_inflection);
+        // The curvatures at the bottom, middle and top of every point, once
+        // (judged by the exact error, only a layer that may be laid needs
+        // them: see below).
+        let kappas: Option<Vec<[f64; 3]>> =
+            (!exact_mode).then(|| pts.iter().filter(|p| !p.crease).map(curvatures).collect());
+        let inflection = kappas.as_ref().map(|ks| ks.iter().any(|&k| crosses(k)));
         // The prediction: from the curvature at mid-height, or with
         // `max3` across an inflection the largest of the three.
         let max3 = self.settings.inflection == Inflection::Max3 && inflection == Some(true);
         let mut error: f64 = 0.0;
-        for p in pts.iter().filter(|p| !p.crease) {
-            let k = if max3 {
-                curvatures(p)
+        for (i, p) in pts.iter().filter(|p| !p.crease).enumerate() {
+            let k = match kappas.as_ref().filter(|_| max3) {
+                Some(ks) => ks[i]
                     .into_iter()
-                    .fold(0.0, |a: f64, b: f64| if b.abs() > a.abs() { b } else { a })
-            } else {
-                p.kappa.unwrap_or(0.0)
+                    .fold(0.0, |a: f64, b: f64| if b.abs() > a.abs() { b } else { a }),
+                None => p.kappa.unwrap_or(0.0),
             };
             error = error.max(self.point_error(t, p.alpha, k));
         }
@@ -953,7 +953,13 @@ impl<'s, 'm> Planner<'s, 'm> {
         let rejected = exact
             .as_ref()
             .is_some_and(|e| screen && e.0.judged > self.settings.tolerance);
-        let inflection = inflection.unwrap_or_else(|| !rejected && has_inflection());
+        let inflection = inflection.unwrap_or_else(|| {
+            !rejected
+                && pts
+                    .iter()
+                    .filter(|p| !p.crease)
+                    .any(|p| crosses(curvatures(p)))
+        });
         let decisive = exact.as_ref().map_or(error, |e| e.0.judged);
         let (exact, crossings) = match exact {
             Some((e, c)) => (Some(e), c),
