@@ -27,6 +27,11 @@ pub struct ProjectOptions {
     /// by default: trimming curves off their surface are projected to
     /// where the joint step holds them, which their polygons were made by.
     pub slide_on_edges: bool,
+    /// Never end farther from the point than a step started: a Newton step
+    /// that takes the point farther away is halved back towards its start
+    /// (the nearest point, where a distance is measured). Off by default:
+    /// trimming curves are projected as their polygons were made.
+    pub descend: bool,
 }
 
 impl Default for ProjectOptions {
@@ -38,6 +43,7 @@ impl Default for ProjectOptions {
             step_tolerance: 1e-13,
             candidates: 4,
             slide_on_edges: false,
+            descend: false,
         }
     }
 }
@@ -49,6 +55,15 @@ pub const POLE_STEP_OFF: f64 = 1e-3;
 /// Seed points closer than this (relative to the query's distance from the
 /// origin, mm) count as one: the images of a pole or a collapsed edge.
 pub const SEED_COINCIDENCE: f64 = 1e-9;
+
+/// Relative growth of the distance over a Newton step (beyond the step
+/// tolerance) above which the step went uphill (rounding aside: near the
+/// foot the distance is stationary, and steps change it by far less).
+pub const ASCENT_SLACK: f64 = 1e-12;
+
+/// Times at most an uphill Newton step is halved back towards where it
+/// started (2^-30 of the step: the start itself, to rounding).
+pub const MAX_STEP_HALVINGS: usize = 30;
 
 /// Result of a projection.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -110,7 +125,12 @@ impl SeedGrid {
     }
 }
 
-/// Newton refinement of a closest point from `(u, v)`.
+/// Newton refinement of a closest point from `(u, v)`. With
+/// [`ProjectOptions::descend`], a step that takes the point farther from
+/// `p` (Newton's method heads for any stationary point of the distance,
+/// and on a strongly curved or degenerate parameterisation it overshoots)
+/// is halved back towards its start until the distance no longer grows:
+/// the foot is then a local minimum no farther than the start.
 pub fn refine(
     s: &NurbsSurface,
     p: DVec3,
@@ -124,10 +144,26 @@ pub fn refine(
     // its (tiny) last step, to first order.
     let mut converged = None;
     let mut normal = None;
+    let mut from: Option<StepFrom> = None;
     for _ in 0..options.max_iterations {
         let d = s.derivs(u, v);
-        normal = d.natural_normal();
         let r = d.point - p;
+        let dist = r.length();
+        if let Some(f) = from.filter(|_| options.descend) {
+            let grew = dist > f.distance * (1.0 + ASCENT_SLACK) + options.step_tolerance;
+            if grew && f.halved < MAX_STEP_HALVINGS {
+                let step = (0.5 * f.step.0, 0.5 * f.step.1);
+                u = wrap_or_clamp(f.start.0 + step.0, (u0, u1), closed[0]);
+                v = wrap_or_clamp(f.start.1 + step.1, (v0, v1), closed[1]);
+                from = Some(StepFrom {
+                    step,
+                    halved: f.halved + 1,
+                    ..f
+                });
+                continue;
+            }
+        }
+        normal = d.natural_normal();
         let f = r.dot(d.su);
         let g = r.dot(d.sv);
         let a11 = d.su.dot(d.su) + r.dot(d.suu);
@@ -174,6 +210,12 @@ pub fn refine(
         }
         // Keep the step inside the domain, going round a closed direction
         // (a seam) instead of stopping at it.
+        from = Some(StepFrom {
+            start: (u, v),
+            distance: dist,
+            step: (du, dv),
+            halved: 0,
+        });
         let nu = wrap_or_clamp(u + du, (u0, u1), closed[0]);
         let nv = wrap_or_clamp(v + dv, (v0, v1), closed[1]);
         du = nu - u;
@@ -194,6 +236,17 @@ pub fn refine(
         distance: point.distance(p),
         normal,
     }
+}
+
+/// A Newton step of [`refine`]: where it started, that point's distance,
+/// the step as asked (before wrapping round a seam) and how often it was
+/// halved.
+#[derive(Clone, Copy)]
+struct StepFrom {
+    start: (f64, f64),
+    distance: f64,
+    step: (f64, f64),
+    halved: usize,
 }
 
 /// `t` clamped into `range`, or carried round when the surface is closed
@@ -248,6 +301,57 @@ mod tests {
     /// `u = 1` (at `v = 0.4`). Newton's joint step, cut at the edge, holds
     /// the foot at the wrong `v` (it walks to the corner); sliding along
     /// the edge finds it.
+    #[test]
+    fn descending_steps_never_end_farther_than_they_start() {
+        // A fan: the row v = 0 collapsed on the apex (a ruled cap's split
+        // point), the row v = 1 a wavy quintic in x. Near the apex the
+        // parameter u barely moves the point, and Newton's steps in it
+        // overshoot across the domain.
+        let zs = [0.0, 1.0, -1.0, 1.0, -1.0, 0.0];
+        let points: Vec<DVec3> = (0..2)
+            .flat_map(|j| {
+                zs.iter()
+                    .enumerate()
+                    .map(move |(i, &z)| DVec3::new(i as f64 / 5.0, 1.0, 0.3 * z) * j as f64)
+            })
+            .collect();
+        let s = NurbsSurface::new(crate::SurfaceSpec {
+            degree: (5, 1),
+            count: (6, 2),
+            knots: (
+                vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
+                vec![0.0, 0.0, 1.0, 1.0],
+            ),
+            weights: vec![1.0; points.len()],
+            points,
+            domain: None,
+            periodic: [false, false],
+        })
+        .unwrap();
+        let descend = ProjectOptions {
+            descend: true,
+            ..Default::default()
+        };
+        let mut uphill = 0;
+        for i in 0..=20 {
+            for j in 1..=10 {
+                for k in 0..=10 {
+                    let (u0, v0) = (i as f64 / 20.0, j as f64 / 50.0);
+                    let p = DVec3::new(-0.5 + 0.2 * k as f64, 0.3, 0.4);
+                    let start = s.point(u0, v0).distance(p);
+                    let pr = refine(&s, p, u0, v0, &descend);
+                    assert!(pr.distance <= start + 1e-12, "{u0} {v0}, {p}: {pr:?}");
+                    let plain = refine(&s, p, u0, v0, &ProjectOptions::default());
+                    if plain.distance > start + 1e-9 {
+                        uphill += 1;
+                    }
+                }
+            }
+        }
+        // (Without, Newton's method does end farther than it starts.)
+        assert!(uphill > 0, "{uphill}");
+    }
+
     #[test]
     fn a_foot_on_the_domain_edge_slides_along_it() {
         let (xs, ys) = ([0.0, 0.5, 1.0], [0.0, 0.0, 0.5]);
