@@ -150,6 +150,11 @@ pub struct LayerRulings {
     /// outwards; 0 for the paper's placement, touching the surface at
     /// mid-height): the material tolerance (`crate::placement`).
     pub shift: Vec<Vec<f64>>,
+    /// Per face, +1 where its natural normal points out of the solid, -1
+    /// where it points in (the planner's); empty where not known. A
+    /// distance to another face than the contour point's, whose normal
+    /// cannot be oriented by the contour point's, takes its side from it.
+    pub face_sides: std::sync::Arc<[f64]>,
 }
 
 impl LayerRulings {
@@ -169,7 +174,14 @@ impl LayerRulings {
             z_top,
             by_cusp,
             shift,
+            face_sides: std::sync::Arc::from([]),
         }
+    }
+
+    /// The rulings with the faces' sides known (see [`Self::face_sides`]).
+    pub fn with_face_sides(mut self, sides: std::sync::Arc<[f64]>) -> Self {
+        self.face_sides = sides;
+        self
     }
 
     /// The unit horizontal direction ruling `g` is moved along (the
@@ -688,6 +700,7 @@ fn inplane_at(
 /// neighbouring face), onto every face that can be nearer.
 /// Also returns the foot's parameters on the contour point's own face where
 /// that face decides the distance.
+#[allow(clippy::too_many_arguments)]
 fn surface_distance(
     sectioner: &Sectioner<'_>,
     g: &PointGeometry,
@@ -696,15 +709,20 @@ fn surface_distance(
     uv: DVec2,
     bound: f64,
     every_face: bool,
+    face_sides: &[f64],
 ) -> Foot {
     let faces = &sectioner.model().faces;
     let s = &faces[g.at.face].surface;
     // Newton's method onto the surface stops once its step is a small
     // fraction of the chord tolerance: the distance is stationary at the
     // foot, so what is left of it is of the order of that step squared.
+    // (Its steps only ever go downhill: from a start across a fold of a
+    // degenerate parameterisation, such as a seed grid's nearest point,
+    // Newton's method can head for a far stationary point.)
     let project = trusurf_geometry::project::ProjectOptions {
         step_tolerance: FOOT_STEP * sectioner.options().chord_tolerance,
         slide_on_edges: true,
+        descend: true,
         ..Default::default()
     };
     let pr = trusurf_geometry::project::refine(s, x, uv.x, uv.y, &project);
@@ -826,7 +844,15 @@ fn surface_distance(
                     if n.z.abs() >= HORIZONTAL_FACE_COSINE
                         || n.dot(g.normal).abs() < ORIENTING_COSINE =>
                 {
-                    q.distance.copysign(own)
+                    // That face's own side, where it is known and the foot
+                    // is one along its normal (not on its rim).
+                    let along = (x - q.point).dot(n);
+                    match face_sides.get(fi) {
+                        Some(&side) if along.abs() >= ORIENTING_COSINE * q.distance => {
+                            q.distance.copysign(along * side)
+                        }
+                        _ => q.distance.copysign(own),
+                    }
                 }
                 _ => signed(&q),
             };
@@ -877,6 +903,7 @@ pub(crate) struct Sample {
 pub(crate) struct RulingProbe<'a> {
     sectioner: &'a Sectioner<'a>,
     g: &'a PointGeometry,
+    face_sides: &'a [f64],
     b0: DVec3,
     b1: DVec3,
     strip: Option<(DVec3, DVec3)>,
@@ -925,6 +952,7 @@ impl<'a> RulingProbe<'a> {
         Some(Self {
             sectioner,
             g,
+            face_sides: &r.face_sides,
             anchor,
             b0,
             b1,
@@ -994,6 +1022,7 @@ impl<'a> RulingProbe<'a> {
             self.seed(x),
             self.reach_bound(x),
             false,
+            self.face_sides,
         )
         .signed
     }
@@ -1009,6 +1038,7 @@ impl<'a> RulingProbe<'a> {
             self.seed(x),
             self.reach_bound(x),
             true,
+            self.face_sides,
         )
         .signed;
         if c.abs() < d.abs() {
@@ -1128,7 +1158,16 @@ impl<'a> RulingProbe<'a> {
                 _ => self.seed(x),
             };
             let bound = self.reach_bound(x);
-            let foot = surface_distance(self.sectioner, self.g, self.anchor, x, seed, bound, false);
+            let foot = surface_distance(
+                self.sectioner,
+                self.g,
+                self.anchor,
+                x,
+                seed,
+                bound,
+                false,
+                self.face_sides,
+            );
             hints.offsets[slot] = foot.uv.map(|f| f - self.g.at.uv);
             out[slot] = Some(Sample {
                 d: foot.signed,
@@ -1160,6 +1199,31 @@ pub(crate) struct FootHints {
     offsets: [Option<DVec2>; SAMPLES],
 }
 
+/// The modelled largest distance (absolute) inside a ruling whose largest
+/// sample is a quarter point: the peak of the parabola through it and its
+/// two neighbouring samples (the largest of the three where it has none
+/// between them). `None` where a sample is missing: the maximum is then
+/// refined.
+fn interior_peak(samples: &[Option<Sample>; SAMPLES]) -> Option<f64> {
+    let at = |i: usize| samples[i].map(|s| (s.t, s.d.abs()));
+    let d = |i: usize| at(i).map(|p| p.1);
+    let first = if d(1)? >= d(2)? { 0 } else { 1 };
+    let [(x0, y0), (x1, y1), (x2, y2)] = [at(first)?, at(first + 1)?, at(first + 2)?];
+    // The parabola in Newton's form: its divided differences.
+    let (s01, s12) = ((y1 - y0) / (x1 - x0), (y2 - y1) / (x2 - x1));
+    let curvature = (s12 - s01) / (x2 - x0);
+    let largest = y0.max(y1).max(y2);
+    if !(curvature < 0.0) {
+        return Some(largest);
+    }
+    // Its vertex, where the slope s01 + curvature (2x - x0 - x1) is 0.
+    let xv = 0.5 * (x0 + x1 - s01 / curvature);
+    if !(xv > x0 && xv < x2) {
+        return Some(largest);
+    }
+    Some(y0 + s01 * (xv - x0) + curvature * (xv - x0) * (xv - x1))
+}
+
 /// The exact cusp height of a layer: the rulings sampled along their
 /// length, each measured against the surface, the largest refined along
 /// its ruling; then the strips between neighbours along their two ends
@@ -1176,15 +1240,18 @@ fn cusp(
     limit: f64,
     confirm_above: f64,
     scope: Scope,
-) -> (PlaneError, PlaneError, f64, f64, f64) {
+) -> (PlaneError, PlaneError, Sides) {
     let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
-    let (mut outside, mut inside, mut on_rulings) = (0.0f64, 0.0f64, 0.0f64);
+    let mut sides = Sides::default();
+    let mut unconfirmed: Vec<Unconfirmed> = Vec::new();
     let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
+    let strips = scope == Scope::Full;
     for (li, l) in r.loops.iter().enumerate() {
         // A distance `d` at `x` by ruling `k` (on it or on its strip) over
         // `confirm_above` that would raise the largest so far is confirmed
         // by a search of the whole face and every other: a Newton foot can
         // be a far local minimum that no known point of the part exposes.
+        // (With whether it was.)
         let decisive = |probe: &RulingProbe<'_>,
                         k: usize,
                         d: f64,
@@ -1192,23 +1259,41 @@ fn cusp(
                         (best, judged): (&PlaneError, &PlaneError)| {
             let raises = d.abs() > best.value || (r.by_cusp[li][k] && d.abs() > judged.value);
             if d.abs() > confirm_above && raises {
-                probe.confirmed(x, d)
+                (probe.confirmed(x, d), true)
             } else {
-                d
+                (d, false)
+            }
+        };
+        // The most outside, inside and on the rulings count a distance
+        // over `confirm_above` only once confirmed: kept for the end,
+        // where those that can still raise them are.
+        let mut count = |d: f64,
+                         confirmed: bool,
+                         (probe, k, x): (&RulingProbe<'_>, usize, DVec3),
+                         on_ruling: bool,
+                         sides: &mut Sides| {
+            if confirmed || d.abs() <= confirm_above {
+                sides.take(d, on_ruling);
+            } else {
+                unconfirmed.push(Unconfirmed {
+                    d,
+                    li,
+                    k,
+                    x,
+                    end_bounds: probe.end_bounds,
+                    on_ruling,
+                });
             }
         };
         let mut hints = FootHints::default();
         let mut probes = Vec::with_capacity(l.len());
         let mut ends = Vec::with_capacity(l.len());
         for k in 0..l.len() {
-            let Some(mut probe) = RulingProbe::new(sectioner, r, li, k, scope == Scope::Full)
-            else {
+            let Some(mut probe) = RulingProbe::new(sectioner, r, li, k, strips) else {
                 return (
                     PlaneError::UNBOUNDED,
                     PlaneError::UNBOUNDED,
-                    f64::INFINITY,
-                    f64::INFINITY,
-                    f64::INFINITY,
+                    Sides::UNBOUNDED,
                 );
             };
             // Each end lies in a layer plane: its distance from the exact
@@ -1219,39 +1304,55 @@ fn cusp(
                     probe.end_bounds[end] = d;
                 }
             }
-            let mut worst = (0.0f64, 0.0f64, probe.point(0.0));
+            // The largest distance on the ruling: (|d|, d, t, where).
+            let mut worst = (0.0f64, 0.0f64, 0.0f64, probe.point(0.0));
             let tangent = !r.by_cusp[li][k] && r.shift[li][k] == 0.0;
             let samples = probe.samples_hinted(&mut hints, tangent);
-            for x in samples.iter().flatten() {
-                outside = outside.max(x.d);
-                inside = inside.max(-x.d);
-                on_rulings = on_rulings.max(x.d.abs());
+            // (Its samples and refined peak, signed, and where.)
+            let mut measured = [None; SAMPLES + 1];
+            for (slot, x) in samples.iter().enumerate() {
+                let Some(x) = x else { continue };
+                let at = probe.point(x.t);
+                measured[slot] = Some((x.d, at));
                 if x.d.abs() > worst.0 {
-                    worst = (x.d.abs(), x.t, probe.point(x.t));
+                    worst = (x.d.abs(), x.d, x.t, at);
                 }
             }
-            // An interior maximum along the ruling: refined.
-            let (t0, w) = (worst.1, 0.25);
-            if t0 > 0.0 && t0 < 1.0 {
+            // An interior maximum along the ruling: refined, unless the
+            // parabola through it and its neighbouring samples says that
+            // it rises less than the resolution above them.
+            let t0 = worst.2;
+            let rises = |peak: f64| peak > worst.0 + resolution;
+            if t0 > 0.0 && t0 < 1.0 && interior_peak(&samples).is_none_or(rises) {
                 let f = |t: f64| Some(probe.on_ruling(t).abs());
-                if let Some((t, d)) = refine_max(&f, t0, w, PeakSearch::Golden) {
-                    on_rulings = on_rulings.max(d);
+                if let Some((t, d)) = refine_max(&f, t0, 0.25, PeakSearch::Golden) {
+                    let x = probe.point(t);
+                    // (Its side: the peak's sign, measured again.)
+                    let signed = probe.on_ruling(t);
+                    measured[SAMPLES] = Some((signed, x));
                     if d > worst.0 {
-                        worst = (d, t, probe.point(t));
+                        worst = (d, signed, t, x);
                     }
                 }
             }
-            worst.0 = decisive(&probe, k, worst.0, worst.2, (&best, &judged)).abs();
+            let (value, confirmed) = decisive(&probe, k, worst.1, worst.3, (&best, &judged));
+            for &(d, x) in measured.iter().flatten() {
+                if confirmed && x == worst.3 {
+                    count(value, true, (&probe, k, x), true, &mut sides);
+                } else {
+                    count(d, false, (&probe, k, x), true, &mut sides);
+                }
+            }
             let at = RulingAt {
                 contour_loop: li,
                 point: k,
-                xyz: worst.2.to_array(),
+                xyz: worst.3.to_array(),
             };
-            best.consider(worst.0, at);
+            best.consider(value.abs(), at);
             if r.by_cusp[li][k] {
-                judged.consider(worst.0, at);
+                judged.consider(value.abs(), at);
                 if judged.value > limit {
-                    return (best, judged, on_rulings, outside, inside);
+                    return (best, judged, sides);
                 }
             }
             ends.push([samples[0], samples[RULING_SAMPLES.len() - 1]]);
@@ -1262,13 +1363,11 @@ fn cusp(
         let n = probes.len();
         let mut peaks: Vec<(f64, f64, usize, f64, f64)> = Vec::new();
         // A signed distance `d` at `x` on the strip after ruling `k`.
-        let take = |d: f64,
-                    k: usize,
-                    x: DVec3,
-                    sides: &mut [&mut f64; 2],
-                    found: &mut [&mut PlaneError; 2]| {
-            *sides[0] = sides[0].max(d);
-            *sides[1] = sides[1].max(-d);
+        let mut take = |(d, confirmed): (f64, bool),
+                        (probe, k, x): (&RulingProbe<'_>, usize, DVec3),
+                        sides: &mut Sides,
+                        found: &mut [&mut PlaneError; 2]| {
+            count(d, confirmed, (probe, k, x), false, sides);
             let at = RulingAt {
                 contour_loop: li,
                 point: k,
@@ -1289,8 +1388,9 @@ fn cusp(
                     .and_then(|(a, b)| probe.strip_model(&a, &b, t));
                 match model {
                     Some((f0, g0, f1, g1)) => {
-                        let peak_up = hermite_peak(f0, g0, f1, g1).map(|p| (p, 1.0, outside));
-                        let peak_down = hermite_peak(-f0, -g0, -f1, -g1).map(|p| (p, -1.0, inside));
+                        let peak_up = hermite_peak(f0, g0, f1, g1).map(|p| (p, 1.0, sides.outside));
+                        let peak_down =
+                            hermite_peak(-f0, -g0, -f1, -g1).map(|p| (p, -1.0, sides.inside));
                         for ((v, s), sign, side) in peak_up.into_iter().chain(peak_down) {
                             // (A peak that would not be refined now never
                             // will be: what it is compared with only grows.)
@@ -1303,9 +1403,8 @@ fn cusp(
                     None => {
                         take(
                             decisive(probe, k, probe.distance(x), x, (&best, &judged)),
-                            k,
-                            x,
-                            &mut [&mut outside, &mut inside],
+                            (probe, k, x),
+                            &mut sides,
                             &mut [&mut best, &mut judged],
                         );
                     }
@@ -1314,7 +1413,11 @@ fn cusp(
         }
         peaks.sort_by(|x, y| y.0.total_cmp(&x.0));
         for (bound, sign, k, t, s) in peaks {
-            let side = if sign > 0.0 { outside } else { inside };
+            let side = if sign > 0.0 {
+                sides.outside
+            } else {
+                sides.inside
+            };
             let counts = r.by_cusp[li][k] && bound > judged.value + resolution;
             if bound <= best.value + resolution && bound <= side + resolution && !counts {
                 continue;
@@ -1325,18 +1428,83 @@ fn cusp(
                 let x = probe.strip_at(t, s).unwrap_or_else(|| probe.point(t));
                 take(
                     decisive(probe, k, sign * v, x, (&best, &judged)),
-                    k,
-                    x,
-                    &mut [&mut outside, &mut inside],
+                    (probe, k, x),
+                    &mut sides,
                     &mut [&mut best, &mut judged],
                 );
             }
             if judged.value > limit {
-                return (best, judged, on_rulings, outside, inside);
+                return (best, judged, sides);
             }
         }
     }
-    (best, judged, on_rulings, outside, inside)
+    // The distances kept unconfirmed, largest first: each bounds its own
+    // confirmed value, so once one cannot raise what is confirmed, no
+    // later one can.
+    unconfirmed.sort_by(|a, b| b.d.abs().total_cmp(&a.d.abs()));
+    for u in &unconfirmed {
+        let size = u.d.abs();
+        if size <= sides.outside.min(sides.inside).min(sides.on_rulings) {
+            break;
+        }
+        if !sides.raised_by(u.d, u.on_ruling) {
+            continue;
+        }
+        let c = match RulingProbe::new(sectioner, r, u.li, u.k, strips) {
+            Some(mut probe) => {
+                probe.end_bounds = u.end_bounds;
+                probe.confirmed(u.x, u.d)
+            }
+            None => u.d,
+        };
+        sides.take(c, u.on_ruling);
+    }
+    (best, judged, sides)
+}
+
+/// The most material outside and inside a layer (the largest signed
+/// distances from the surface either way, mm) and the largest distance
+/// on its rulings alone.
+#[derive(Clone, Copy, Debug, Default)]
+struct Sides {
+    outside: f64,
+    inside: f64,
+    on_rulings: f64,
+}
+
+impl Sides {
+    const UNBOUNDED: Self = Self {
+        outside: f64::INFINITY,
+        inside: f64::INFINITY,
+        on_rulings: f64::INFINITY,
+    };
+
+    /// Counts the signed distance `d` (on a ruling, or on a strip).
+    fn take(&mut self, d: f64, on_ruling: bool) {
+        self.outside = self.outside.max(d);
+        self.inside = self.inside.max(-d);
+        if on_ruling {
+            self.on_rulings = self.on_rulings.max(d.abs());
+        }
+    }
+
+    /// Whether counting `d` would raise any of them.
+    fn raised_by(&self, d: f64, on_ruling: bool) -> bool {
+        d > self.outside || -d > self.inside || (on_ruling && d.abs() > self.on_rulings)
+    }
+}
+
+/// A distance from the surface over the confirmation threshold, kept to be
+/// confirmed at the end of [`cusp`] if it can still raise [`Sides`]: where
+/// (by ruling `k` of loop `li`, at `x`), the bounds of its ruling's ends,
+/// and whether it is on the ruling (else on its strip).
+struct Unconfirmed {
+    d: f64,
+    li: usize,
+    k: usize,
+    x: DVec3,
+    end_bounds: [f64; 2],
+    on_ruling: bool,
 }
 
 /// The exact errors of a layer whose rulings are `r`; `bottom` and `top`
@@ -1396,8 +1564,8 @@ pub fn exact_error_with<T: std::ops::Deref<Target = PlaneSection>>(
         }
     }
     let top_over = at_top.as_ref().is_some_and(|t| over(&t.1));
-    let (cusp, cusp_judged, cusp_rulings, outside, inside) = if over(&b_judged) || top_over {
-        (PlaneError::NONE, PlaneError::NONE, 0.0, 0.0, 0.0)
+    let (cusp, cusp_judged, sides) = if over(&b_judged) || top_over {
+        (PlaneError::NONE, PlaneError::NONE, Sides::default())
     } else {
         cusp(sectioner, r, &ends, limit, confirm_above, scope)
     };
@@ -1420,8 +1588,48 @@ pub fn exact_error_with<T: std::ops::Deref<Target = PlaneSection>>(
         cusp: cusp.value,
         cusp_at: cusp.at,
         inplane_rulings: b_rulings.max(t_rulings),
-        cusp_rulings,
-        outside,
-        inside,
+        cusp_rulings: sides.on_rulings,
+        outside: sides.outside,
+        inside: sides.inside,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(t: f64, d: f64) -> Option<Sample> {
+        Some(Sample {
+            d,
+            t,
+            gradient: None,
+        })
+    }
+
+    /// The modelled interior peak of a ruling is the vertex of the parabola
+    /// through its largest quarter sample and that sample's neighbours
+    /// (here a distance (t - 0.3)^2 peak, sampled at the ruling's
+    /// samples, and its negative), or the largest sample where the three
+    /// bend the other way.
+    #[test]
+    fn a_ruling_s_interior_peak_is_its_samples_parabola() {
+        let f = |t: f64| 0.5 - (t - 0.3) * (t - 0.3);
+        let on = |sign: f64| RULING_SAMPLES.map(|t| sample(t, sign * f(t)));
+        for sign in [1.0, -1.0] {
+            let peak = interior_peak(&on(sign)).unwrap();
+            assert!((peak - 0.5).abs() < 1e-15, "{peak}");
+        }
+        // Largest at the last quarter, through 0.25, 0.75 and 1.
+        let g = |t: f64| 0.5 - 0.5 * (t - 0.8) * (t - 0.8);
+        let peak = interior_peak(&RULING_SAMPLES.map(|t| sample(t, g(t)))).unwrap();
+        assert!((peak - 0.5).abs() < 1e-15, "{peak}");
+        // Convex: no peak between, the largest sample.
+        let h = |t: f64| 0.1 + (t - 0.5) * (t - 0.5);
+        let peak = interior_peak(&RULING_SAMPLES.map(|t| sample(t, h(t)))).unwrap();
+        assert_eq!(peak, h(0.0).max(h(0.25)));
+        // A sample missing: no model.
+        let mut missing = RULING_SAMPLES.map(|t| sample(t, f(t)));
+        missing[0] = None;
+        assert!(interior_peak(&missing).is_none());
     }
 }

@@ -311,6 +311,25 @@ fn guaranteed(path: &std::path::Path, tolerances: &[f64]) {
             );
         }
         assert!(plan.summary.layers_over_tolerance_actual.is_some());
+        // The most material outside and inside are the cusp height's
+        // distances by their side, so the larger is the cusp height (the
+        // sides once took distances the cusp height had confirmed smaller:
+        // the loft at 0.1 mm read 1.67 mm outside a layer whose cusp height
+        // is 0.034 mm).
+        for l in &plan.layers {
+            let (Some(c), Some(o), Some(i)) = (l.actual_cusp, l.actual_outside, l.actual_inside)
+            else {
+                continue;
+            };
+            assert!(
+                (o.max(i) - c).abs() <= 1e-9 * (1.0 + c),
+                "{} at {tol}: layer {} [{}, {}] cusp {c}, outside {o}, inside {i}",
+                path.display(),
+                l.index,
+                l.z_bottom,
+                l.z_top
+            );
+        }
         // "Not even the thinnest sheet" means that sheet: the fill takes
         // up its last layers again where the sheets laid so far leave a
         // rest only thicker sheets fill (a 0.5 mm layer at the filleted

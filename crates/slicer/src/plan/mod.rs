@@ -447,8 +447,9 @@ fn flat_edge_heights(model: &Model, z_range: (f64, f64)) -> Vec<f64> {
 pub struct Planner<'s, 'm> {
     sectioner: &'s Sectioner<'m>,
     settings: PlanSettings,
-    /// Outward side of each face's natural normal, for screening.
-    sides: Vec<f64>,
+    /// Outward side of each face's natural normal, for screening and the
+    /// exact error's signs.
+    sides: std::sync::Arc<[f64]>,
     /// Heights where the part is horizontal somewhere, its joins and
     /// horizontal edges, and its bottom and top: a layer plane there is
     /// measured a hair inside the layer.
@@ -666,7 +667,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         Ok(Self {
             sectioner,
             settings,
-            sides,
+            sides: sides.into(),
             flat_heights,
             topology_events,
             vertex_points,

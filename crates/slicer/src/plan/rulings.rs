@@ -56,7 +56,8 @@ impl Planner<'_, '_> {
             loops.push(l);
             at += n;
         }
-        let mut r = LayerRulings::new(loops, by_cusp, z_cut, planes);
+        let mut r =
+            LayerRulings::new(loops, by_cusp, z_cut, planes).with_face_sides(self.sides.clone());
         self.converge_at_vertices(&mut r, z0, t);
         r
     }
