@@ -195,7 +195,10 @@ impl LayerRulings {
     /// horizontal one.
     pub fn end_at(&self, li: usize, k: usize, z: f64) -> Option<DVec3> {
         let g = &self.loops[li][k];
-        let origin = g.at.xyz + self.shift[li][k] * Self::shift_direction(g);
+        let origin = match self.shift[li][k] {
+            0.0 => g.at.xyz,
+            shift => g.at.xyz + shift * Self::shift_direction(g),
+        };
         (g.cutting.z > MIN_CUTTING_Z).then(|| origin + g.cutting * ((z - self.z_cut) / g.cutting.z))
     }
 
@@ -626,16 +629,20 @@ fn inplane_at(
     // A CAD point belongs to the ruling at the nearer end of the nearest
     // edge of the layer's boundary.
     let to_poly = |q: DVec2| poly_index.nearest(q).map(|x| x.0);
-    let nearest_ruling = |q: DVec2| {
-        poly_index.nearest(q).map(|(_, s, t)| {
-            let (_, _, li, i) = poly_index.segments[s];
-            let n = polys[li].len();
-            (li, polys[li][if t < 0.5 { i } else { (i + 1) % n }].1)
-        })
+    // The ruling at the nearer end of the layer's boundary's segment `s`
+    // (at `t` along it).
+    let ruling_of = |(_, s, t): (f64, usize, f64)| {
+        let (_, _, li, i) = poly_index.segments[s];
+        let n = polys[li].len();
+        (li, polys[li][if t < 0.5 { i } else { (i + 1) % n }].1)
     };
-    let take = |d: f64, p: DVec3, best: &mut PlaneError, judged: &mut PlaneError| {
+    let take = |d: f64,
+                ruling: Option<(usize, usize)>,
+                p: DVec3,
+                best: &mut PlaneError,
+                judged: &mut PlaneError| {
         if d > judged.value || d > best.value {
-            if let Some((li, point)) = nearest_ruling(p.truncate()) {
+            if let Some((li, point)) = ruling {
                 let at = RulingAt {
                     contour_loop: li,
                     point,
@@ -650,13 +657,20 @@ fn inplane_at(
     };
     for l in &cad {
         let n = l.len();
-        let ds: Vec<f64> = l
+        let near: Vec<Option<(f64, usize, f64)>> = l
             .iter()
-            .map(|p| to_poly(p.xyz.truncate()).unwrap_or(0.0))
+            .map(|p| poly_index.nearest(p.xyz.truncate()))
             .collect();
+        let ds: Vec<f64> = near.iter().map(|x| x.map_or(0.0, |x| x.0)).collect();
         let mut peaks: Vec<(f64, usize)> = Vec::new();
         for k in 0..n {
-            take(ds[k], l[k].xyz, &mut best, &mut judged);
+            take(
+                ds[k],
+                near[k].map(ruling_of),
+                l[k].xyz,
+                &mut best,
+                &mut judged,
+            );
             let (prev, next) = (ds[(k + n - 1) % n], ds[(k + 1) % n]);
             if ds[k] >= prev && ds[k] >= next {
                 if let Some((p, _)) = parabola_peak(prev, ds[k], next) {
@@ -672,7 +686,9 @@ fn inplane_at(
             if bound <= best.value && bound <= judged.value {
                 continue;
             }
-            let counts = nearest_ruling(l[k].xyz.truncate()).is_some_and(|(li, p)| in_plane(li, p));
+            let counts = near[k]
+                .map(ruling_of)
+                .is_some_and(|(li, p)| in_plane(li, p));
             if bound <= best.value && !counts {
                 continue;
             }
@@ -685,7 +701,10 @@ fn inplane_at(
                 };
                 if let Some((t, d)) = refine_max(&on, 0.5, 0.5, PeakSearch::Brent) {
                     let p = sectioner.point_between(a, b, t).map_or(a.xyz, |p| p.xyz);
-                    take(d, p, &mut best, &mut judged);
+                    if d > judged.value || d > best.value {
+                        let ruling = poly_index.nearest(p.truncate()).map(ruling_of);
+                        take(d, ruling, p, &mut best, &mut judged);
+                    }
                 }
             }
         }

@@ -278,6 +278,12 @@ impl SectionPoint {
     /// is not on `f`.
     pub fn params_with(&self, other: &SectionPoint, f: usize) -> Option<(DVec2, DVec2)> {
         let (mine, theirs) = (self.params_on(f), other.params_on(f));
+        // (Mostly each has one copy there.)
+        if let ([Some(a), None] | [None, Some(a)], [Some(b), None] | [None, Some(b)]) =
+            (mine, theirs)
+        {
+            return Some((a, b));
+        }
         mine.into_iter()
             .flatten()
             .flat_map(|a| theirs.into_iter().flatten().map(move |b| (a, b)))
