@@ -146,6 +146,27 @@ fn bezier_derivs_of<const LU: usize, const LV: usize, const SECOND: bool>(
     combine::<LU, LV, SECOND>(|l| &net[l * LU..][..LU], LV - 1, &bu, &bv)
 }
 
+/// The point alone of the Bezier piece holding `(u, v)` (orders `LU`,
+/// `LV` known at compile time): the sums of [`combine`]'s point, in the
+/// same order, so bit for bit [`NurbsSurface::derivs1`]'s point at about
+/// half its work.
+#[inline]
+fn bezier_point_of<const LU: usize, const LV: usize>(b: &BezierPieces, u: f64, v: f64) -> DVec3 {
+    let (net, [(su, iu), (sv, iv)]) = b.locate(u, v);
+    let net = &net[..LU * LV];
+    let bu = bernstein::<LU, false>(LU - 1, su, iu);
+    let bv = bernstein::<LV, false>(LV - 1, sv, iv);
+    let mut a = DVec4::ZERO;
+    for l in 0..LV {
+        let mut t = DVec4::ZERO;
+        for (k, pw) in net[l * LU..][..LU].iter().enumerate() {
+            t += bu[0][k] * *pw;
+        }
+        a += bv[0][l] * t;
+    }
+    a.truncate() * (1.0 / a.w)
+}
+
 impl NurbsSurface {
     /// Validates and builds a surface.
     pub fn new(spec: SurfaceSpec) -> Result<Self, GeometryError> {
@@ -312,6 +333,21 @@ impl NurbsSurface {
     /// Point at `(u, v)`.
     #[inline]
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
+        // The commonest degrees without the derivatives.
+        if let Some(b) = self.bezier_pieces().filter(|_| self.offset == 0.0) {
+            match (self.degree_u, self.degree_v) {
+                (1, 1) => return bezier_point_of::<2, 2>(b, u, v),
+                (1, 2) => return bezier_point_of::<2, 3>(b, u, v),
+                (1, 3) => return bezier_point_of::<2, 4>(b, u, v),
+                (2, 1) => return bezier_point_of::<3, 2>(b, u, v),
+                (2, 2) => return bezier_point_of::<3, 3>(b, u, v),
+                (2, 3) => return bezier_point_of::<3, 4>(b, u, v),
+                (3, 1) => return bezier_point_of::<4, 2>(b, u, v),
+                (3, 2) => return bezier_point_of::<4, 3>(b, u, v),
+                (3, 3) => return bezier_point_of::<4, 4>(b, u, v),
+                _ => {}
+            }
+        }
         self.derivs1(u, v).point
     }
 

@@ -139,14 +139,48 @@ impl<'m> Sectioner<'m> {
         &self,
         s: &NurbsSurface,
         h: f64,
-        mut u: f64,
-        mut v: f64,
+        u: f64,
+        v: f64,
     ) -> Option<(f64, f64, DVec3)> {
+        self.onto_plane_from(s, h, (u, v), None)
+    }
+
+    /// [`Self::onto_plane`]. Where Newton's method has stepped, the point
+    /// is mostly on the plane already: its height alone is evaluated first
+    /// (bit for bit the point of the derivatives, at half their work), and
+    /// the derivatives only where it is not. With `starts`, the face's
+    /// record of whether its last start lay on the plane (a parameter
+    /// midpoint on a section along an isoparametric line, as on a surface
+    /// of revolution), so is the start. (The results are the same either
+    /// way; only the work differs.)
+    pub(super) fn onto_plane_from(
+        &self,
+        s: &NurbsSurface,
+        h: f64,
+        (mut u, mut v): (f64, f64),
+        starts: Option<&std::sync::atomic::AtomicBool>,
+    ) -> Option<(f64, f64, DVec3)> {
+        use std::sync::atomic::Ordering::Relaxed;
         let [(u0, u1), (v0, v1)] = s.domain();
-        for _ in 0..NEWTON_ITERATIONS {
+        let on = |p: DVec3| (p.z - h).abs() <= self.z_eps * 1e-3;
+        let record = |at_start: bool| {
+            if let Some(r) = starts.filter(|r| r.load(Relaxed) != at_start) {
+                r.store(at_start, Relaxed);
+            }
+        };
+        for i in 0..NEWTON_ITERATIONS {
+            if i > 0 || starts.is_some_and(|r| r.load(Relaxed)) {
+                let p = s.point(u, v);
+                if on(p) {
+                    return Some((u, v, p));
+                }
+            }
             let d = s.derivs1(u, v);
+            if i == 0 {
+                record(on(d.point));
+            }
             let f = d.point.z - h;
-            if f.abs() <= self.z_eps * 1e-3 {
+            if on(d.point) {
                 return Some((u, v, d.point));
             }
             let (gu, gv) = (d.su.z, d.sv.z);
@@ -175,8 +209,9 @@ impl<'m> Sectioner<'m> {
             return;
         }
         let s = &self.model.faces[a.face].surface;
+        let starts = Some(&self.plane_starts[a.face].0);
         let m = 0.5 * (a.uv + b.uv);
-        let Some((u, v, p)) = self.onto_plane(s, h, m.x, m.y) else {
+        let Some((u, v, p)) = self.onto_plane_from(s, h, (m.x, m.y), starts) else {
             return;
         };
         let q = DVec3::new(p.x, p.y, a.xyz.z);
@@ -216,7 +251,7 @@ impl<'m> Sectioner<'m> {
                 .map(|k| {
                     let f = k as f64 / parts as f64;
                     let at = a.uv.lerp(b.uv, f);
-                    self.onto_plane(s, h, at.x, at.y)
+                    self.onto_plane_from(s, h, (at.x, at.y), starts)
                         .filter(|&(u, v, _)| {
                             (DVec2::new(u, v) - at).length()
                                 <= MIDPOINT_SLIDE * d.length() / parts as f64

@@ -521,6 +521,21 @@ pub struct Sectioner<'m> {
     /// Each face's seed grid for closest-point projections onto the whole
     /// face (made on the first).
     seed_grids: Vec<std::sync::OnceLock<trusurf_geometry::SeedGrid>>,
+    /// Each face's record of whether its last chord midpoint lay on the
+    /// plane from the start (see [`Self::onto_plane_from`]).
+    plane_starts: Vec<StartRecord>,
+}
+
+/// A face's record for [`Sectioner::onto_plane_from`] (a clone starts from
+/// the same record).
+#[derive(Debug, Default)]
+pub(crate) struct StartRecord(pub(crate) std::sync::atomic::AtomicBool);
+
+impl Clone for StartRecord {
+    fn clone(&self) -> Self {
+        use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+        Self(AtomicBool::new(self.0.load(Relaxed)))
+    }
 }
 
 impl<'m> Sectioner<'m> {
@@ -558,6 +573,9 @@ impl<'m> Sectioner<'m> {
                 .min(ON_BOUNDARY_CAP.min(ON_BOUNDARY_CAP_RELATIVE * model_size(model))),
             seed_grids: (0..model.faces.len())
                 .map(|_| std::sync::OnceLock::new())
+                .collect(),
+            plane_starts: (0..model.faces.len())
+                .map(|_| StartRecord::default())
                 .collect(),
         }
     }

@@ -85,7 +85,8 @@ impl<'m> Sectioner<'m> {
         let (ua, ub) = a.params_with(b, f)?;
         let m = ua.lerp(ub, t);
         let s = &self.model.faces[f].surface;
-        let (u, v, p) = self.onto_plane(s, a.xyz.z, m.x, m.y)?;
+        let starts = Some(&self.plane_starts[f].0);
+        let (u, v, p) = self.onto_plane_from(s, a.xyz.z, (m.x, m.y), starts)?;
         Some(SectionPoint {
             xyz: DVec3::new(p.x, p.y, a.xyz.z),
             face: f,
