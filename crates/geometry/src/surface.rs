@@ -810,6 +810,9 @@ mod tests {
                     }
                     let c = s.base_derivs::<false>(u, v);
                     assert_eq!((c.point, c.su, c.sv), (a.point, a.su, a.sv));
+                    // The point alone is the derivatives' point, bit for
+                    // bit (Newton's steps onto a plane check it first).
+                    assert_eq!(s.point(u, v), c.point, "degree ({p}, {q}) at ({u}, {v})");
                 }
             }
         }

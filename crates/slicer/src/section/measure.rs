@@ -402,3 +402,62 @@ impl<'m> Sectioner<'m> {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::AtomicBool;
+    use trusurf_geometry::{Face, FaceOrigin, Model, NurbsCurve};
+
+    /// Newton's method onto a plane ends where it ends whether the start's
+    /// height is looked at first or not (the record only saves work): on a
+    /// surface of revolution of a wavy profile, where parameter midpoints
+    /// lie on the plane, and on the same surface tilted, where they do not.
+    #[test]
+    fn the_start_record_changes_no_result() {
+        let profile = NurbsCurve::new(
+            3,
+            vec![0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0, 1.0],
+            &[
+                DVec3::new(20.0, 0.0, 0.0),
+                DVec3::new(35.0, 0.0, 20.0),
+                DVec3::new(10.0, 0.0, 40.0),
+                DVec3::new(30.0, 0.0, 60.0),
+                DVec3::new(15.0, 0.0, 80.0),
+            ],
+            &[1.0; 5],
+            None,
+        )
+        .unwrap();
+        let turned =
+            NurbsSurface::revolve(&profile, DVec3::ZERO, DVec3::Z, 0.0, std::f64::consts::TAU)
+                .unwrap();
+        let tilt = glam::DAffine3::from_rotation_x(0.3);
+        for s in [turned.clone(), turned.transformed(&tilt)] {
+            let m = Model {
+                faces: vec![Face::untrimmed(s.clone(), FaceOrigin::default())],
+                info: Default::default(),
+            };
+            let sectioner = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+            let [(u0, u1), (v0, v1)] = s.domain();
+            for i in 0..=12 {
+                for j in 0..=12 {
+                    let (u, v) = (
+                        u0 + (u1 - u0) * i as f64 / 12.0,
+                        v0 + (v1 - v0) * j as f64 / 12.0,
+                    );
+                    let h = s.point(u, v).z + 0.3;
+                    let plain = sectioner.onto_plane(&s, h, u, v);
+                    for on in [false, true] {
+                        let record = AtomicBool::new(on);
+                        let got = sectioner.onto_plane_from(&s, h, (u, v), Some(&record));
+                        assert_eq!(got, plain, "({u}, {v}) at {h}, record {on}");
+                        // (A start on the plane, and the record of it.)
+                        let at = sectioner.onto_plane_from(&s, h - 0.3, (u, v), Some(&record));
+                        assert_eq!(at.map(|x| x.2), Some(s.point(u, v)));
+                    }
+                }
+            }
+        }
+    }
+}
