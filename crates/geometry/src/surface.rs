@@ -92,10 +92,49 @@ pub struct SurfaceSpec {
     pub periodic: [bool; 2],
 }
 
-/// The point and derivatives of a tensor-product patch from its basis
-/// values in `u` (`bu`: values, first, second derivatives) and in `v`
-/// (`bv`, degree `q`) and its homogeneous net, row `l` (along `u`) given
-/// by `row(l)`; the second derivatives only when `SECOND` (else zero).
+/// The homogeneous point and derivatives `00, 10, 01, 20, 11, 02` of a
+/// tensor-product patch from its basis values in `u` (`bu`: values,
+/// first, second derivatives) and in `v` (`bv`, degree `q`) and its
+/// homogeneous net, row `l` (along `u`) given by `row(l)`: the first
+/// derivatives only when `FIRST`, the second only when `SECOND` (the
+/// others zero; the sums they share are the same either way, in the same
+/// order).
+#[inline]
+fn accumulate<'a, const NU: usize, const NV: usize, const FIRST: bool, const SECOND: bool>(
+    row: impl Fn(usize) -> &'a [DVec4],
+    q: usize,
+    bu: &[[f64; NU]; 3],
+    bv: &[[f64; NV]; 3],
+) -> [DVec4; 6] {
+    let mut a = [DVec4::ZERO; 6]; // 00, 10, 01, 20, 11, 02
+    for l in 0..=q {
+        let (mut t0, mut t1, mut t2) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
+        for (k, pw) in row(l).iter().enumerate() {
+            t0 += bu[0][k] * *pw;
+            if FIRST {
+                t1 += bu[1][k] * *pw;
+            }
+            if SECOND {
+                t2 += bu[2][k] * *pw;
+            }
+        }
+        let (n0, n1, n2) = (bv[0][l], bv[1][l], bv[2][l]);
+        a[0] += n0 * t0;
+        if FIRST {
+            a[1] += n0 * t1;
+            a[2] += n1 * t0;
+        }
+        if SECOND {
+            a[3] += n0 * t2;
+            a[4] += n1 * t1;
+            a[5] += n2 * t0;
+        }
+    }
+    a
+}
+
+/// The point and derivatives of a patch (see [`accumulate`]); the second
+/// derivatives only when `SECOND` (else zero).
 #[inline]
 fn combine<'a, const NU: usize, const NV: usize, const SECOND: bool>(
     row: impl Fn(usize) -> &'a [DVec4],
@@ -103,68 +142,35 @@ fn combine<'a, const NU: usize, const NV: usize, const SECOND: bool>(
     bu: &[[f64; NU]; 3],
     bv: &[[f64; NV]; 3],
 ) -> SurfaceDerivs {
-    let mut a = [DVec4::ZERO; 6]; // 00, 10, 01, 20, 11, 02
-    for l in 0..=q {
-        let (mut t0, mut t1, mut t2) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
-        for (k, pw) in row(l).iter().enumerate() {
-            t0 += bu[0][k] * *pw;
-            t1 += bu[1][k] * *pw;
-            if SECOND {
-                t2 += bu[2][k] * *pw;
-            }
-        }
-        let (n0, n1, n2) = (bv[0][l], bv[1][l], bv[2][l]);
-        a[0] += n0 * t0;
-        a[1] += n0 * t1;
-        a[2] += n1 * t0;
-        if SECOND {
-            a[3] += n0 * t2;
-            a[4] += n1 * t1;
-            a[5] += n2 * t0;
-        }
-    }
-    let mut d = SurfaceDerivs::from_homogeneous(&a);
+    derivs_of_homogeneous::<SECOND>(&accumulate::<NU, NV, true, SECOND>(row, q, bu, bv))
+}
+
+/// [`SurfaceDerivs::from_homogeneous`], the second derivatives zero unless
+/// `SECOND`.
+#[inline]
+fn derivs_of_homogeneous<const SECOND: bool>(a: &[DVec4; 6]) -> SurfaceDerivs {
+    let mut d = SurfaceDerivs::from_homogeneous(a);
     if !SECOND {
         (d.suu, d.suv, d.svv) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
     }
     d
 }
 
-/// Derivatives from the Bezier piece holding `(u, v)` of a surface of
-/// orders `LU`, `LV` (degree plus one) known at compile time, so the
-/// loops over the piece's net are unrolled.
+/// The homogeneous point and derivatives (see [`accumulate`]) from the
+/// Bezier piece holding `(u, v)` of a surface of orders `LU`, `LV`
+/// (degree plus one) known at compile time, so the loops over the piece's
+/// net are unrolled.
 #[inline]
-fn bezier_derivs_of<const LU: usize, const LV: usize, const SECOND: bool>(
+fn bezier_of<const LU: usize, const LV: usize, const FIRST: bool, const SECOND: bool>(
     b: &BezierPieces,
     u: f64,
     v: f64,
-) -> SurfaceDerivs {
+) -> [DVec4; 6] {
     let (net, [(su, iu), (sv, iv)]) = b.locate(u, v);
     let net = &net[..LU * LV];
     let bu = bernstein::<LU, SECOND>(LU - 1, su, iu);
     let bv = bernstein::<LV, SECOND>(LV - 1, sv, iv);
-    combine::<LU, LV, SECOND>(|l| &net[l * LU..][..LU], LV - 1, &bu, &bv)
-}
-
-/// The point alone of the Bezier piece holding `(u, v)` (orders `LU`,
-/// `LV` known at compile time): the sums of [`combine`]'s point, in the
-/// same order, so bit for bit [`NurbsSurface::derivs1`]'s point at about
-/// half its work.
-#[inline]
-fn bezier_point_of<const LU: usize, const LV: usize>(b: &BezierPieces, u: f64, v: f64) -> DVec3 {
-    let (net, [(su, iu), (sv, iv)]) = b.locate(u, v);
-    let net = &net[..LU * LV];
-    let bu = bernstein::<LU, false>(LU - 1, su, iu);
-    let bv = bernstein::<LV, false>(LV - 1, sv, iv);
-    let mut a = DVec4::ZERO;
-    for l in 0..LV {
-        let mut t = DVec4::ZERO;
-        for (k, pw) in net[l * LU..][..LU].iter().enumerate() {
-            t += bu[0][k] * *pw;
-        }
-        a += bv[0][l] * t;
-    }
-    a.truncate() * (1.0 / a.w)
+    accumulate::<LU, LV, FIRST, SECOND>(|l| &net[l * LU..][..LU], LV - 1, &bu, &bv)
 }
 
 impl NurbsSurface {
@@ -333,22 +339,36 @@ impl NurbsSurface {
     /// Point at `(u, v)`.
     #[inline]
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
-        // The commonest degrees without the derivatives.
-        if let Some(b) = self.bezier_pieces().filter(|_| self.offset == 0.0) {
-            match (self.degree_u, self.degree_v) {
-                (1, 1) => return bezier_point_of::<2, 2>(b, u, v),
-                (1, 2) => return bezier_point_of::<2, 3>(b, u, v),
-                (1, 3) => return bezier_point_of::<2, 4>(b, u, v),
-                (2, 1) => return bezier_point_of::<3, 2>(b, u, v),
-                (2, 2) => return bezier_point_of::<3, 3>(b, u, v),
-                (2, 3) => return bezier_point_of::<3, 4>(b, u, v),
-                (3, 1) => return bezier_point_of::<4, 2>(b, u, v),
-                (3, 2) => return bezier_point_of::<4, 3>(b, u, v),
-                (3, 3) => return bezier_point_of::<4, 4>(b, u, v),
-                _ => {}
-            }
+        // The commonest degrees without the derivatives (bit for bit the
+        // derivatives' point, at about half the work).
+        let alone = self.bezier_pieces().filter(|_| self.offset == 0.0);
+        match alone.and_then(|b| self.fixed_degrees::<false, false>(b, u, v)) {
+            Some(a) => a[0].truncate() * (1.0 / a[0].w),
+            None => self.derivs1(u, v).point,
         }
-        self.derivs1(u, v).point
+    }
+
+    /// [`bezier_of`] for the commonest degrees (1 to 3 in each direction),
+    /// their loops fixed at compile time; `None` for the others.
+    #[inline]
+    fn fixed_degrees<const FIRST: bool, const SECOND: bool>(
+        &self,
+        b: &BezierPieces,
+        u: f64,
+        v: f64,
+    ) -> Option<[DVec4; 6]> {
+        Some(match (self.degree_u, self.degree_v) {
+            (1, 1) => bezier_of::<2, 2, FIRST, SECOND>(b, u, v),
+            (1, 2) => bezier_of::<2, 3, FIRST, SECOND>(b, u, v),
+            (1, 3) => bezier_of::<2, 4, FIRST, SECOND>(b, u, v),
+            (2, 1) => bezier_of::<3, 2, FIRST, SECOND>(b, u, v),
+            (2, 2) => bezier_of::<3, 3, FIRST, SECOND>(b, u, v),
+            (2, 3) => bezier_of::<3, 4, FIRST, SECOND>(b, u, v),
+            (3, 1) => bezier_of::<4, 2, FIRST, SECOND>(b, u, v),
+            (3, 2) => bezier_of::<4, 3, FIRST, SECOND>(b, u, v),
+            (3, 3) => bezier_of::<4, 4, FIRST, SECOND>(b, u, v),
+            _ => return None,
+        })
     }
 
     /// Point and all partial derivatives up to second order at `(u, v)`,
@@ -383,19 +403,8 @@ impl NurbsSurface {
         let order = self.degree_u.max(self.degree_v) + 1;
         let pieces = self.bezier_pieces();
         // The commonest degrees with their loops fixed at compile time.
-        if let Some(b) = pieces {
-            match (self.degree_u, self.degree_v) {
-                (1, 1) => return bezier_derivs_of::<2, 2, SECOND>(b, u, v),
-                (1, 2) => return bezier_derivs_of::<2, 3, SECOND>(b, u, v),
-                (1, 3) => return bezier_derivs_of::<2, 4, SECOND>(b, u, v),
-                (2, 1) => return bezier_derivs_of::<3, 2, SECOND>(b, u, v),
-                (2, 2) => return bezier_derivs_of::<3, 3, SECOND>(b, u, v),
-                (2, 3) => return bezier_derivs_of::<3, 4, SECOND>(b, u, v),
-                (3, 1) => return bezier_derivs_of::<4, 2, SECOND>(b, u, v),
-                (3, 2) => return bezier_derivs_of::<4, 3, SECOND>(b, u, v),
-                (3, 3) => return bezier_derivs_of::<4, 4, SECOND>(b, u, v),
-                _ => {}
-            }
+        if let Some(a) = pieces.and_then(|b| self.fixed_degrees::<true, SECOND>(b, u, v)) {
+            return derivs_of_homogeneous::<SECOND>(&a);
         }
         match pieces {
             Some(b) if order <= CUBIC_ORDER => self.bezier_derivs::<CUBIC_ORDER, SECOND>(b, u, v),
