@@ -148,8 +148,9 @@ pub fn refine(
     for _ in 0..options.max_iterations {
         let d = s.derivs(u, v);
         let r = d.point - p;
-        let dist = r.length();
-        if let Some(f) = from.filter(|_| options.descend) {
+        // (Only `descend` looks at the distance and the step it came by.)
+        let dist = if options.descend { r.length() } else { 0.0 };
+        if let Some(f) = from {
             let grew = dist > f.distance * (1.0 + ASCENT_SLACK) + options.step_tolerance;
             if grew && f.halved < MAX_STEP_HALVINGS {
                 let step = (0.5 * f.step.0, 0.5 * f.step.1);
@@ -210,7 +211,7 @@ pub fn refine(
         }
         // Keep the step inside the domain, going round a closed direction
         // (a seam) instead of stopping at it.
-        from = Some(StepFrom {
+        from = options.descend.then_some(StepFrom {
             start: (u, v),
             distance: dist,
             step: (du, dv),
