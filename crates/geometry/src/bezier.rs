@@ -178,6 +178,11 @@ impl<'s> PieceNets<'s> {
 /// larger surface is evaluated from its B-spline basis.
 pub const MAX_BEZIER_ENTRIES: usize = 1 << 16;
 
+/// Inner breakpoints a piece is looked up among one by one (branch-free)
+/// rather than by bisection: up to this many, counting them all is the
+/// cheaper.
+pub const LINEAR_LOCATE: usize = 8;
+
 /// Every polynomial piece of a surface in Bezier form, extracted once, so
 /// evaluation costs a Bernstein basis (a few products) where the B-spline
 /// basis (Cox-de Boor) costs a knot search and divisions in each
@@ -240,10 +245,15 @@ impl BezierPieces {
     #[inline]
     pub(crate) fn locate(&self, u: f64, v: f64) -> (&[DVec4], [(f64, f64); 2]) {
         let find = |b: &[f64], inv: &[f64], x: f64| {
-            let k = b
-                .partition_point(|&t| t <= x)
-                .saturating_sub(1)
-                .min(b.len() - 2);
+            // The piece is the count of inner breakpoints at or below `x`
+            // (the ends clamp): counted straight through where they are
+            // few, else by bisection.
+            let inner = &b[1..b.len() - 1];
+            let k = if inner.len() <= LINEAR_LOCATE {
+                inner.iter().map(|&t| usize::from(t <= x)).sum()
+            } else {
+                inner.partition_point(|&t| t <= x)
+            };
             (k, ((x - b[k]) * inv[k], inv[k]))
         };
         let (iu, fu) = find(&self.breaks[0], &self.inverse[0], u);
@@ -397,6 +407,54 @@ mod tests {
     use super::*;
     use crate::SurfaceSpec;
     use glam::DVec3;
+
+    /// The piece `locate` picks, counted straight through (few pieces) or
+    /// by bisection (many), is the B-spline span search's: the last piece
+    /// starting at or below the parameter, the first or last one outside
+    /// the domain; its fraction lies in [0, 1] inside.
+    #[test]
+    fn the_piece_located_is_the_span_searched() {
+        for pieces in [1usize, 3, LINEAR_LOCATE, LINEAR_LOCATE + 1, 40] {
+            let (p, q) = (2, 1);
+            let (nu, nv) = (pieces + p, 2);
+            let mut ku = vec![0.0; p + 1];
+            // Uneven inner knots.
+            ku.extend((1..pieces).map(|k| (k as f64 / pieces as f64).powf(1.3)));
+            ku.extend(vec![1.0; p + 1]);
+            let points = (0..nu * nv)
+                .map(|i| DVec3::new((i % nu) as f64, (i / nu) as f64, 0.0))
+                .collect();
+            let s = NurbsSurface::new(SurfaceSpec {
+                degree: (p, q),
+                count: (nu, nv),
+                knots: (ku.clone(), vec![0.0, 0.0, 1.0, 1.0]),
+                points,
+                weights: vec![1.0; nu * nv],
+                domain: None,
+                periodic: [false, false],
+            })
+            .unwrap();
+            let b = BezierPieces::new(&s).unwrap();
+            let breaks = &ku[p..ku.len() - p];
+            // (Each breakpoint itself too: it starts the piece to its right.)
+            let grid = (-3..=(8 * pieces as i64 + 3)).map(|i| i as f64 / (8 * pieces) as f64);
+            for u in grid.chain(breaks.iter().copied()) {
+                let (net, [(fu, _), _]) = b.locate(u, 0.5);
+                let k = breaks
+                    .partition_point(|&t| t <= u)
+                    .saturating_sub(1)
+                    .min(pieces - 1);
+                let expect = &b.nets[k * b.size..][..b.size];
+                assert_eq!(net.as_ptr(), expect.as_ptr(), "{pieces} pieces, u = {u}");
+                if (0.0..=1.0).contains(&u) {
+                    assert!(
+                        (-1e-12..=1.0 + 1e-12).contains(&fu),
+                        "{pieces}: {u} -> {fu}"
+                    );
+                }
+            }
+        }
+    }
 
     /// The net's Bezier patch evaluated at the cell's corners and middle
     /// equals the surface there.

@@ -17,7 +17,19 @@ pub(crate) struct SegmentIndex {
     dims: (usize, usize),
     /// Start of each cell's run in `members` (compressed rows).
     starts: Vec<u32>,
-    members: Vec<u32>,
+    /// The segments in each cell, each as a query measures it (kept in
+    /// the cell's run itself: a query reads one run straight through).
+    members: Vec<Member>,
+}
+
+/// A segment in a cell: its first end, its vector and that vector's
+/// squared length (made once, not at every visit), and its index.
+#[derive(Clone, Copy, Default)]
+struct Member {
+    a: DVec2,
+    ab: DVec2,
+    length_squared: f64,
+    segment: u32,
 }
 
 /// Cell size of [`SegmentIndex`] as a multiple of the mean segment length:
@@ -83,10 +95,11 @@ impl SegmentIndex {
             count[c + 1] += count[c];
         }
         index.starts.copy_from_slice(&count);
-        let mut members = vec![0u32; pairs.len()];
+        let mut members = vec![Member::default(); pairs.len()];
         for &(c, k) in &pairs {
             let at = &mut count[c as usize];
-            members[*at as usize] = k;
+            let (a, b, _, _) = index.segments[k as usize];
+            members[*at as usize] = Member::new(a, b, k);
             *at += 1;
         }
         index.members = members;
@@ -156,16 +169,20 @@ impl SegmentIndex {
             return None;
         }
         let (ci, cj) = self.cell_of(q);
-        // (Squared distances while searching.)
+        // (Squared distances while searching; the first found of equals.)
         let mut best: Option<(f64, usize, f64)> = None;
         let scan = |c: usize, best: &mut Option<(f64, usize, f64)>| {
             let run = self.starts[c] as usize..self.starts[c + 1] as usize;
-            for &k in &self.members[run] {
-                let (a, b, _, _) = self.segments[k as usize];
-                let (d2, t) = point_segment_squared(q, a, b);
-                if best.is_none_or(|x| d2 < x.0) {
-                    *best = Some((d2, k as usize, t));
+            let (mut d2_min, mut k_min, mut t_min) =
+                best.unwrap_or((f64::INFINITY, usize::MAX, 0.0));
+            for m in &self.members[run] {
+                let (d2, t) = m.squared_from(q);
+                if d2 < d2_min || k_min == usize::MAX {
+                    (d2_min, k_min, t_min) = (d2, m.segment as usize, t);
                 }
+            }
+            if k_min != usize::MAX {
+                *best = Some((d2_min, k_min, t_min));
             }
         };
         // The query's own cell first: a point near the polylines mostly
@@ -216,16 +233,39 @@ impl SegmentIndex {
 
 /// Squared distance from `q` to the segment `a-b` and the parameter of
 /// its foot (0 for a segment of no length).
-#[inline]
+#[cfg(test)]
 fn point_segment_squared(q: DVec2, a: DVec2, b: DVec2) -> (f64, f64) {
-    let ab = b - a;
-    let l2 = ab.length_squared();
-    let t = if l2 > 0.0 {
-        ((q - a).dot(ab) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    ((a + t * ab - q).length_squared(), t)
+    Member::new(a, b, 0).squared_from(q)
+}
+
+impl Member {
+    /// The segment `a-b`, index `segment`.
+    fn new(a: DVec2, b: DVec2, segment: u32) -> Self {
+        Self {
+            a,
+            ab: b - a,
+            length_squared: (b - a).length_squared(),
+            segment,
+        }
+    }
+
+    /// Squared distance from `q` to the segment and the parameter of its
+    /// foot (0 for a segment of no length).
+    #[inline]
+    fn squared_from(&self, q: DVec2) -> (f64, f64) {
+        let Self {
+            a,
+            ab,
+            length_squared: l2,
+            ..
+        } = *self;
+        let t = if l2 > 0.0 {
+            ((q - a).dot(ab) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        ((a + t * ab - q).length_squared(), t)
+    }
 }
 
 #[cfg(test)]
