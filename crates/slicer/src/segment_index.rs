@@ -78,10 +78,22 @@ impl SegmentIndex {
         // The cells each segment passes (most lie in one), then sorted by
         // cell (counting sort) into compressed rows.
         let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(index.segments.len() * 2);
+        let e = DVec2::splat(CELL_ROUNDING * cell);
         for (k, s) in index.segments.iter().enumerate() {
-            let (ca, cb) = (index.cell_of(s.0), index.cell_of(s.1));
-            if ca == cb {
-                pairs.push(((ca.1 * dims.0 + ca.0) as u32, k as u32));
+            // The cells of the segment's box (widened against rounding):
+            // all of them where they are a block of 2 x 2 at most (a short
+            // segment's few extra are cheaper than finding its own), else
+            // those it passes.
+            let (lo, hi) = (
+                index.cell_of(s.0.min(s.1) - e),
+                index.cell_of(s.0.max(s.1) + e),
+            );
+            if hi.0 - lo.0 <= 1 && hi.1 - lo.1 <= 1 {
+                for j in lo.1..=hi.1 {
+                    for i in lo.0..=hi.0 {
+                        pairs.push(((j * dims.0 + i) as u32, k as u32));
+                    }
+                }
             } else {
                 index.cells_of(s.0, s.1, |c| pairs.push((c as u32, k as u32)));
             }
@@ -123,12 +135,11 @@ impl SegmentIndex {
 
     /// Grid coordinates of `p`, clamped to the grid.
     fn cell_of(&self, p: DVec2) -> (usize, usize) {
-        // (Truncation is the floor of a non-negative value, and cheaper.)
-        let q = ((p - self.origin) / self.cell).max(DVec2::ZERO);
-        (
-            (q.x as usize).min(self.dims.0 - 1),
-            (q.y as usize).min(self.dims.1 - 1),
-        )
+        // (Clamped first, so the truncation, the floor of a value known to
+        // fit, is a plain conversion.)
+        let last = DVec2::new((self.dims.0 - 1) as f64, (self.dims.1 - 1) as f64);
+        let q = ((p - self.origin) / self.cell).max(DVec2::ZERO).min(last);
+        (q.x as u32 as usize, q.y as u32 as usize)
     }
 
     /// Calls `f` with every cell the segment `a-b` passes through (row by
