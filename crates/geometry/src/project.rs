@@ -5,7 +5,7 @@
 
 use glam::DVec3;
 
-use crate::NurbsSurface;
+use crate::{NurbsSurface, SurfaceDerivs};
 
 /// Settings of the projection.
 #[derive(Clone, Copy, Debug)]
@@ -32,6 +32,14 @@ pub struct ProjectOptions {
     /// (the nearest point, where a distance is measured). Off by default:
     /// trimming curves are projected as their polygons were made.
     pub descend: bool,
+    /// Try the first step from the first derivatives alone (Gauss and
+    /// Newton's step, which leaves out the distance times the curvature):
+    /// where that step is already below [`Self::step_tolerance`] the
+    /// start was the foot, to far below the tolerance, for a point as
+    /// near the surface as its radius of curvature is long, and the second
+    /// derivatives are never evaluated. Elsewhere the step is taken again
+    /// from them. Off by default.
+    pub first_order_start: bool,
 }
 
 impl Default for ProjectOptions {
@@ -44,6 +52,7 @@ impl Default for ProjectOptions {
             candidates: 4,
             slide_on_edges: false,
             descend: false,
+            first_order_start: false,
         }
     }
 }
@@ -145,7 +154,26 @@ pub fn refine(
     let mut converged = None;
     let mut normal = None;
     let mut from: Option<StepFrom> = None;
+    let mut first_order = options.first_order_start;
     for _ in 0..options.max_iterations {
+        if first_order {
+            first_order = false;
+            let d = s.derivs1(u, v);
+            if let Some((nu, nv, step)) = first_order_step(&d, p, (u, v), [(u0, u1), (v0, v1)]) {
+                if step.length() < options.step_tolerance.max(1e-15 * d.point.length()) {
+                    let point = d.point + step;
+                    return Projection {
+                        u: nu,
+                        v: nv,
+                        point,
+                        distance: point.distance(p),
+                        normal: d.natural_normal(),
+                    };
+                }
+            }
+            // (Not at the foot yet: the step again, from the curvature.)
+            continue;
+        }
         let d = s.derivs(u, v);
         let r = d.point - p;
         // (Only `descend` looks at the distance and the step it came by.)
@@ -237,6 +265,29 @@ pub fn refine(
         distance: point.distance(p),
         normal,
     }
+}
+
+/// The first-order (Gauss and Newton) step of [`refine`] from `(u, v)`
+/// towards the foot of `p`: the new parameters and the step in model
+/// space; `None` where it is not a plain step inside the domain (a
+/// degenerate system, or a step that leaves the domain, which the full
+/// step handles).
+fn first_order_step(
+    d: &SurfaceDerivs,
+    p: DVec3,
+    (u, v): (f64, f64),
+    [(u0, u1), (v0, v1)]: [(f64, f64); 2],
+) -> Option<(f64, f64, DVec3)> {
+    let r = d.point - p;
+    let (f, g) = (r.dot(d.su), r.dot(d.sv));
+    let (a11, a12, a22) = (d.su.dot(d.su), d.su.dot(d.sv), d.sv.dot(d.sv));
+    let det = a11 * a22 - a12 * a12;
+    if !(det > 1e-300) {
+        return None;
+    }
+    let (du, dv) = ((-f * a22 + g * a12) / det, (-g * a11 + f * a12) / det);
+    let (nu, nv) = (u + du, v + dv);
+    ((u0..=u1).contains(&nu) && (v0..=v1).contains(&nv)).then(|| (nu, nv, d.su * du + d.sv * dv))
 }
 
 /// A Newton step of [`refine`]: where it started, that point's distance,
@@ -351,6 +402,67 @@ mod tests {
         }
         // (Without, Newton's method does end farther than it starts.)
         assert!(uphill > 0, "{uphill}");
+    }
+
+    /// A quarter cylinder of radius 10 (a rational quadratic arc swept
+    /// along z): from a start near the foot, the first-order start ends
+    /// where Newton's method does, to 1e-12 mm, for points outside and
+    /// inside up to nine tenths of the way to the axis (where the
+    /// distance times the curvature, which that step leaves out, is
+    /// 0.9); and from a start far from it, where it falls back to the
+    /// full steps, too. The distance is the radial one.
+    #[test]
+    fn a_first_order_start_ends_where_newton_s_method_does() {
+        let (r, h) = (std::f64::consts::FRAC_1_SQRT_2, 10.0);
+        let arc = [
+            DVec3::new(10.0, 0.0, 0.0),
+            DVec3::new(10.0, 10.0, 0.0),
+            DVec3::new(0.0, 10.0, 0.0),
+        ];
+        let points: Vec<DVec3> = (0..2)
+            .flat_map(|j| arc.map(|p| p + DVec3::new(0.0, 0.0, h * j as f64)))
+            .collect();
+        let s = NurbsSurface::new(crate::SurfaceSpec {
+            degree: (2, 1),
+            count: (3, 2),
+            knots: (vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0], vec![0.0, 0.0, 1.0, 1.0]),
+            weights: vec![1.0, r, 1.0, 1.0, r, 1.0],
+            points,
+            domain: None,
+            periodic: [false, false],
+        })
+        .unwrap();
+        let plain = ProjectOptions {
+            step_tolerance: 1e-8,
+            slide_on_edges: true,
+            descend: true,
+            ..Default::default()
+        };
+        let first = ProjectOptions {
+            first_order_start: true,
+            ..plain
+        };
+        for i in 1..20 {
+            for radius in [1.0, 5.0, 9.0, 9.99, 10.001, 10.5, 20.0] {
+                let (u, v) = (i as f64 / 20.0, 0.3);
+                let foot = s.point(u, v);
+                let p = DVec3::new(foot.x * radius / 10.0, foot.y * radius / 10.0, foot.z);
+                let exact = (radius - 10.0f64).abs();
+                for (du, dv) in [(0.0, 0.0), (1e-7, -1e-7), (1e-4, 2e-4), (0.2, -0.2)] {
+                    let (u0, v0) = ((u + du).clamp(0.0, 1.0), v + dv);
+                    let a = refine(&s, p, u0, v0, &plain);
+                    let b = refine(&s, p, u0, v0, &first);
+                    assert!(
+                        (a.distance - b.distance).abs() <= 1e-12,
+                        "{p} from {u0} {v0}: {a:?} {b:?}"
+                    );
+                    assert!(
+                        (b.distance - exact).abs() <= 1e-9,
+                        "{p} from {u0} {v0}: {b:?}, {exact}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -742,6 +742,7 @@ fn surface_distance(
         step_tolerance: FOOT_STEP * sectioner.options().chord_tolerance,
         slide_on_edges: true,
         descend: true,
+        first_order_start: true,
         ..Default::default()
     };
     let pr = trusurf_geometry::project::refine(s, x, uv.x, uv.y, &project);
