@@ -9,6 +9,7 @@ macro_rules! out {
     };
 }
 
+mod allocator;
 mod commands;
 mod files;
 mod slicing;
@@ -31,6 +32,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    allocator::keep_the_heap();
     let cli = commands::Cli::parse();
     match commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
