@@ -32,14 +32,24 @@ pub struct ProjectOptions {
     /// (the nearest point, where a distance is measured). Off by default:
     /// trimming curves are projected as their polygons were made.
     pub descend: bool,
-    /// Try the first step from the first derivatives alone (Gauss and
-    /// Newton's step, which leaves out the distance times the curvature):
-    /// where that step is already below [`Self::step_tolerance`] the
-    /// start was the foot, to far below the tolerance, for a point as
-    /// near the surface as its radius of curvature is long, and the second
-    /// derivatives are never evaluated. Elsewhere the step is taken again
-    /// from them. Off by default.
+    /// Try the first step from the first derivatives alone (the
+    /// Gauss-Newton step, which leaves out the distance times the
+    /// curvature): where it is already below [`Self::step_tolerance`], it
+    /// ends the search, and the second derivatives are never evaluated
+    /// (it differs from Newton's step by about the distance over the
+    /// radius of curvature times itself, far below the tolerance for a
+    /// point nearer the surface than its centre of curvature). Elsewhere
+    /// the step is taken again with them. Off by default.
     pub first_order_start: bool,
+}
+
+impl ProjectOptions {
+    /// Whether a step of `step` (model space) from `point` is small
+    /// enough to end the search: below [`Self::step_tolerance`], or below
+    /// the rounding of the point's coordinates.
+    fn settled(&self, step: DVec3, point: DVec3) -> bool {
+        step.length() < self.step_tolerance.max(1e-15 * point.length())
+    }
 }
 
 impl Default for ProjectOptions {
@@ -160,7 +170,7 @@ pub fn refine(
             first_order = false;
             let d = s.derivs1(u, v);
             if let Some((nu, nv, step)) = first_order_step(&d, p, (u, v), [(u0, u1), (v0, v1)]) {
-                if step.length() < options.step_tolerance.max(1e-15 * d.point.length()) {
+                if options.settled(step, d.point) {
                     let point = d.point + step;
                     return Projection {
                         u: nu,
@@ -252,7 +262,7 @@ pub fn refine(
         u = nu;
         v = nv;
         let step = d.su * du + d.sv * dv;
-        if step.length() < options.step_tolerance.max(1e-15 * d.point.length()) {
+        if options.settled(step, d.point) {
             converged = Some(d.point + step);
             break;
         }
