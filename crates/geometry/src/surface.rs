@@ -397,11 +397,11 @@ impl NurbsSurface {
 
     /// Derivatives of the NURBS net itself (the base of an offset): from
     /// its Bezier pieces, or from the B-spline basis where the surface has
-    /// too many pieces to keep them. (Always inlined: called, it returned
-    /// its 144 bytes through memory and computed every field, where the
-    /// caller of a Newton step reads a few; inlined, the plan by the exact
-    /// error of `revolved_3surf_b128.igs` at 0.01 mm takes 151 ms instead
-    /// of 162 ms. The point alone, inlined so everywhere, was slower.)
+    /// too many pieces to keep them. (Always inlined: called, it returns
+    /// its 144 bytes through memory, where a Newton step mostly reads a
+    /// few of them; inlined, `trusurf slice revolved_3surf_b128.igs --tol
+    /// 0.01 --inflection exact` takes 151 ms instead of 162 ms on one
+    /// thread. The point alone, inlined so everywhere, was slower.)
     #[inline(always)]
     fn base_derivs<const SECOND: bool>(&self, u: f64, v: f64) -> SurfaceDerivs {
         let order = self.degree_u.max(self.degree_v) + 1;
