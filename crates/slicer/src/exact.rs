@@ -1032,35 +1032,31 @@ impl<'a> RulingProbe<'a> {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// Signed distance from the point `x` (by this ruling) to the surface.
-    fn distance(&self, x: DVec3) -> f64 {
+    /// The foot of the point `x` (by this ruling) on the surface, its
+    /// projection started at `seed`; with `every_face`, the whole face and
+    /// every other searched too.
+    fn foot(&self, x: DVec3, seed: DVec2, every_face: bool) -> Foot {
         surface_distance(
             self.sectioner,
             self.g,
             self.anchor,
             x,
-            self.seed(x),
+            seed,
             self.reach_bound(x),
-            false,
+            every_face,
             self.face_sides,
         )
-        .signed
+    }
+
+    /// Signed distance from the point `x` (by this ruling) to the surface.
+    fn distance(&self, x: DVec3) -> f64 {
+        self.foot(x, self.seed(x), false).signed
     }
 
     /// [`Self::distance`] with the whole face and every other searched
     /// (slower: for the values that decide), where that is nearer.
     fn confirmed(&self, x: DVec3, d: f64) -> f64 {
-        let c = surface_distance(
-            self.sectioner,
-            self.g,
-            self.anchor,
-            x,
-            self.seed(x),
-            self.reach_bound(x),
-            true,
-            self.face_sides,
-        )
-        .signed;
+        let c = self.foot(x, self.seed(x), true).signed;
         if c.abs() < d.abs() {
             c
         } else {
@@ -1158,7 +1154,7 @@ impl<'a> RulingProbe<'a> {
         let order = [0, 3, 1, 2];
         let slots = order
             .into_iter()
-            .map(|i| (i, RULING_SAMPLES[i], Some(self.point(RULING_SAMPLES[i]))));
+            .map(|i| (i, RULING_SAMPLES[i], self.point(RULING_SAMPLES[i])));
         for (slot, t, x) in slots {
             if (slot == 1 || slot == 2) && tangent {
                 if let (Some(a), Some(b)) = (out[0], out[3]) {
@@ -1167,27 +1163,13 @@ impl<'a> RulingProbe<'a> {
                     }
                 }
             }
-            let Some(x) = x else {
-                hints.offsets[slot] = None;
-                continue;
-            };
             let seed = match hints.offsets[slot] {
                 Some(o) if hints.face == Some(face) && o.abs().cmplt(span).all() => {
                     (self.g.at.uv + o).clamp(DVec2::new(u0, v0), DVec2::new(u1, v1))
                 }
                 _ => self.seed(x),
             };
-            let bound = self.reach_bound(x);
-            let foot = surface_distance(
-                self.sectioner,
-                self.g,
-                self.anchor,
-                x,
-                seed,
-                bound,
-                false,
-                self.face_sides,
-            );
+            let foot = self.foot(x, seed, false);
             hints.offsets[slot] = foot.uv.map(|f| f - self.g.at.uv);
             out[slot] = Some(Sample {
                 d: foot.signed,
