@@ -100,16 +100,7 @@ impl Planner<'_, '_> {
                     if to > n || seen[to] || !fillable.reaches((n - to) as u64 * g) {
                         continue;
                     }
-                    let key = (from_q + st as u64 * g, i);
-                    let j = match memo.get(&key) {
-                        Some(j) => j.clone(),
-                        None => {
-                            let j =
-                                self.judge(z, self.settings.stock.sheets()[i].thickness, true)?;
-                            memo.insert(key, j.clone());
-                            j
-                        }
-                    };
+                    let j = self.judge_kept(z, (from_q + st as u64 * g, i), memo)?;
                     if j.error <= self.allowed(&j) {
                         seen[to] = true;
                         prev[to] = Some((st, i, j));
@@ -133,6 +124,23 @@ impl Planner<'_, '_> {
         }
         path.reverse();
         Ok(Some(path))
+    }
+
+    /// Sheet `i` judged (screened) from `z`, `q` quanta up from where the
+    /// gap being filled starts, or as `memo` keeps it from an earlier
+    /// search of the gap.
+    fn judge_kept(
+        &self,
+        z: f64,
+        (q, i): (u64, usize),
+        memo: &mut JudgeMemo,
+    ) -> Result<Judged, PlanError> {
+        if let Some(j) = memo.get(&(q, i)) {
+            return Ok(j.clone());
+        }
+        let j = self.judge(z, self.settings.stock.sheets()[i].thickness, true)?;
+        memo.insert((q, i), j.clone());
+        Ok(j)
     }
 
     /// A fill, each layer within the tolerance, of the end of a gap that
@@ -295,7 +303,9 @@ impl Planner<'_, '_> {
             let mut chosen: Option<(usize, Judged)> = None;
             let mut rejected_fit = false;
             for &i in &fits {
-                let j = self.judge(z, sheets[i].thickness, true)?;
+                // (Kept for a refill of the gap's end, which judges the
+                // same layers again.)
+                let j = self.judge_kept(z, (used_q, i), &mut memo)?;
                 if j.error <= self.allowed(&j) {
                     chosen = Some((i, j));
                     break;
