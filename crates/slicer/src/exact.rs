@@ -265,26 +265,6 @@ fn hermite_peak(f0: f64, g0: f64, f1: f64, g1: f64) -> Option<(f64, f64)> {
         .max_by(|x, y| x.0.total_cmp(&y.0))
 }
 
-/// [`hermite_peak`] where it rises above `above` (and only then): the
-/// cubic leaves the chord between its end values by at most a quarter of
-/// its end slopes' largest departure from the chord's slope (it is the
-/// chord plus `t (1 - t)` times the line from `g0 - (f1 - f0)` to
-/// `(f1 - f0) - g1`), so where that bound is below `above` no peak is
-/// looked for. (With a margin for the rounding of the cubic's values.)
-fn hermite_peak_above(f0: f64, g0: f64, f1: f64, g1: f64, above: f64) -> Option<(f64, f64)> {
-    let chord = f1 - f0;
-    let bulge = 0.25 * (g0 - chord).abs().max((g1 - chord).abs());
-    let rounding = HERMITE_ROUNDING * (f0.abs() + f1.abs() + g0.abs() + g1.abs());
-    if f0.max(f1) + bulge + rounding <= above {
-        return None;
-    }
-    hermite_peak(f0, g0, f1, g1).filter(|p| p.0 > above)
-}
-
-/// Relative rounding of a Hermite cubic's value from its four
-/// coefficients (a few units in the last place of their sizes, with room).
-pub const HERMITE_ROUNDING: f64 = 64.0 * f64::EPSILON;
-
 /// A point's distance from a curve: its value, and the unit vector from
 /// its foot where the foot is an exact point of the curve (the distance's
 /// gradient there).
@@ -606,18 +586,18 @@ fn inplane_at(
                 let kn = (k + 1) % n;
                 let (a, b) = (l[k].0, l[kn].0);
                 let e = (b - a).truncate();
-                // (A peak below what is judged so far is never refined:
-                // the largest so far only grows.)
-                let above = judged.value + resolution;
                 match (dist[k].slope_along(e), dist[kn].slope_along(e)) {
-                    (Some(g0), Some(g1)) => hermite_peak_above(ds[k], g0, ds[kn], g1, above),
+                    (Some(g0), Some(g1)) => hermite_peak(ds[k], g0, ds[kn], g1),
                     _ => {
                         let dm = to_cad(a.lerp(b, 0.5).truncate())?.value;
-                        parabola_peak(ds[k], dm, ds[kn]).filter(|p| p.0 > above)
+                        parabola_peak(ds[k], dm, ds[kn])
                     }
                 }
                 .map(|(p, t)| (p, k, t))
             })
+            // (A peak below what is judged so far is never refined: the
+            // largest so far only grows.)
+            .filter(|e| e.0 > judged.value + resolution)
             .collect();
         edges.sort_by(|x, y| y.0.total_cmp(&x.0));
         for (bound, k, t_peak) in edges {
@@ -1410,22 +1390,16 @@ fn cusp(
                     .and_then(|(a, b)| probe.strip_model(&a, &b, t));
                 match model {
                     Some((f0, g0, f1, g1)) => {
-                        // (A peak that would not be refined now never will
-                        // be: what it is compared with only grows.)
-                        let above = |side: f64| {
-                            let counted = if r.by_cusp[li][k] {
-                                judged.value
-                            } else {
-                                f64::INFINITY
-                            };
-                            best.value.min(side).min(counted) + resolution
-                        };
-                        let peak_up = hermite_peak_above(f0, g0, f1, g1, above(sides.outside))
-                            .map(|p| (p, 1.0));
-                        let peak_down = hermite_peak_above(-f0, -g0, -f1, -g1, above(sides.inside))
-                            .map(|p| (p, -1.0));
-                        for ((v, s), sign) in peak_up.into_iter().chain(peak_down) {
-                            peaks.push((v, sign, k, t, s));
+                        let peak_up = hermite_peak(f0, g0, f1, g1).map(|p| (p, 1.0, sides.outside));
+                        let peak_down =
+                            hermite_peak(-f0, -g0, -f1, -g1).map(|p| (p, -1.0, sides.inside));
+                        for ((v, s), sign, side) in peak_up.into_iter().chain(peak_down) {
+                            // (A peak that would not be refined now never
+                            // will be: what it is compared with only grows.)
+                            let counts = r.by_cusp[li][k] && v > judged.value + resolution;
+                            if v > best.value.min(side) + resolution || counts {
+                                peaks.push((v, sign, k, t, s));
+                            }
                         }
                     }
                     None => {
@@ -1659,55 +1633,5 @@ mod tests {
         let mut missing = RULING_SAMPLES.map(|t| sample(t, f(t)));
         missing[0] = None;
         assert!(interior_peak(&missing).is_none());
-    }
-
-    /// The bound that skips a Hermite cubic's peak search skips none that
-    /// rises above the threshold: on cubics of every shape (values and
-    /// slopes of all signs and sizes, thresholds about their peaks), the
-    /// peak above the threshold is the one found without the bound; and
-    /// the bound holds on the cubic itself, sampled densely.
-    #[test]
-    fn the_hermite_bound_skips_no_peak_above_the_threshold() {
-        let mut seed = 11u64;
-        let mut draw = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
-        let (mut peaks, mut skipped) = (0, 0);
-        for _ in 0..20000 {
-            let scale = 10f64.powf(6.0 * draw());
-            let (f0, g0, f1, g1) = (
-                scale * draw(),
-                4.0 * scale * draw(),
-                scale * draw(),
-                4.0 * scale * draw(),
-            );
-            let plain = hermite_peak(f0, g0, f1, g1);
-            let top = plain.map_or(f0.max(f1), |p| p.0);
-            for above in [top - 1e-3 * scale, top, top + 1e-9 * scale, f0.max(f1)] {
-                let want = plain.filter(|p| p.0 > above);
-                let got = hermite_peak_above(f0, g0, f1, g1, above);
-                assert_eq!(got, want, "{f0} {g0} {f1} {g1} above {above}");
-                peaks += want.is_some() as usize;
-                skipped += (plain.is_some() && got.is_none()) as usize;
-            }
-            let chord = f1 - f0;
-            let bound = f0.max(f1) + 0.25 * (g0 - chord).abs().max((g1 - chord).abs());
-            let (c2, c3) = (3.0 * chord - 2.0 * g0 - g1, g0 + g1 - 2.0 * chord);
-            for i in 0..=64 {
-                let t = i as f64 / 64.0;
-                let h = f0 + t * (g0 + t * (c2 + t * c3));
-                assert!(
-                    h <= bound * (1.0 + 1e-12) + 1e-12 * scale,
-                    "{h} over {bound}"
-                );
-            }
-        }
-        assert!(
-            peaks > 1000 && skipped > 1000,
-            "{peaks} peaks, {skipped} skipped"
-        );
     }
 }
