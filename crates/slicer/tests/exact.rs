@@ -840,3 +840,48 @@ fn the_cusp_height_is_the_largest_along_the_strips() {
         );
     }
 }
+
+/// At a step (occ22470 widens at z = 116: walls trimmed at that height
+/// stand only above it), the plane a hair below the step runs along the
+/// walls' trimmed edges, and the inside test keeps a strip of them there
+/// (the section's area doubles, 1969 -> 4100 mm^2, within 1e-6 mm of
+/// the step). The layer under the step is measured deeper, below that
+/// band: its in-plane difference is the part's (some 3.6 mm where the
+/// part flares into the step), not the walls' width (35.8 mm, when the
+/// plane was a hair of 1e-6 of the layer below the step). A flat height
+/// no trimmed edge runs along (the join of `revolved_3surf` at 60) keeps
+/// the hair.
+#[test]
+fn a_layer_plane_by_a_trimmed_edge_is_measured_below_its_band() {
+    let Some(dir) = fixtures_or_skip("a_layer_plane_by_a_trimmed_edge_is_measured_below_its_band")
+    else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/occ22470.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let band = s.boundary_band();
+    assert!(band > 0.0 && band < 1e-3, "band {band}");
+    assert!(s.runs_along_trimmed_edge(116.0 - 0.1 * band));
+    assert!(!s.runs_along_trimmed_edge(116.0 - 10.0 * band));
+    assert!(!s.runs_along_trimmed_edge(60.0));
+    let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+    settings.inflection = Inflection::Exact;
+    let p = Planner::new(&s, settings).unwrap();
+    let (z0, t) = (115.66176948307874, 116.0 - 115.66176948307874);
+    let top = p.measured_plane(116.0, z0, t);
+    assert!(
+        top <= 116.0 - 2.0 * band && top >= 116.0 - 0.25 * t,
+        "top plane {top}"
+    );
+    let (e, _) = p.exact_layer(z0, t).unwrap();
+    assert!(
+        e.inplane < 5.0 && e.judged < 1.0,
+        "in-plane {} judged {}",
+        e.inplane,
+        e.judged
+    );
+    let m = trusurf_iges::read_file(&dir.join("revolved_3surf_b128.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    assert_eq!(p.measured_plane(60.0, 59.0, 1.0), 60.0 - INSIDE_STEP);
+}

@@ -326,6 +326,12 @@ pub const CUSTOM_REFILL_LAYERS: usize = 8;
 /// Relative height step (of the layer's thickness) used to look just
 /// inside a layer's bottom and top where the part is horizontal there.
 pub const INSIDE_STEP: f64 = 1e-6;
+/// Where a layer plane runs along a trimming edge, its exact section is
+/// taken this many times [`Sectioner::boundary_band`] inside the layer
+/// ([`Planner::inside_hair`]) ...
+pub const INSIDE_BANDS: f64 = 4.0;
+/// ... at most this share of the layer's thickness.
+pub const INSIDE_MAX_SHARE: f64 = 0.25;
 /// How far (a share of the distance from a crease's contour point to where
 /// its tangent meets a layer plane) the edge's point in that plane's
 /// section may lie from the tangent's end to be taken for it
@@ -474,6 +480,9 @@ pub struct Planner<'s, 'm> {
     /// The exact sections at the last few layer planes measured (the
     /// candidates of one layer share its bottom plane).
     plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<PlaneSection>)>>,
+    /// Planes a hair from a flat height, and whether each runs along a
+    /// trimming edge ([`Planner::inside_hair`]), as found.
+    edge_planes: std::sync::Mutex<Vec<(f64, bool)>>,
 }
 
 /// A height where every horizontal point of the part is a summit or a
@@ -674,6 +683,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             inner_vertices,
             summits,
             plane_sections: std::sync::Mutex::new(Vec::new()),
+            edge_planes: std::sync::Mutex::new(Vec::new()),
         })
     }
 

@@ -5,13 +5,53 @@
 use super::*;
 
 impl Planner<'_, '_> {
+    /// How far inside a layer `t` thick, from its plane `z` where the part
+    /// is horizontal (`inward` +1 for its bottom, -1 for its top), its
+    /// exact section is taken: [`INSIDE_STEP`] of it, the limit of the
+    /// section as the plane nears `z`; but where the plane there runs
+    /// along a face's trimming edge ([`Sectioner::runs_along_trimmed_edge`]:
+    /// a wall trimmed at a step's height, whose strip along the edge the
+    /// inside test keeps a hair on the side where the part has no wall),
+    /// [`INSIDE_BANDS`] times the band within which a trimming edge's side
+    /// is uncertain, at most [`INSIDE_MAX_SHARE`] of the layer. (Deeper
+    /// everywhere, the section a hair from a flat that a fillet meets
+    /// tangentially would move as the square root of the hair.)
+    pub fn inside_hair(&self, z: f64, inward: f64, t: f64) -> f64 {
+        let hair = INSIDE_STEP * t;
+        let deep = (INSIDE_BANDS * self.sectioner.boundary_band()).min(INSIDE_MAX_SHARE * t);
+        if hair >= deep {
+            return hair;
+        }
+        // (The plane itself is looked at: the strip the inside test keeps
+        // is as wide as the band where a point counts as on the edge,
+        // which may be narrower than the polygons' tolerance.)
+        let probe = z + inward * hair;
+        let known = self
+            .edge_planes
+            .lock()
+            .ok()
+            .and_then(|k| k.iter().find(|(h, _)| *h == probe).map(|k| k.1));
+        let along = known.unwrap_or_else(|| {
+            let along = self.sectioner.runs_along_trimmed_edge(probe);
+            if let Ok(mut k) = self.edge_planes.lock() {
+                k.push((probe, along));
+            }
+            along
+        });
+        if along {
+            deep
+        } else {
+            hair
+        }
+    }
+
     /// A layer plane of `[z0, z0 + t]` where the exact section is taken:
     /// the plane itself (at a summit's or hollow's plane, at the summit's
     /// own height, where the section holds the summit point), or a hair
     /// inside the layer where the part is horizontal there otherwise (a
     /// horizontal face or a saddle has no one curve of section at its own
-    /// height).
-    pub(super) fn measured_plane(&self, z: f64, z0: f64, t: f64) -> f64 {
+    /// height: [`Self::inside_hair`]).
+    pub fn measured_plane(&self, z: f64, z0: f64, t: f64) -> f64 {
         if let Some(plane) = self
             .summits
             .iter()
@@ -25,10 +65,9 @@ impl Planner<'_, '_> {
             .any(|&h| (h - z).abs() <= BOUNDARY_MERGE);
         if !flat {
             z
-        } else if z <= z0 + 0.5 * t {
-            z + INSIDE_STEP * t
         } else {
-            z - INSIDE_STEP * t
+            let inward = if z <= z0 + 0.5 * t { 1.0 } else { -1.0 };
+            z + inward * self.inside_hair(z, inward, t)
         }
     }
 

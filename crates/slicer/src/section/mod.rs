@@ -138,6 +138,11 @@ pub const FOOT_STEP: f64 = 1e-2;
 /// Height residual (relative to the part size) at which a point counts as
 /// on the plane.
 pub const HEIGHT_RESIDUAL: f64 = 1e-13;
+/// Points in a row of one face's section piece, within the boundary band
+/// of its trimming edge, beyond which the plane runs along that edge
+/// ([`Sectioner::runs_along_trimmed_edge`]; a piece that crosses the edge
+/// has its end there, and at most a neighbour or two near it).
+pub const EDGE_RUN_POINTS: usize = 3;
 /// A point within this many model resolutions (the file's own tolerance)
 /// of a trimming edge is on that edge.
 pub const ON_BOUNDARY_RESOLUTIONS: f64 = 10.0;
@@ -518,6 +523,10 @@ pub struct Sectioner<'m> {
     bbox: Aabb,
     /// Distance (mm) within which a point counts as on a trimming edge.
     on_boundary: f64,
+    /// Distance (mm) within which a point's side of a trimming edge is
+    /// uncertain: `on_boundary`, or the inside-test polygons' tolerance
+    /// on the largest trimmed face where that is larger.
+    boundary_band: f64,
     /// Each face's seed grid for closest-point projections onto the whole
     /// face (made on the first).
     seed_grids: Vec<std::sync::OnceLock<trusurf_geometry::SeedGrid>>,
@@ -555,6 +564,9 @@ impl<'m> Sectioner<'m> {
             zr = (zr.0.min(g.range.0), zr.1.max(g.range.1));
         }
         let size = (zr.1 - zr.0).abs().max(1.0);
+        let on_boundary = (ON_BOUNDARY_RESOLUTIONS * model.info.resolution_mm)
+            .max(1e-9 * size)
+            .min(ON_BOUNDARY_CAP.min(ON_BOUNDARY_CAP_RELATIVE * model_size(model)));
         let bb = model.bbox();
         let z_range = if bb.is_empty() {
             zr
@@ -568,9 +580,16 @@ impl<'m> Sectioner<'m> {
             z_eps: HEIGHT_RESIDUAL * size * 1e3,
             z_range,
             bbox: bb,
-            on_boundary: (ON_BOUNDARY_RESOLUTIONS * model.info.resolution_mm)
-                .max(1e-9 * size)
-                .min(ON_BOUNDARY_CAP.min(ON_BOUNDARY_CAP_RELATIVE * model_size(model))),
+            on_boundary,
+            boundary_band: model
+                .faces
+                .iter()
+                .filter(|f| f.is_trimmed())
+                .map(|f| {
+                    let b = f.surface.control_bbox();
+                    trusurf_geometry::face::TRIM_POLYGON_RELATIVE * (b.max - b.min).length()
+                })
+                .fold(on_boundary, f64::max),
             seed_grids: (0..model.faces.len())
                 .map(|_| std::sync::OnceLock::new())
                 .collect(),
@@ -607,6 +626,44 @@ impl<'m> Sectioner<'m> {
     /// Lowest and highest z of the model.
     pub fn z_range(&self) -> (f64, f64) {
         self.z_range
+    }
+
+    /// The distance (mm) within which a point's side of a face's trimming
+    /// edge is uncertain: where a point counts as on the edge (kept on the
+    /// face), or the tolerance of the polygons that test inside on the
+    /// largest trimmed face, where that is larger.
+    pub fn boundary_band(&self) -> f64 {
+        self.boundary_band
+    }
+
+    /// Whether the plane `h` runs along a face's trimming edge: a piece of
+    /// some trimmed face's section there (on its grid, before chaining)
+    /// with more than [`EDGE_RUN_POINTS`] points in a row within
+    /// [`Self::boundary_band`] of that face's edge. A plane that near a
+    /// horizontal trimmed edge (a wall trimmed at a step's height) cuts a
+    /// strip along the edge that the inside test cannot tell from the
+    /// face, on either side of it.
+    pub fn runs_along_trimmed_edge(&self, h: f64) -> bool {
+        let band = self.boundary_band;
+        (0..self.grids.len()).any(|fi| {
+            let g = &self.grids[fi];
+            if !g.trimmed || g.range.1 < h - self.z_eps || g.range.0 > h + self.z_eps {
+                return false;
+            }
+            let mut pieces = Vec::new();
+            self.face_chains(fi, h, &mut pieces);
+            pieces.iter().any(|piece| {
+                let mut run = 0;
+                piece.iter().any(|p| {
+                    run = if self.near_boundary(fi, p.xyz, band) {
+                        run + 1
+                    } else {
+                        0
+                    };
+                    run > EDGE_RUN_POINTS
+                })
+            })
+        })
     }
 
     /// Heights where the real part of some face is horizontal (its summits,
