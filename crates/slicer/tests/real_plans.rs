@@ -253,3 +253,38 @@ fn a_layer_no_sheet_makes_is_split_at_a_vertex_inside_it() {
         across.judged
     );
 }
+
+/// A layer made to measure is reported with the error that judged it:
+/// the exact error where the plan is by the exact error (occ22470's layer
+/// under its step read "predicted error 35.5953 mm" beside a prediction
+/// of 0.2457 mm), the prediction otherwise.
+#[test]
+fn a_layer_made_to_measure_names_the_error_that_judged_it() {
+    let Some(dir) = fixtures_or_skip("a_layer_made_to_measure_names_the_error_that_judged_it")
+    else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/bearing.iges")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    for (settings, by) in [
+        (guaranteed(0.1), "(exact error"),
+        (
+            PlanSettings::new(0.1, ThicknessDb::default_db()),
+            "(predicted error",
+        ),
+    ] {
+        let plan = Planner::new(&s, settings)
+            .unwrap()
+            .plan(&mut |_| {})
+            .unwrap();
+        let custom: Vec<&String> = plan
+            .warnings
+            .iter()
+            .filter(|w| w.contains("needs a sheet made to"))
+            .collect();
+        assert!(!custom.is_empty(), "{:?}", plan.warnings);
+        for w in custom {
+            assert!(w.contains(by), "{w}");
+        }
+    }
+}
