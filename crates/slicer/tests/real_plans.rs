@@ -254,10 +254,11 @@ fn a_layer_no_sheet_makes_is_split_at_a_vertex_inside_it() {
     );
 }
 
-/// A layer made to measure is reported with the error that judged it:
-/// the exact error where the plan is by the exact error (occ22470's layer
-/// under its step read "predicted error 35.5953 mm" beside a prediction
-/// of 0.2457 mm), the prediction otherwise.
+/// A layer made to measure, and the count of layers over the tolerance,
+/// are reported with the error that judged them: the exact error where
+/// the plan is by the exact error (occ22470's layer under its step read
+/// "predicted error 35.5953 mm" beside a prediction of 0.2457 mm), the
+/// prediction otherwise.
 #[test]
 fn a_layer_made_to_measure_names_the_error_that_judged_it() {
     let Some(dir) = fixtures_or_skip("a_layer_made_to_measure_names_the_error_that_judged_it")
@@ -285,6 +286,17 @@ fn a_layer_made_to_measure_names_the_error_that_judged_it() {
         assert!(!custom.is_empty(), "{:?}", plan.warnings);
         for w in custom {
             assert!(w.contains(by), "{w}");
+        }
+        // (Its first layer, 5 um at the bottom, is over by its exact error:
+        // unbounded, a ruling there lies nearly flat.)
+        if by == "(exact error" {
+            assert!(
+                plan.warnings
+                    .iter()
+                    .any(|w| w.contains("over the tolerance by their exact error")),
+                "{:?}",
+                plan.warnings
+            );
         }
     }
 }

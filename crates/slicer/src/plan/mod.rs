@@ -185,7 +185,9 @@ pub struct Layer {
     pub inflection: bool,
     /// Why this thickness.
     pub limited_by: LimitedBy,
-    /// Whether the predicted error is within the tolerance that applied.
+    /// Whether the error that judged the layer is within the tolerance
+    /// that applied: the prediction, or with [`Inflection::Exact`] its
+    /// exact error.
     pub within_tolerance: bool,
     /// Closed loops at mid-height.
     pub loops: usize,
@@ -239,7 +241,8 @@ pub struct Summary {
     pub layers: usize,
     /// Largest predicted error of any layer (mm); `None` if unbounded.
     pub max_predicted_error: Option<f64>,
-    /// Layers whose predicted error is over the tolerance.
+    /// Layers over the tolerance by the error that judged them (see
+    /// [`Layer::within_tolerance`]).
     pub layers_over_tolerance: usize,
     /// Height built (mm).
     pub build_height: f64,
@@ -1159,8 +1162,13 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
         let over = layers.iter().filter(|l| !l.within_tolerance).count();
         if over > 0 {
+            let by = if self.settings.inflection == Inflection::Exact {
+                "exact"
+            } else {
+                "predicted"
+            };
             warnings.push(format!(
-                "{over} layer(s) predicted over the tolerance (see limited_by)"
+                "{over} layer(s) over the tolerance by their {by} error (see limited_by)"
             ));
         }
         let max_err = layers
