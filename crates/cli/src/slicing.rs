@@ -556,7 +556,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     // (A plan by the exact error at mid placement was judged on its layers
     // as cut, crossings merged and listed: verified already.)
     let measure_again = verify && (placed || settings.inflection != Inflection::Exact);
-    let by_exact = settings.inflection == Inflection::Exact;
+    let judged_by = settings.judging_error();
     let cut = if measure_again || a.stl.is_some() || a.emit.is_some() {
         if let Some(b) = &bar {
             b.set_message("cutting");
@@ -657,7 +657,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         Some(p) => files::write_atomic(p, text.as_bytes())?,
         None => {}
     }
-    print_table(&plan, a.tol, by_exact);
+    print_table(&plan, a.tol, judged_by);
     for w in model.info.warnings.iter().chain(&plan.warnings) {
         eprintln!("trusurf: warning: {w}");
     }
@@ -688,7 +688,7 @@ fn progress_bar() -> Option<indicatif::ProgressBar> {
     Some(b)
 }
 
-fn print_table(plan: &Plan, tol: f64, by_exact: bool) {
+fn print_table(plan: &Plan, tol: f64, judged_by: &str) {
     let exact = plan.summary.layers_over_tolerance_actual.is_some();
     out!(
         "{:>5} {:>10} {:>10} {:>9} {:>12} {:>12}  {:<5} {:<15} {:>5}",
@@ -731,9 +731,8 @@ fn print_table(plan: &Plan, tol: f64, by_exact: bool) {
         );
     }
     let s = &plan.summary;
-    let by = if by_exact { "exact" } else { "predicted" };
     out!(
-        "{} layers, build height {:.4} mm, max predicted error {} (tolerance {tol} mm), {} over tolerance by the {by} error",
+        "{} layers, build height {:.4} mm, max predicted error {} (tolerance {tol} mm), {} over tolerance by the {judged_by} error",
         s.layers,
         s.build_height,
         s.max_predicted_error.map_or("unbounded".into(), |e| format!("{e:.6} mm")),

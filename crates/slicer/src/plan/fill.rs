@@ -292,13 +292,8 @@ impl Planner<'_, '_> {
                 }
                 out.pop();
                 let from = self.cut_from(t);
-                // (The error that judged it: the exact one where the plan
-                // is by the exact error.)
-                let by = if j.exact.is_some() {
-                    "exact"
-                } else {
-                    "predicted"
-                };
+                // (Named by the error that judged it.)
+                let by = self.settings.judging_error();
                 warnings.push(format!(
                     "z {z0:.4}..{end_z:.4} mm: this layer needs a sheet made to {t:.4} mm{} ({by} error {})",
                     from.as_ref().map_or(String::new(), |f| format!(", cut from {f}")),

@@ -108,6 +108,17 @@ pub enum ContourPoints {
 }
 
 impl PlanSettings {
+    /// The error that judges each layer, as reports name it: `"exact"`
+    /// for sloped edges planned by [`Inflection::Exact`], else
+    /// `"predicted"` (square edges are judged by their cusp `t |n_z|`).
+    pub fn judging_error(&self) -> &'static str {
+        if self.inflection == Inflection::Exact && self.edges == Edges::Sloped {
+            "exact"
+        } else {
+            "predicted"
+        }
+    }
+
     /// Adaptive sloped layers with the given tolerance and stock.
     pub fn new(tolerance: f64, stock: ThicknessDb) -> Self {
         Self {
@@ -1162,13 +1173,9 @@ impl<'s, 'm> Planner<'s, 'm> {
         }
         let over = layers.iter().filter(|l| !l.within_tolerance).count();
         if over > 0 {
-            let by = if self.settings.inflection == Inflection::Exact {
-                "exact"
-            } else {
-                "predicted"
-            };
             warnings.push(format!(
-                "{over} layer(s) over the tolerance by their {by} error (see limited_by)"
+                "{over} layer(s) over the tolerance by their {} error (see limited_by)",
+                self.settings.judging_error()
             ));
         }
         let max_err = layers
