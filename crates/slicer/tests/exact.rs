@@ -15,7 +15,8 @@
 
 use trusurf_slicer::plan::INSIDE_STEP;
 use trusurf_slicer::{
-    Inflection, LimitedBy, Measure, PlanSettings, Planner, SectionOptions, Sectioner, ThicknessDb,
+    Edges, Inflection, LimitedBy, Measure, PlanSettings, Planner, SectionOptions, Sectioner,
+    ThicknessDb,
 };
 use trusurf_testkit::{fixtures_or_skip, REAL_CLOSED_MODELS};
 
@@ -283,11 +284,16 @@ fn exact_inplane_of_revolved_layers_matches_the_meridian() {
 /// Every layer of a plan by the exact error meets the tolerance, or says
 /// that not even the thinnest sheet could.
 fn guaranteed(path: &std::path::Path, tolerances: &[f64]) {
+    guaranteed_with(path, tolerances, Edges::Sloped);
+}
+
+fn guaranteed_with(path: &std::path::Path, tolerances: &[f64], edges: Edges) {
     let m = trusurf_iges::read_file(path).unwrap();
     let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
     for &tol in tolerances {
         let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
         settings.inflection = Inflection::Exact;
+        settings.edges = edges;
         let planner = Planner::new(&s, settings).unwrap();
         let plan = planner.plan(&mut |_| {}).unwrap();
         // What the planner judged is the layer as it is cut (crossing
@@ -393,6 +399,89 @@ fn planning_by_the_exact_error_meets_the_tolerance() {
     for name in ["filleted_box_nurbs_trimmed.igs", "twisted_loft_b128.igs"] {
         guaranteed(&dir.join(name), &[0.1]);
     }
+}
+
+/// Square edges are cut as vertical walls through the contour at
+/// mid-height: on the sphere (centre (0, 0, 50), radius 50) the wall of a
+/// layer is the cylinder of the mid-height circle's radius, so its exact
+/// error has a closed form: the cusp height at the rulings is the larger
+/// distance of the wall's ends from the sphere, the in-plane difference the
+/// wall's radius against the section circle's at each measured plane.
+/// (They were measured as sloped rulings: 0.025 mm for layers whose
+/// staircase is 0.1 mm off; and planned by the exact error, never
+/// measured: every layer read unbounded.)
+#[test]
+fn square_edges_are_measured_as_vertical_walls() {
+    let Some(dir) = fixtures_or_skip("square_edges_are_measured_as_vertical_walls") else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("sphere_r50_b128.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let (c, r) = (50.0f64, 50.0f64);
+    // (The top plane is 100 - 1.4e-14, the summit's own plane: its
+    // section is the pole itself, not the circle of radius sqrt(2 R 1e-14).)
+    let radius = |z: f64| match r - (z - c).abs() {
+        h if h <= 1e-9 => 0.0,
+        h => (h * (2.0 * r - h)).sqrt(),
+    };
+    let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+    settings.edges = Edges::Square;
+    let p = Planner::new(&s, settings).unwrap();
+    let mut plan = p.plan(&mut |_| {}).unwrap();
+    p.verify(&mut plan).unwrap();
+    let chord = s.options().chord_tolerance;
+    let mut compared = 0;
+    for l in &plan.layers {
+        let (z0, t) = (l.z_bottom, l.thickness);
+        let wall = radius(z0 + 0.5 * t);
+        let planes = [p.measured_plane(z0, z0, t), p.measured_plane(z0 + t, z0, t)];
+        let cusp = planes
+            .map(|z| ((wall * wall + (z - c) * (z - c)).sqrt() - r).abs())
+            .into_iter()
+            .fold(0.0, f64::max);
+        let inplane = planes
+            .map(|z| (wall - radius(z)).abs())
+            .into_iter()
+            .fold(0.0, f64::max);
+        let (e, measure) = p.exact_layer(z0, t).unwrap();
+        assert!(
+            (e.cusp_rulings - cusp).abs() <= 1e-9 && (e.inplane_rulings - inplane).abs() <= 1e-9,
+            "layer {} [{z0}, {}]: cusp {} against {cusp}, in plane {} against {inplane}",
+            l.index,
+            l.z_top,
+            e.cusp_rulings,
+            e.inplane_rulings
+        );
+        // Judged by the cusp height, as the rule judges square edges; the
+        // flat strips between rulings add at most the chord tolerance.
+        assert_eq!(measure, e.cusp, "layer {}", l.index);
+        assert!(
+            e.cusp >= cusp - 1e-9 && e.cusp <= cusp + chord,
+            "layer {}",
+            l.index
+        );
+        // The verification measures the same walls.
+        let verified = l.actual_error.unwrap();
+        assert!(
+            (verified - e.cusp).abs() <= chord,
+            "layer {}: {verified}",
+            l.index
+        );
+        // The rule's wall is at one plane: the wall at mid-height about
+        // halves it (within the curvature's share, t^2 / 8R).
+        let rule = l.predicted_error.unwrap();
+        assert!(
+            e.cusp <= 0.5 * rule + t * t / (4.0 * r) + chord,
+            "layer {}: exact {} against the rule's {rule}",
+            l.index,
+            e.cusp
+        );
+        compared += 1;
+    }
+    assert!(compared > 100, "{compared} layers");
+    // Planned by the exact error, every layer is measured, and within the
+    // tolerance where a sheet can make it.
+    guaranteed_with(&dir.join("sphere_r50_b128.igs"), &[0.1], Edges::Square);
 }
 
 /// Under revolved_3surf's pole at 0.01 mm the fill once ended in a 0.3 mm

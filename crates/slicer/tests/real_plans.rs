@@ -267,10 +267,11 @@ fn a_layer_made_to_measure_names_the_error_that_judged_it() {
     };
     let m = trusurf_iges::read_file(&dir.join("real/occt/bearing.iges")).unwrap();
     let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
-    // Square edges are judged by their cusp, whatever the procedure.
+    // Square edges too are judged by their exact error (their walls' cusp
+    // height) in a plan by it.
     let mut square = guaranteed(0.1);
     square.edges = trusurf_slicer::Edges::Square;
-    assert_eq!(square.judging_error(), "predicted");
+    assert_eq!(square.judging_error(), "exact");
     assert_eq!(guaranteed(0.1).judging_error(), "exact");
     for (settings, by) in [
         (guaranteed(0.1), "(exact error"),

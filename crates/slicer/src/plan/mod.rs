@@ -70,7 +70,9 @@ pub enum Edges {
     /// TruSurf's sloped edges along the rulings.
     Sloped,
     /// Conventional square edges (baseline: adaptive by the cusp `t |n_z|`,
-    /// Dolenc & Makela, judged at the layer's bottom, middle and top).
+    /// Dolenc & Makela, judged at the layer's bottom, middle and top). The
+    /// walls are cut vertical through the contour at mid-height and judged
+    /// by their cusp height (exactly so with [`Inflection::Exact`]).
     Square,
 }
 
@@ -109,10 +111,9 @@ pub enum ContourPoints {
 
 impl PlanSettings {
     /// The error that judges each layer, as reports name it: `"exact"`
-    /// for sloped edges planned by [`Inflection::Exact`], else
-    /// `"predicted"` (square edges are judged by their cusp `t |n_z|`).
+    /// for a plan by [`Inflection::Exact`], else `"predicted"`.
     pub fn judging_error(&self) -> &'static str {
-        if self.inflection == Inflection::Exact && self.edges == Edges::Sloped {
+        if self.inflection == Inflection::Exact {
             "exact"
         } else {
             "predicted"
@@ -356,6 +357,11 @@ pub const CHORD_REACH: f64 = 1.0;
 /// measured) only where its predicted error is over this many times the
 /// tolerance: the prediction may be pessimistic.
 pub const EXACT_SCREEN_FACTOR: f64 = 2.0;
+/// [`EXACT_SCREEN_FACTOR`] for square edges: their walls are cut through
+/// the contour at mid-height, so their exact cusp is about half the
+/// conventional rule `t |n_z|` (whose wall is at one of the layer's
+/// planes) that screens them.
+pub const SQUARE_EXACT_SCREEN_FACTOR: f64 = 2.0 * EXACT_SCREEN_FACTOR;
 
 /// One layer of an exact gap fill: sheet index, height reached (quanta
 /// from the gap's start) and its judgement.
@@ -843,11 +849,19 @@ impl<'s, 'm> Planner<'s, 'm> {
     /// only a lower bound).
     fn judge(&self, z0: f64, t: f64, screen: bool) -> Result<Judged, PlanError> {
         let model = self.sectioner.model();
+        let exact_mode = self.settings.inflection == Inflection::Exact;
         if self.settings.edges == Edges::Square {
             let levels = [z0 + INSIDE_STEP * t, z0 + 0.5 * t, z0 + t - INSIDE_STEP * t];
-            // Screening first, as for sloped edges.
+            // Screening first, as for sloped edges (by the exact error, a
+            // candidate is screened out only far over: the walls are cut
+            // through the contour at mid-height, about halving the rule).
+            let factor = if exact_mode {
+                SQUARE_EXACT_SCREEN_FACTOR
+            } else {
+                1.0
+            };
             for &z in levels.iter().filter(|_| screen) {
-                let over = self.screen(z, 1.0, &|d, _| {
+                let over = self.screen(z, factor, &|d, _| {
                     d.natural_normal().map(|n| square_edge_cusp(t, n.z))
                 });
                 if let Some(error) = over {
@@ -858,11 +872,9 @@ impl<'s, 'm> Planner<'s, 'm> {
             let (mut loops, mut points) = (0, 0);
             let mut open_gap: Option<f64> = None;
             let mut open = Vec::new();
+            let mut mid = None;
             for (k, z) in levels.into_iter().enumerate() {
                 let c = self.contour_near_ends(z, false)?;
-                if k == 1 {
-                    open = c.open.clone();
-                }
                 loops = loops.max(c.loops);
                 points += c.points.len();
                 open_gap = match (open_gap, c.open_gap) {
@@ -872,18 +884,30 @@ impl<'s, 'm> Planner<'s, 'm> {
                 for p in &c.points {
                     error = error.max(square_edge_cusp(t, p.normal.z));
                 }
+                if k == 1 {
+                    open = c.open.clone();
+                    mid = Some(c);
+                }
             }
+            let exact = match mid.filter(|_| exact_mode) {
+                Some(c) => Some(self.exact_judgement(z0, t, &c.points, &c.per_loop, screen)?),
+                None => None,
+            };
+            let (exact, crossings) = match exact {
+                Some((e, c)) => (Some(e), c),
+                None => (None, Vec::new()),
+            };
             return Ok(Judged {
-                error,
+                error: exact.as_ref().map_or(error, |e| e.judged),
                 predicted: error,
-                exact: None,
+                exact,
                 inflection: false,
                 loops,
                 points,
                 creases: 0,
                 open_gap,
                 open,
-                crossings: Vec::new(),
+                crossings,
             });
         }
         // Screening: any one point over the tolerance rejects the layer
@@ -891,7 +915,6 @@ impl<'s, 'm> Planner<'s, 'm> {
         let zm = z0 + 0.5 * t;
         // Screening looks at every grid crossing, so it applies only when
         // those are the points that judge the layer.
-        let exact_mode = self.settings.inflection == Inflection::Exact;
         let factor = if exact_mode { EXACT_SCREEN_FACTOR } else { 1.0 };
         if screen && self.settings.points.is_none() {
             let over = self.screen(zm, factor, &|d, face| {
@@ -954,22 +977,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         // By the exact error: measured until it is known to be over the
         // tolerance (screened candidates are rejected by that lower bound).
         let exact = if exact_mode {
-            let limit = if screen {
-                self.settings.tolerance
-            } else {
-                f64::INFINITY
-            };
-            // First the rulings through the grid's crossings alone (a
-            // subset of the rulings cut, so a lower bound of the error):
-            // over the tolerance, the layer is rejected at once.
-            let lower = screen.then(|| {
-                self.exact_of(z0, t, &pts, &per_loop, limit, Scope::Rulings)
-                    .0
-            });
-            match lower {
-                Some(e) if e.judged > limit => Some((e, Vec::new())),
-                _ => Some(self.exact_layer_within(z0, t, limit)?),
-            }
+            Some(self.exact_judgement(z0, t, &pts, &per_loop, screen)?)
         } else {
             None
         };
@@ -1002,6 +1010,34 @@ impl<'s, 'm> Planner<'s, 'm> {
             open,
             crossings,
         })
+    }
+
+    /// The exact error of the layer `[z0, z0 + t]` whose contour at
+    /// mid-height (from the grid's crossings) is `pts`, and where its
+    /// rulings crossed; with `screen`, measured only until it is known to
+    /// be over the tolerance: first on the rulings through `pts` alone (a
+    /// lower bound of the error: over the tolerance, the layer is rejected
+    /// at once), then on the rulings the cutter follows.
+    fn exact_judgement(
+        &self,
+        z0: f64,
+        t: f64,
+        pts: &[PointGeometry],
+        per_loop: &[usize],
+        screen: bool,
+    ) -> Result<(ExactError, Vec<RulingAt>), PlanError> {
+        let limit = if screen {
+            self.settings.tolerance
+        } else {
+            f64::INFINITY
+        };
+        if screen {
+            let (lower, _) = self.exact_of(z0, t, pts, per_loop, limit, Scope::Rulings);
+            if lower.judged > limit {
+                return Ok((lower, Vec::new()));
+            }
+        }
+        self.exact_layer_within(z0, t, limit)
     }
 
     /// The tolerance a judged layer must meet.

@@ -29,9 +29,12 @@ impl Planner<'_, '_> {
         let mut by_cusp = Vec::with_capacity(per_loop.len());
         let mut at = 0;
         let z_cut = z0 + 0.5 * t;
+        // Square edges: vertical walls through the contour, judged by their
+        // cusp height as the conventional rule judges them.
+        let square = self.settings.edges == Edges::Square;
         // The junctions of the exact sections at both planes, where crease
         // rulings end (fetched once for all of them).
-        let junctions = if pts.iter().any(|p| p.crease) {
+        let junctions = if !square && pts.iter().any(|p| p.crease) {
             [planes.0, planes.1].map(|z| {
                 let plane = self.plane_section(z);
                 plane
@@ -48,9 +51,18 @@ impl Planner<'_, '_> {
         };
         for &n in per_loop {
             let l = &pts[at..at + n];
-            by_cusp.push(l.iter().map(|p| self.judged_by_cusp(p, t)).collect());
+            by_cusp.push(
+                l.iter()
+                    .map(|p| square || self.judged_by_cusp(p, t))
+                    .collect(),
+            );
             let mut l = l.to_vec();
-            for g in l.iter_mut().filter(|g| g.crease) {
+            if square {
+                for g in &mut l {
+                    g.cutting = glam::DVec3::Z;
+                }
+            }
+            for g in l.iter_mut().filter(|g| g.crease && !square) {
                 self.crease_chord(g, z_cut, planes, (z0, z0 + t), &junctions);
             }
             loops.push(l);
@@ -58,7 +70,9 @@ impl Planner<'_, '_> {
         }
         let mut r =
             LayerRulings::new(loops, by_cusp, z_cut, planes).with_face_sides(self.sides.clone());
-        self.converge_at_vertices(&mut r, z0, t);
+        if !square {
+            self.converge_at_vertices(&mut r, z0, t);
+        }
         r
     }
 
