@@ -702,3 +702,49 @@ fn just_under_a_lying_cylinders_top_the_caps_close_the_loop() {
         }
     }
 }
+
+/// Where a trimming edge runs within a hair of a grid point, the section
+/// still closes: on occ22470 the wall face 0 is cut along a grid row with
+/// its grid points 4.2 mm apart, and near z = 74.4 its left trimming edge
+/// passes 0.036 mm beyond the grid point at u = 0.75. The clip took that
+/// crossing (nearest to the chord) for the one the curve meets halfway
+/// along the chord, the face's piece shrank to a spur, and the section
+/// was left open by 6 mm (at 74.4, 83.2 and 94.8, heights a square plan
+/// at 0.2 mm steps meets). Closed, its length and area lie between those
+/// of the sections 0.05 mm below and above.
+#[test]
+fn a_trimming_edge_beside_a_grid_point_leaves_the_section_closed() {
+    let Some(dir) =
+        fixtures_or_skip("a_trimming_edge_beside_a_grid_point_leaves_the_section_closed")
+    else {
+        return;
+    };
+    let model = trusurf_iges::read_file(&dir.join("real/occt/occ22470.igs")).unwrap();
+    let (options, _) = SectionOptions::for_model(&model);
+    let s = Sectioner::new(&model, options);
+    for z in [74.39, 74.4, 74.401, 83.2, 94.8] {
+        let sec = s.section(z);
+        assert!(
+            sec.loops.len() == 1 && sec.open_pieces.is_empty(),
+            "z = {z}: {} loops, {} open",
+            sec.loops.len(),
+            sec.open_pieces.len()
+        );
+        let (below, above) = (s.section(z - 0.05), s.section(z + 0.05));
+        let between = |f: &dyn Fn(&trusurf_slicer::Section) -> f64| {
+            let (a, b, x) = (f(&below), f(&above), f(&sec));
+            x >= a.min(b) - 1e-3 * a.abs() && x <= a.max(b) + 1e-3 * a.abs()
+        };
+        let area = |s: &trusurf_slicer::Section| s.loops.iter().map(|l| l.area).sum::<f64>();
+        assert!(
+            between(&|s| s.total_length()) && between(&area),
+            "z = {z}: length {} (below {}, above {}), area {} (below {}, above {})",
+            sec.total_length(),
+            below.total_length(),
+            above.total_length(),
+            area(&sec),
+            area(&below),
+            area(&above)
+        );
+    }
+}

@@ -381,14 +381,22 @@ impl<'m> Sectioner<'m> {
         let reach = |a: &SectionPoint, b: &SectionPoint| {
             (b.xyz - a.xyz).length().max(self.options.join_tolerance)
         };
-        // The exact boundary crossing nearest to the segment a-b.
+        // The exact boundary crossing where the curve from a to b crosses
+        // the boundary: of those within reach of the segment a-b, the one
+        // the way from a to b passes nearest (the least detour |a - e| +
+        // |e - b| - |a - b|). A crossing nearest to the segment may lie
+        // just beyond one of its ends: where a trimming edge runs near a
+        // grid point, its crossing 0.036 mm past that point beat the one
+        // the curve meets halfway along a 5 mm chord bowed by 0.05 mm, and
+        // the face's piece shrank to a spur (occ22470 at z = 74.4).
         let nearest = |a: &SectionPoint, b: &SectionPoint| -> Option<usize> {
-            let (d, k) = ends
-                .iter()
+            let chord = (b.xyz - a.xyz).length();
+            ends.iter()
                 .enumerate()
-                .map(|(k, &e)| (dist_point_segment(e, a.xyz, b.xyz), k))
-                .min_by(|x, y| x.0.total_cmp(&y.0))?;
-            (d <= reach(a, b)).then_some(k)
+                .filter(|&(_, &e)| dist_point_segment(e, a.xyz, b.xyz) <= reach(a, b))
+                .map(|(k, &e)| ((e - a.xyz).length() + (b.xyz - e).length() - chord, k))
+                .min_by(|x, y| x.0.total_cmp(&y.0))
+                .map(|(_, k)| k)
         };
         // Where the curve leaves and comes back between two inside points:
         // the crossings near the segment first and last along it.
