@@ -273,8 +273,10 @@ fn a_layer_made_to_measure_names_the_error_that_judged_it() {
     square.edges = trusurf_slicer::Edges::Square;
     assert_eq!(square.judging_error(), "exact");
     assert_eq!(guaranteed(0.1).judging_error(), "exact");
+    // (At 0.5 um, so that layers the sheets cannot make are over by their
+    // exact error: at 0.1 mm every layer of this 0.03 mm part is within.)
     for (settings, by) in [
-        (guaranteed(0.1), "(exact error"),
+        (guaranteed(0.0005), "(exact error"),
         (
             PlanSettings::new(0.1, ThicknessDb::default_db()),
             "(predicted error",
@@ -293,8 +295,6 @@ fn a_layer_made_to_measure_names_the_error_that_judged_it() {
         for w in custom {
             assert!(w.contains(by), "{w}");
         }
-        // (Its first layer, 5 um at the bottom, is over by its exact error:
-        // unbounded, a ruling there lies nearly flat.)
         if by == "(exact error" {
             assert!(
                 plan.warnings
@@ -305,4 +305,48 @@ fn a_layer_made_to_measure_names_the_error_that_judged_it() {
             );
         }
     }
+}
+
+/// The 0.1 mm `bearing.iges` (file resolution 1e-4 mm) meets its base's
+/// neighbours with gaps of up to 1.3e-4 mm, wider than its join tolerance
+/// (1.6e-5, 1e-4 of its size): the section a hair above the base does not
+/// close (up to some 3e-4 mm above it; a hair above it the plane runs
+/// along a trimming edge), and the first layer's exact error read
+/// unbounded. Its section is now taken where it first closes, by decades,
+/// within a quarter of the layer; every layer is measured.
+#[test]
+fn a_base_whose_section_closes_only_above_the_files_accuracy_is_measured_there() {
+    let Some(dir) = fixtures_or_skip(
+        "a_base_whose_section_closes_only_above_the_files_accuracy_is_measured_there",
+    ) else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/bearing.iges")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    let mut plan = p.plan(&mut |_| {}).unwrap();
+    p.verify(&mut plan).unwrap();
+    for l in &plan.layers {
+        assert!(
+            l.actual_error.is_some_and(f64::is_finite),
+            "layer {} [{}, {}]: {:?}",
+            l.index,
+            l.z_bottom,
+            l.z_top,
+            l.actual_error
+        );
+    }
+    let first = &plan.layers[0];
+    let (z0, t) = (first.z_bottom, first.thickness);
+    let at = p.measured_plane(z0, z0, t);
+    let hair = trusurf_slicer::plan::INSIDE_STEP * t;
+    assert!(at > z0 + hair && at <= z0 + trusurf_slicer::plan::INSIDE_MAX_SHARE * t);
+    // (The depth a decade less leaves it open.)
+    let less = z0 + (at - z0) / trusurf_slicer::plan::INSIDE_DECADE;
+    assert!(!s.trace(less, false).open_pieces.is_empty(), "at {less}");
+    let closed = s.trace(at, true);
+    assert!(
+        closed.open_pieces.is_empty() && closed.loops.len() == 1,
+        "at {at}"
+    );
 }

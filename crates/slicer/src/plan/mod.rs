@@ -347,6 +347,10 @@ pub const INSIDE_STEP: f64 = 1e-6;
 pub const INSIDE_BANDS: f64 = 4.0;
 /// ... at most this share of the layer's thickness.
 pub const INSIDE_MAX_SHARE: f64 = 0.25;
+/// Where the section a hair inside a layer's flat plane does not close,
+/// the depth is tried this many times deeper at a step
+/// ([`Planner::inside_hair`]).
+pub const INSIDE_DECADE: f64 = 10.0;
 /// How far (a share of the distance from a crease's contour point to where
 /// its tangent meets a layer plane) the edge's point in that plane's
 /// section may lie from the tangent's end to be taken for it
@@ -500,9 +504,10 @@ pub struct Planner<'s, 'm> {
     /// The exact sections at the last few layer planes measured (the
     /// candidates of one layer share its bottom plane).
     plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<PlaneSection>)>>,
-    /// Planes a hair from a flat height, and whether each runs along a
-    /// trimming edge ([`Planner::inside_hair`]), as found.
-    edge_planes: std::sync::Mutex<Vec<(f64, bool)>>,
+    /// How far inside each layer plane at a flat height (plane, side,
+    /// thickness) its section is taken ([`Planner::inside_hair`]), as
+    /// found.
+    hairs: std::sync::Mutex<Vec<([f64; 3], f64)>>,
 }
 
 /// A height where every horizontal point of the part is a summit or a
@@ -703,7 +708,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             inner_vertices,
             summits,
             plane_sections: std::sync::Mutex::new(Vec::new()),
-            edge_planes: std::sync::Mutex::new(Vec::new()),
+            hairs: std::sync::Mutex::new(Vec::new()),
         })
     }
 

@@ -15,34 +15,60 @@ impl Planner<'_, '_> {
     /// [`INSIDE_BANDS`] times the band within which a trimming edge's side
     /// is uncertain, at most [`INSIDE_MAX_SHARE`] of the layer. (Deeper
     /// everywhere, the section a hair from a flat that a fillet meets
-    /// tangentially would move as the square root of the hair.)
+    /// tangentially would move as the square root of the hair.) And where
+    /// the section a hair inside does not close (within the model's own
+    /// accuracy of a horizontal face, whose edges meet its neighbours'
+    /// with gaps wider than the join tolerance: the 0.1 mm `bearing.iges`,
+    /// 1.3e-4 mm gaps against a join tolerance of 1.6e-5, is open up to
+    /// 3e-4 mm above its base), the nearest depth, by
+    /// [`INSIDE_DECADE`]s, at most [`INSIDE_MAX_SHARE`] of the layer,
+    /// where it closes (none: the hair, and the layer's exact error is
+    /// unbounded there).
     pub fn inside_hair(&self, z: f64, inward: f64, t: f64) -> f64 {
-        let hair = INSIDE_STEP * t;
-        let deep = (INSIDE_BANDS * self.sectioner.boundary_band()).min(INSIDE_MAX_SHARE * t);
-        if hair >= deep {
-            return hair;
+        let key = [z, inward, t];
+        if let Some(h) = self
+            .hairs
+            .lock()
+            .ok()
+            .and_then(|k| k.iter().find(|(at, _)| *at == key).map(|k| k.1))
+        {
+            return h;
         }
+        let hair = INSIDE_STEP * t;
+        let most = INSIDE_MAX_SHARE * t;
+        let deep = (INSIDE_BANDS * self.sectioner.boundary_band()).min(most);
         // (The plane itself is looked at: the strip the inside test keeps
         // is as wide as the band where a point counts as on the edge,
         // which may be narrower than the polygons' tolerance.)
-        let probe = z + inward * hair;
-        let known = self
-            .edge_planes
-            .lock()
-            .ok()
-            .and_then(|k| k.iter().find(|(h, _)| *h == probe).map(|k| k.1));
-        let along = known.unwrap_or_else(|| {
-            let along = self.sectioner.runs_along_trimmed_edge(probe);
-            if let Ok(mut k) = self.edge_planes.lock() {
-                k.push((probe, along));
-            }
-            along
-        });
-        if along {
+        let near = if hair < deep && self.sectioner.runs_along_trimmed_edge(z + inward * hair) {
             deep
         } else {
             hair
+        };
+        let open = |d: f64| {
+            !self
+                .sectioner
+                .trace(z + inward * d, false)
+                .open_pieces
+                .is_empty()
+        };
+        let mut h = near;
+        if open(h) {
+            loop {
+                h *= INSIDE_DECADE;
+                if h > most {
+                    h = near;
+                    break;
+                }
+                if !open(h) {
+                    break;
+                }
+            }
         }
+        if let Ok(mut k) = self.hairs.lock() {
+            k.push((key, h));
+        }
+        h
     }
 
     /// A layer plane of `[z0, z0 + t]` where the exact section is taken:

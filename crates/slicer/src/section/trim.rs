@@ -389,13 +389,24 @@ impl<'m> Sectioner<'m> {
         // grid point, its crossing 0.036 mm past that point beat the one
         // the curve meets halfway along a 5 mm chord bowed by 0.05 mm, and
         // the face's piece shrank to a spur (occ22470 at z = 74.4).
+        // (Of crossings as near the way, within the join tolerance, the one
+        // nearest to the inside point `a`: where `a` itself lies on the
+        // boundary, the piece shrinks to it and the exact walk follows the
+        // curve through the face, as along a strip narrower than a grid
+        // cell by the surface's own edge.)
         let nearest = |a: &SectionPoint, b: &SectionPoint| -> Option<usize> {
             let chord = (b.xyz - a.xyz).length();
-            ends.iter()
+            let near: Vec<(f64, usize)> = ends
+                .iter()
                 .enumerate()
                 .filter(|&(_, &e)| dist_point_segment(e, a.xyz, b.xyz) <= reach(a, b))
                 .map(|(k, &e)| ((e - a.xyz).length() + (b.xyz - e).length() - chord, k))
-                .min_by(|x, y| x.0.total_cmp(&y.0))
+                .collect();
+            let least = near.iter().map(|x| x.0).fold(f64::INFINITY, f64::min);
+            let from_a = |k: usize| (ends[k] - a.xyz).length();
+            near.into_iter()
+                .filter(|x| x.0 <= least + self.options.join_tolerance)
+                .min_by(|x, y| from_a(x.1).total_cmp(&from_a(y.1)))
                 .map(|(_, k)| k)
         };
         // Where the curve leaves and comes back between two inside points:
