@@ -175,7 +175,7 @@ fn draw<DB: DrawingBackend>(
                 .iter()
                 .map(|&p| Circle::new(clip(p), 4, blue.filled())),
         )?
-        .label("predicted (local circle, eqs 1-3)")
+        .label(format!("predicted ({})", plan.prediction))
         .legend(move |(x, y)| Circle::new((x + 12, y), 4, blue.filled()));
     if !exact.is_empty() {
         chart

@@ -35,7 +35,7 @@ fn plots_are_written_as_svg_and_png() {
         "thickness (mm)",
         "tolerance 0.1 mm",
         "exact",
-        "predicted",
+        "predicted (local circle, eqs 1-3)",
     ] {
         assert!(text.contains(label), "no {label:?} in the SVG");
     }

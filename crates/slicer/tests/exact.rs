@@ -429,6 +429,8 @@ fn square_edges_are_measured_as_vertical_walls() {
     let p = Planner::new(&s, settings).unwrap();
     let mut plan = p.plan(&mut |_| {}).unwrap();
     p.verify(&mut plan).unwrap();
+    // (The prediction is the rule's, and reports say so.)
+    assert_eq!(plan.prediction, "cusp rule t |n_z|");
     let chord = s.options().chord_tolerance;
     let mut compared = 0;
     for l in &plan.layers {

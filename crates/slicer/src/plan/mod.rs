@@ -120,6 +120,16 @@ impl PlanSettings {
         }
     }
 
+    /// What a layer's prediction comes from, as reports name it: the
+    /// paper's local circle (eqs 1-3) for sloped edges, the conventional
+    /// cusp rule for square ones.
+    pub fn prediction(&self) -> &'static str {
+        match self.edges {
+            Edges::Sloped => "local circle, eqs 1-3",
+            Edges::Square => "cusp rule t |n_z|",
+        }
+    }
+
     /// Adaptive sloped layers with the given tolerance and stock.
     pub fn new(tolerance: f64, stock: ThicknessDb) -> Self {
         Self {
@@ -281,6 +291,9 @@ pub struct Plan {
     pub warnings: Vec<String>,
     /// Totals.
     pub summary: Summary,
+    /// What the layers' `predicted_error` comes from, as reports name it
+    /// ([`PlanSettings::prediction`]).
+    pub prediction: &'static str,
 }
 
 /// What can stop a plan.
@@ -1246,6 +1259,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             boundaries,
             warnings,
             summary,
+            prediction: self.settings.prediction(),
         };
         if exact_mode {
             sum_up_actual(&mut plan, self.settings.tolerance);
