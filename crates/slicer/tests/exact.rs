@@ -469,11 +469,12 @@ fn square_edges_are_measured_as_vertical_walls() {
             "layer {}: {verified}",
             l.index
         );
-        // The rule's wall is at one plane: the wall at mid-height about
-        // halves it (within the curvature's share, t^2 / 8R).
+        // The rule's wall is at one plane: the wall at mid-height halves
+        // it (on the sphere the rule at the layer's end, (t/2) z/R + t^2/4R
+        // halved, is over the wall's (t/2) z/R + t^2/8R).
         let rule = l.predicted_error.unwrap();
         assert!(
-            e.cusp <= 0.5 * rule + t * t / (4.0 * r) + chord,
+            e.cusp <= 0.5 * rule + chord,
             "layer {}: exact {} against the rule's {rule}",
             l.index,
             e.cusp

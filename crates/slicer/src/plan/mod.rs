@@ -911,10 +911,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                 Some(c) => Some(self.exact_judgement(z0, t, &c.points, &c.per_loop, screen)?),
                 None => None,
             };
-            let (exact, crossings) = match exact {
-                Some((e, c)) => (Some(e), c),
-                None => (None, Vec::new()),
-            };
+            let (exact, crossings) = exact.unzip();
             return Ok(Judged {
                 error: exact.as_ref().map_or(error, |e| e.judged),
                 predicted: error,
@@ -925,7 +922,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                 creases: 0,
                 open_gap,
                 open,
-                crossings,
+                crossings: crossings.unwrap_or_default(),
             });
         }
         // Screening: any one point over the tolerance rejects the layer
@@ -1012,10 +1009,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                     .any(|p| crosses(curvatures(p)))
         });
         let decisive = exact.as_ref().map_or(error, |e| e.0.judged);
-        let (exact, crossings) = match exact {
-            Some((e, c)) => (Some(e), c),
-            None => (None, Vec::new()),
-        };
+        let (exact, crossings) = exact.unzip();
         Ok(Judged {
             error: decisive,
             predicted: error,
@@ -1026,7 +1020,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             creases,
             open_gap,
             open,
-            crossings,
+            crossings: crossings.unwrap_or_default(),
         })
     }
 
