@@ -280,3 +280,63 @@ fn a_chord_just_under_a_trimming_circles_top_is_found() {
         );
     }
 }
+
+/// The distance from a point to a face's trimming curves (which a foot
+/// off the trimmed region is measured by) is the nearest of all the
+/// curves, however many are passed over as too far: on the notched face
+/// (eight straight edges, mapped onto the sloping plane as straight
+/// segments) it equals the distance to the nearest segment in closed form,
+/// from points all around the face, above and below it.
+#[test]
+fn the_distance_to_the_trimming_curves_is_to_the_nearest_of_them() {
+    let corners = [
+        (0.0, 0.0),
+        (1.0, 0.0),
+        (1.0, 1.0),
+        (0.503, 1.0),
+        (0.503, 0.3),
+        (0.5, 0.3),
+        (0.5, 1.0),
+        (0.0, 1.0),
+    ];
+    let m = sloping_face(&corners);
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let on_plane = |(u, v): (f64, f64)| DVec3::new(SIDE * u, SIDE * v, SIDE * v);
+    let nearest = |x: DVec3| {
+        (0..corners.len())
+            .map(|i| {
+                let (a, b) = (
+                    on_plane(corners[i]),
+                    on_plane(corners[(i + 1) % corners.len()]),
+                );
+                let t = ((x - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+                (a.lerp(b, t) - x).length()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut compared = 0;
+    for i in 0..=28 {
+        for j in 0..=28 {
+            for dz in [-15.0, -0.7, 0.0, 2.5, 20.0] {
+                let (x, y) = (
+                    -20.0 + 5.0 * i as f64 + 0.013 * j as f64,
+                    -20.0 + 5.0 * j as f64,
+                );
+                let p = DVec3::new(x, y, y + dz);
+                let want = nearest(p);
+                // (Within a hair of a segment the golden sections' last
+                // bracket, 1e-5 mm, decides: a kink in the distance.)
+                if want < 0.5 {
+                    continue;
+                }
+                let got = s.trim_distance(0, p);
+                assert!(
+                    (got - want).abs() <= 1e-9 * SIDE,
+                    "{p}: {got} against {want}"
+                );
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared > 3000, "{compared} points compared");
+}

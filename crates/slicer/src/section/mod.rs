@@ -729,52 +729,79 @@ impl<'m> Sectioner<'m> {
     /// Distance from `x` to the trimming curves of face `f` (infinite for
     /// an untrimmed face): the nearest of the curves' samples kept from
     /// preparing the face, refined by golden section between its
-    /// neighbours.
+    /// neighbours. A curve whose chords there, less their sagittas, lie
+    /// farther than the nearest sample of any curve (or than a curve
+    /// already refined) cannot come nearer and is not refined.
     pub fn trim_distance(&self, f: usize, x: DVec3) -> f64 {
         let g = &self.grids[f];
-        g.boundary
-            .iter()
-            .zip(&g.boundary_boxes)
-            .map(|((c, samples), boxes)| {
-                // The nearest sample, skipping the chunks whose boxes lie
-                // farther than the nearest so far.
-                let mut nearest: Option<(usize, f64)> = None;
-                for (chunk, (b, _)) in boxes.iter().enumerate() {
-                    let outside = (b.min - x).max(x - b.max).max(DVec3::ZERO).length();
-                    if nearest.is_some_and(|(_, d)| outside >= d) {
-                        continue;
-                    }
-                    let first = chunk * BOUNDARY_CHUNK;
-                    let last = (first + BOUNDARY_CHUNK).min(samples.len().saturating_sub(1));
-                    for (i, sample) in samples.iter().enumerate().take(last + 1).skip(first) {
-                        let d = (sample.1 - x).length();
-                        if nearest.is_none_or(|(_, best)| d < best) {
-                            nearest = Some((i, d));
-                        }
+        // The nearest sample of a curve, skipping the chunks whose boxes
+        // lie farther than the nearest so far.
+        let nearest_sample = |samples: &[(f64, DVec3)], boxes: &[(Aabb, f64)]| {
+            let mut nearest: Option<(usize, f64)> = None;
+            for (chunk, (b, _)) in boxes.iter().enumerate() {
+                let outside = (b.min - x).max(x - b.max).max(DVec3::ZERO).length();
+                if nearest.is_some_and(|(_, d)| outside >= d) {
+                    continue;
+                }
+                let first = chunk * BOUNDARY_CHUNK;
+                let last = (first + BOUNDARY_CHUNK).min(samples.len().saturating_sub(1));
+                for (i, sample) in samples.iter().enumerate().take(last + 1).skip(first) {
+                    let d = (sample.1 - x).length();
+                    if nearest.is_none_or(|(_, best)| d < best) {
+                        nearest = Some((i, d));
                     }
                 }
-                let Some((k, _)) = nearest else {
-                    return f64::INFINITY;
-                };
-                let (ka, kb) = (k.saturating_sub(1), (k + 1).min(samples.len() - 1));
-                let (a, b) = (samples[ka].0, samples[kb].0);
-                // Searched until the bracket is as short as a Newton foot's
-                // last step (the distance is stationary there, so what is
-                // left of it is of the order of that squared).
-                let span = (samples[kb].1 - samples[ka].1).length();
-                let steps = trusurf_geometry::numeric::golden_steps(
-                    span / (FOOT_STEP * self.options.chord_tolerance),
-                    TRIM_DISTANCE_STEPS,
-                );
-                let (_, d) = trusurf_geometry::numeric::golden_section_min(
-                    |t| (c.point(t) - x).length(),
-                    a.min(b),
-                    a.max(b),
-                    steps,
-                );
-                d.min((samples[k].1 - x).length())
-            })
-            .fold(f64::INFINITY, f64::min)
+            }
+            nearest
+        };
+        // Every curve is at most as far as its nearest sample.
+        let mut best = g
+            .boundary
+            .iter()
+            .zip(&g.boundary_boxes)
+            .filter_map(|((_, samples), boxes)| nearest_sample(samples, boxes))
+            .map(|(_, d)| d)
+            .fold(f64::INFINITY, f64::min);
+        for (((c, samples), boxes), sags) in g
+            .boundary
+            .iter()
+            .zip(&g.boundary_boxes)
+            .zip(&g.boundary_sag)
+        {
+            let Some((k, d_sample)) = nearest_sample(samples, boxes) else {
+                continue;
+            };
+            let (ka, kb) = (k.saturating_sub(1), (k + 1).min(samples.len() - 1));
+            // The curve between samples `ka` and `kb` lies within the
+            // sagittas of its two chords there.
+            // (A curve of one sample is that sample.)
+            let chord = |s: usize| {
+                sags.get(s).map_or(f64::INFINITY, |&sag| {
+                    dist_point_segment(x, samples[s].1, samples[s + 1].1) - sag
+                })
+            };
+            let lower = (ka..kb).map(chord).fold(d_sample, f64::min);
+            if lower >= best {
+                continue;
+            }
+            let (a, b) = (samples[ka].0, samples[kb].0);
+            // Searched until the bracket is as short as a Newton foot's
+            // last step (the distance is stationary there, so what is
+            // left of it is of the order of that squared).
+            let span = (samples[kb].1 - samples[ka].1).length();
+            let steps = trusurf_geometry::numeric::golden_steps(
+                span / (FOOT_STEP * self.options.chord_tolerance),
+                TRIM_DISTANCE_STEPS,
+            );
+            let (_, d) = trusurf_geometry::numeric::golden_section_min(
+                |t| (c.point(t) - x).length(),
+                a.min(b),
+                a.max(b),
+                steps,
+            );
+            best = best.min(d.min(d_sample));
+        }
+        best
     }
 
     /// The exact section at height `h`.
