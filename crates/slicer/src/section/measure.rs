@@ -247,24 +247,29 @@ impl<'m> Sectioner<'m> {
         // the tolerance, rather than halving until a quarter of it is.
         let parts = ((dev / tol).sqrt().ceil() as usize).min(MAX_CHORD_SPLIT);
         if parts > 2 && !across_seam {
-            let inner: Option<Vec<SectionPoint>> = (1..parts)
-                .map(|k| {
-                    let f = k as f64 / parts as f64;
-                    let at = a.uv.lerp(b.uv, f);
-                    self.onto_plane_from(s, h, (at.x, at.y), starts)
-                        .filter(|&(u, v, _)| {
-                            (DVec2::new(u, v) - at).length()
-                                <= MIDPOINT_SLIDE * d.length() / parts as f64
-                        })
-                        .map(point)
-                })
-                .collect();
-            if let Some(inner) = inner {
+            // (On the stack: this runs for every chord refined.)
+            let mut inner = [mid; MAX_CHORD_SPLIT];
+            let all = (1..parts).all(|k| {
+                let f = k as f64 / parts as f64;
+                let at = a.uv.lerp(b.uv, f);
+                let p = self
+                    .onto_plane_from(s, h, (at.x, at.y), starts)
+                    .filter(|&(u, v, _)| {
+                        (DVec2::new(u, v) - at).length()
+                            <= MIDPOINT_SLIDE * d.length() / parts as f64
+                    })
+                    .map(point);
+                if let Some(p) = p {
+                    inner[k - 1] = p;
+                }
+                p.is_some()
+            });
+            if all {
                 let mut from = *a;
-                for p in inner {
-                    self.refine_chord(&from, &p, h, depth + 1, out);
-                    out.push(p);
-                    from = p;
+                for p in &inner[..parts - 1] {
+                    self.refine_chord(&from, p, h, depth + 1, out);
+                    out.push(*p);
+                    from = *p;
                 }
                 self.refine_chord(&from, b, h, depth + 1, out);
                 return;
