@@ -141,6 +141,21 @@ fn basis_levels<const N: usize>(
     (n, lvl1, lvl2)
 }
 
+/// The span of `u` (A2.1) and the non-zero basis functions of degree
+/// `degree` there (A2.2), without their derivatives: for a point alone.
+/// The buffer length `N` must exceed `degree`.
+#[inline]
+pub fn basis_values<const N: usize>(
+    knots: &[f64],
+    degree: usize,
+    n_ctrl: usize,
+    u: f64,
+) -> (usize, [f64; N]) {
+    debug_assert!(degree < N);
+    let span = find_span(knots, degree, n_ctrl, u);
+    (span, basis_levels::<N>(knots, span, u, degree).0)
+}
+
 /// Non-zero basis functions at `u` with their first and second
 /// derivatives, from the recurrence
 /// `N'_{r,p} = p (N_{r,p-1}/(u_{r+p}-u_r) - N_{r+1,p-1}/(u_{r+p+1}-u_{r+1}))`

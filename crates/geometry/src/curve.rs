@@ -5,7 +5,8 @@
 use glam::{DAffine3, DVec3, DVec4};
 
 use crate::basis::{
-    basis_derivs_upto, breakpoints, validate_knots, CUBIC_ORDER, MAX_ORDER, SMALL_ORDER,
+    basis_derivs_upto, basis_values, breakpoints, validate_knots, CUBIC_ORDER, MAX_ORDER,
+    SMALL_ORDER,
 };
 use crate::GeometryError;
 
@@ -171,10 +172,30 @@ impl NurbsCurve {
         Ok(self)
     }
 
-    /// Point at `t`.
+    /// Point at `t` (the basis functions alone: no derivative is formed,
+    /// and the point is the one [`Self::derivs`] gives, to the bit).
     #[inline]
     pub fn point(&self, t: f64) -> DVec3 {
-        self.eval::<false>(t).point
+        let order = self.degree + 1;
+        if order <= CUBIC_ORDER {
+            self.point_in::<CUBIC_ORDER>(t)
+        } else if order <= SMALL_ORDER {
+            self.point_in::<SMALL_ORDER>(t)
+        } else {
+            self.point_in::<MAX_ORDER>(t)
+        }
+    }
+
+    #[inline]
+    fn point_in<const N: usize>(&self, t: f64) -> DVec3 {
+        let p = self.degree;
+        let (span, n) = basis_values::<N>(&self.knots, p, self.control.len(), t);
+        let first = span - p;
+        let mut a = DVec4::ZERO;
+        for (j, &nj) in n.iter().enumerate().take(p + 1) {
+            a += nj * self.control[first + j];
+        }
+        a.truncate() / a.w
     }
 
     /// Point, first and second derivative at `t` (exact for rational
@@ -334,6 +355,35 @@ mod tests {
             let fd2 = (c.derivs(t + h).d1 - c.derivs(t - h).d1) / (2.0 * h);
             assert!((d.d1 - fd1).length() < 1e-6 * d.d1.length().max(1.0));
             assert!((d.d2 - fd2).length() < 1e-5 * d.d2.length().max(1.0));
+        }
+    }
+
+    /// The point alone (its basis functions without their derivatives) is
+    /// the point of the full evaluation to the bit, for every degree from
+    /// a line's to beyond the small buffers, rational, with repeated inner
+    /// knots, at the domain's ends and outside it.
+    #[test]
+    fn the_point_alone_is_the_evaluations_point() {
+        for degree in 1..=11 {
+            let n = degree + 4;
+            let mut knots = vec![0.0; degree + 1];
+            let inner = n - degree - 1;
+            // (The middle inner knot repeated once: a lower continuity.)
+            knots.extend((1..=inner).map(|k| ((k.min(inner - 1) as f64) / inner as f64).powf(1.2)));
+            knots.extend(vec![1.0; degree + 1]);
+            let pts: Vec<DVec3> = (0..n)
+                .map(|i| DVec3::new(i as f64, (i as f64 * 1.7).sin() * 3.0, (i * i) as f64 * 0.1))
+                .collect();
+            let weights: Vec<f64> = (0..n).map(|i| 1.0 + 0.3 * ((i % 3) as f64)).collect();
+            let c = NurbsCurve::new(degree, knots, &pts, &weights, None).unwrap();
+            for i in -3..=203 {
+                let t = i as f64 / 200.0;
+                let (p, d) = (c.point(t), c.derivs(t).point);
+                assert!(
+                    p.to_array() == d.to_array(),
+                    "degree {degree}, t = {t}: {p} against {d}"
+                );
+            }
         }
     }
 }
