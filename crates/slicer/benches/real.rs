@@ -5,7 +5,9 @@
 //! trimmed faces, Euclid) and `hammer.iges` (45 trimmed faces, 38 m
 //! tall): reading the file, preparing it (gap measurement and join
 //! tolerance, sampling grids, horizontal points, bounding box), one exact
-//! section at the middle reference height, and the whole slice at 0.1 mm.
+//! section at the middle reference height, and the whole slice at 0.1 mm;
+//! the plan by the exact error at 0.1 mm for `bearing.iges` and
+//! `occ22470.igs` (the hammer's takes some ten minutes: README).
 
 use std::path::PathBuf;
 
@@ -18,6 +20,8 @@ fn main() {
 }
 
 const FILES: &[&str] = &["bearing.iges", "hammer.iges"];
+/// The files whose plan by the exact error is timed.
+const GUARANTEED: &[&str] = &["bearing.iges", "occ22470.igs"];
 
 fn path(name: &str) -> Option<PathBuf> {
     let p = trusurf_testkit::fixtures_dir()?
@@ -74,6 +78,19 @@ fn slice_at_0_1(bencher: Bencher, name: &str) {
     let s = Sectioner::new(&m, o);
     bencher.bench_local(|| {
         let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+        black_box(p.plan(&mut |_| {}).unwrap())
+    });
+}
+
+#[divan::bench(args = GUARANTEED, sample_count = 1, sample_size = 1)]
+fn guaranteed_at_0_1(bencher: Bencher, name: &str) {
+    let Some(m) = model(name) else { return };
+    let (o, _) = SectionOptions::for_model(&m);
+    let s = Sectioner::new(&m, o);
+    bencher.bench_local(|| {
+        let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+        settings.inflection = trusurf_slicer::Inflection::Exact;
+        let p = Planner::new(&s, settings).unwrap();
         black_box(p.plan(&mut |_| {}).unwrap())
     });
 }
