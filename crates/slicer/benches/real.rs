@@ -71,26 +71,29 @@ fn one_section(bencher: Bencher, name: &str) {
     bencher.bench_local(|| black_box(s.section(black_box(z))));
 }
 
-#[divan::bench(args = FILES, sample_count = 1, sample_size = 1)]
-fn slice_at_0_1(bencher: Bencher, name: &str) {
-    let Some(m) = model(name) else { return };
-    let (o, _) = SectionOptions::for_model(&m);
-    let s = Sectioner::new(&m, o);
-    bencher.bench_local(|| {
-        let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
-        black_box(p.plan(&mut |_| {}).unwrap())
-    });
-}
-
-#[divan::bench(args = GUARANTEED, sample_count = 1, sample_size = 1)]
-fn guaranteed_at_0_1(bencher: Bencher, name: &str) {
+/// The whole plan of `name` at 0.1 mm by `inflection` (after preparing).
+fn plan_at_0_1(bencher: Bencher, name: &str, inflection: trusurf_slicer::Inflection) {
     let Some(m) = model(name) else { return };
     let (o, _) = SectionOptions::for_model(&m);
     let s = Sectioner::new(&m, o);
     bencher.bench_local(|| {
         let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
-        settings.inflection = trusurf_slicer::Inflection::Exact;
+        settings.inflection = inflection;
         let p = Planner::new(&s, settings).unwrap();
         black_box(p.plan(&mut |_| {}).unwrap())
     });
+}
+
+#[divan::bench(args = FILES, sample_count = 1, sample_size = 1)]
+fn slice_at_0_1(bencher: Bencher, name: &str) {
+    plan_at_0_1(
+        bencher,
+        name,
+        PlanSettings::new(0.1, ThicknessDb::default_db()).inflection,
+    );
+}
+
+#[divan::bench(args = GUARANTEED, sample_count = 1, sample_size = 1)]
+fn guaranteed_at_0_1(bencher: Bencher, name: &str) {
+    plan_at_0_1(bencher, name, trusurf_slicer::Inflection::Exact);
 }
