@@ -199,30 +199,23 @@ impl NurbsCurve {
     }
 
     /// Point, first and second derivative at `t` (exact for rational
-    /// curves: Piegl & Tiller A4.2).
+    /// curves: Piegl & Tiller A4.2), in basis buffers sized to the degree.
     #[inline]
     pub fn derivs(&self, t: f64) -> CurveDerivs {
-        self.eval::<true>(t)
-    }
-
-    /// Point and derivatives (the second only when `SECOND`, else zero),
-    /// in basis buffers sized to the degree.
-    #[inline]
-    fn eval<const SECOND: bool>(&self, t: f64) -> CurveDerivs {
         let order = self.degree + 1;
         if order <= CUBIC_ORDER {
-            self.eval_in::<CUBIC_ORDER, SECOND>(t)
+            self.derivs_in::<CUBIC_ORDER>(t)
         } else if order <= SMALL_ORDER {
-            self.eval_in::<SMALL_ORDER, SECOND>(t)
+            self.derivs_in::<SMALL_ORDER>(t)
         } else {
-            self.eval_in::<MAX_ORDER, SECOND>(t)
+            self.derivs_in::<MAX_ORDER>(t)
         }
     }
 
     #[inline]
-    fn eval_in<const N: usize, const SECOND: bool>(&self, t: f64) -> CurveDerivs {
+    fn derivs_in<const N: usize>(&self, t: f64) -> CurveDerivs {
         let p = self.degree;
-        let b = basis_derivs_upto::<N, SECOND>(&self.knots, p, self.control.len(), t);
+        let b = basis_derivs_upto::<N, true>(&self.knots, p, self.control.len(), t);
         let first = b.span - p;
         let (mut a0, mut a1, mut a2) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
         for j in 0..=p {
