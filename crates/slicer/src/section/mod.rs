@@ -729,18 +729,20 @@ impl<'m> Sectioner<'m> {
     /// Distance from `x` to the trimming curves of face `f` (infinite for
     /// an untrimmed face): the nearest of the curves' samples kept from
     /// preparing the face, refined by golden section between its
-    /// neighbours. A curve whose chords there, less their sagittas, lie
-    /// farther than the nearest sample of any curve (or than a curve
-    /// already refined) cannot come nearer and is not refined.
+    /// neighbours. A curve whose chords (all of them, by their chunks'
+    /// boxes, or the two there), less their sagittas, lie farther than the
+    /// nearest sample of any curve (or than a curve already refined) cannot
+    /// come nearer and is not refined.
     pub fn trim_distance(&self, f: usize, x: DVec3) -> f64 {
         let g = &self.grids[f];
-        // The nearest sample of a curve, skipping the chunks whose boxes
-        // lie farther than the nearest so far.
-        let nearest_sample = |samples: &[(f64, DVec3)], boxes: &[(Aabb, f64)]| {
+        let outside = |b: &Aabb| (b.min - x).max(x - b.max).max(DVec3::ZERO).length();
+        // The nearest sample of a curve nearer than `within`, skipping the
+        // chunks whose boxes lie farther than that or the nearest so far.
+        let nearest_sample = |samples: &[(f64, DVec3)], boxes: &[(Aabb, f64)], within: f64| {
             let mut nearest: Option<(usize, f64)> = None;
             for (chunk, (b, _)) in boxes.iter().enumerate() {
-                let outside = (b.min - x).max(x - b.max).max(DVec3::ZERO).length();
-                if nearest.is_some_and(|(_, d)| outside >= d) {
+                let outside = outside(b);
+                if outside >= nearest.map_or(within, |(_, d)| d.min(within)) {
                     continue;
                 }
                 let first = chunk * BOUNDARY_CHUNK;
@@ -755,20 +757,28 @@ impl<'m> Sectioner<'m> {
             nearest
         };
         // Every curve is at most as far as its nearest sample.
-        let mut best = g
-            .boundary
-            .iter()
-            .zip(&g.boundary_boxes)
-            .filter_map(|((_, samples), boxes)| nearest_sample(samples, boxes))
-            .map(|(_, d)| d)
-            .fold(f64::INFINITY, f64::min);
+        let mut best = f64::INFINITY;
+        for ((_, samples), boxes) in g.boundary.iter().zip(&g.boundary_boxes) {
+            if let Some((_, d)) = nearest_sample(samples, boxes, best) {
+                best = best.min(d);
+            }
+        }
         for (((c, samples), boxes), sags) in g
             .boundary
             .iter()
             .zip(&g.boundary_boxes)
             .zip(&g.boundary_sag)
         {
-            let Some((k, d_sample)) = nearest_sample(samples, boxes) else {
+            // (The curve lies within its chunks' boxes widened by their
+            // largest sagittas.)
+            let reach = boxes
+                .iter()
+                .map(|(b, most)| outside(b) - most)
+                .fold(f64::INFINITY, f64::min);
+            if reach >= best {
+                continue;
+            }
+            let Some((k, d_sample)) = nearest_sample(samples, boxes, f64::INFINITY) else {
                 continue;
             };
             let (ka, kb) = (k.saturating_sub(1), (k + 1).min(samples.len() - 1));
