@@ -71,14 +71,17 @@ fn one_section(bencher: Bencher, name: &str) {
     bencher.bench_local(|| black_box(s.section(black_box(z))));
 }
 
-/// The whole plan of `name` at 0.1 mm by `inflection` (after preparing).
-fn plan_at_0_1(bencher: Bencher, name: &str, inflection: trusurf_slicer::Inflection) {
+/// The whole plan of `name` at 0.1 mm (after preparing), by `inflection`
+/// where given, else by the default.
+fn plan_at_0_1(bencher: Bencher, name: &str, inflection: Option<trusurf_slicer::Inflection>) {
     let Some(m) = model(name) else { return };
     let (o, _) = SectionOptions::for_model(&m);
     let s = Sectioner::new(&m, o);
     bencher.bench_local(|| {
         let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
-        settings.inflection = inflection;
+        if let Some(i) = inflection {
+            settings.inflection = i;
+        }
         let p = Planner::new(&s, settings).unwrap();
         black_box(p.plan(&mut |_| {}).unwrap())
     });
@@ -86,14 +89,10 @@ fn plan_at_0_1(bencher: Bencher, name: &str, inflection: trusurf_slicer::Inflect
 
 #[divan::bench(args = FILES, sample_count = 1, sample_size = 1)]
 fn slice_at_0_1(bencher: Bencher, name: &str) {
-    plan_at_0_1(
-        bencher,
-        name,
-        PlanSettings::new(0.1, ThicknessDb::default_db()).inflection,
-    );
+    plan_at_0_1(bencher, name, None);
 }
 
 #[divan::bench(args = GUARANTEED, sample_count = 1, sample_size = 1)]
 fn guaranteed_at_0_1(bencher: Bencher, name: &str) {
-    plan_at_0_1(bencher, name, trusurf_slicer::Inflection::Exact);
+    plan_at_0_1(bencher, name, Some(trusurf_slicer::Inflection::Exact));
 }
