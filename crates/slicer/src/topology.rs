@@ -175,6 +175,16 @@ impl<T> Survey<T> {
             .collect()
     }
 
+    /// Each gap's bottom and top heights and its number of closed loops
+    /// (`None` where its section is open or has no loop), bottom to top.
+    pub fn gap_loops(&self) -> Vec<(f64, f64, Option<usize>)> {
+        self.heights
+            .windows(2)
+            .zip(&self.gaps)
+            .map(|(w, g)| (w[0].0, w[1].0, g.0))
+            .collect()
+    }
+
     /// What `look` made of each gap's section, bottom to top.
     pub fn looks(&self) -> impl Iterator<Item = &T> {
         self.gaps.iter().map(|g| &g.1)

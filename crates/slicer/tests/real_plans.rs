@@ -350,3 +350,40 @@ fn a_base_whose_section_closes_only_above_the_files_accuracy_is_measured_there()
         "at {at}"
     );
 }
+
+/// `hammer.iges`: along a horizontal edge 4.1 m long at z = 22655.62754
+/// two loops are born (faces rising from the edge), so thin a hair (1e-6
+/// of a 0.2 mm layer) above it that the tracer does not see them. The
+/// layer's bottom section held the old loop alone, and the ruling ends of
+/// the new loops were measured against it, 6.5 m away: an in-plane
+/// difference of 6512 mm. The section is now taken where it has the loops
+/// the part has above the edge (three; from some 6e-5 mm up), the nearest
+/// depth by decades within a quarter of the layer.
+#[test]
+fn loops_born_along_a_horizontal_edge_are_measured_where_the_section_shows_them() {
+    let Some(dir) = fixtures_or_skip(
+        "loops_born_along_a_horizontal_edge_are_measured_where_the_section_shows_them",
+    ) else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/hammer.iges")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let p = Planner::new(&s, guaranteed(0.1)).unwrap();
+    let (z0, t) = (22655.62754, 0.2);
+    let loops = |z: f64| s.trace(z, false).loops.len();
+    assert_eq!(loops(z0 + 0.5 * t), 3);
+    let hair = trusurf_slicer::plan::INSIDE_STEP * t;
+    assert_eq!(
+        loops(z0 + hair),
+        1,
+        "the tracer sees the new loops a hair up"
+    );
+    let at = p.measured_plane(z0, z0, t);
+    assert!(
+        at > z0 + hair && at <= z0 + trusurf_slicer::plan::INSIDE_MAX_SHARE * t,
+        "bottom plane at {at}"
+    );
+    assert_eq!(loops(at), 3, "at {at}");
+    let (e, _) = p.exact_layer(z0, t).unwrap();
+    assert!(e.inplane < 1.0, "in-plane difference {}", e.inplane);
+}

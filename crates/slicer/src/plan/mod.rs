@@ -514,6 +514,10 @@ pub struct Planner<'s, 'm> {
     /// summit's own height, where the exact section is the summit point
     /// (beside any loops the plane cuts elsewhere).
     summits: Vec<SummitPlane>,
+    /// Between the critical heights, bottom to top: each gap's bottom and
+    /// top and its number of closed loops (`crate::topology::Survey`), what
+    /// a layer plane's section a hair inside the gap must show.
+    gap_loops: Vec<(f64, f64, Option<usize>)>,
     /// The exact sections at the last few layer planes measured (the
     /// candidates of one layer share its bottom plane).
     plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<PlaneSection>)>>,
@@ -710,6 +714,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         // (A crease's chord ends on the part's top or bottom vertex too.)
         vertex_points.extend(end_vertices);
         let inner_vertices = survey.candidates();
+        let gap_loops = survey.gap_loops();
         flat_heights.extend(&topology_events);
         Ok(Self {
             sectioner,
@@ -720,6 +725,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             vertex_points,
             inner_vertices,
             summits,
+            gap_loops,
             plane_sections: std::sync::Mutex::new(Vec::new()),
             hairs: std::sync::Mutex::new(Vec::new()),
         })

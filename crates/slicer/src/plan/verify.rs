@@ -23,7 +23,11 @@ impl Planner<'_, '_> {
     /// 3e-4 mm above its base), the nearest depth, by
     /// [`INSIDE_DECADE`]s, at most [`INSIDE_MAX_SHARE`] of the layer,
     /// where it closes (none: the hair, and the layer's exact error is
-    /// unbounded there).
+    /// unbounded there). Likewise where the section a hair inside closes
+    /// but has fewer or more loops than the part has between this plane
+    /// and the next critical height (loops born along a horizontal edge
+    /// are, a hair above it, thinner than the tracer resolves): the
+    /// nearest depth by decades where it has them, else as before.
     pub fn inside_hair(&self, z: f64, inward: f64, t: f64) -> f64 {
         let key = [z, inward, t];
         if let Some(h) = self
@@ -45,23 +49,46 @@ impl Planner<'_, '_> {
         } else {
             hair
         };
-        let open = |d: f64| {
-            !self
-                .sectioner
-                .trace(z + inward * d, false)
-                .open_pieces
-                .is_empty()
+        // The loops the part has just inside the layer (those of the gap
+        // between critical heights that the plane bounds), where known.
+        let generic = self
+            .gap_loops
+            .iter()
+            .find(|g| {
+                let bound = if inward > 0.0 { g.0 } else { g.1 };
+                (bound - z).abs() <= BOUNDARY_MERGE
+            })
+            .and_then(|g| g.2);
+        // Whether the section `d` inside closes, and whether it has those
+        // loops (a loop born along a horizontal edge is thinner a hair
+        // above it than the tracer resolves: the hammer's 4 m edge at
+        // z = 22655.628, whose two new loops show 6e-5 mm above it).
+        let look = |d: f64| {
+            let sec = self.sectioner.trace(z + inward * d, false);
+            let closed = sec.open_pieces.is_empty();
+            (
+                closed,
+                closed && generic.is_none_or(|n| n == sec.loops.len()),
+            )
         };
+        let (closed, whole) = look(near);
         let mut h = near;
-        if open(h) {
+        if !whole {
+            // The nearest depth, by decades, where the section has the
+            // part's loops; else where it closes; else the hair.
+            let mut first_closed = closed.then_some(near);
             loop {
                 h *= INSIDE_DECADE;
                 if h > most {
-                    h = near;
+                    h = first_closed.unwrap_or(near);
                     break;
                 }
-                if !open(h) {
+                let (closed, whole) = look(h);
+                if whole {
                     break;
+                }
+                if closed && first_closed.is_none() {
+                    first_closed = Some(h);
                 }
             }
         }
