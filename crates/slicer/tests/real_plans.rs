@@ -387,3 +387,43 @@ fn loops_born_along_a_horizontal_edge_are_measured_where_the_section_shows_them(
     let (e, _) = p.exact_layer(z0, t).unwrap();
     assert!(e.inplane < 1.0, "in-plane difference {}", e.inplane);
 }
+
+/// `UKI60998.igs` at 0.1 mm by the exact error: the gap from its join at
+/// z = -22.3 to the merge at -22.0711 is 0.2289 mm, a 0.2 mm sheet and a
+/// rest no sheet fills. Made to measure as one layer (the last sheet and
+/// the rest), it read 0.159 mm; the sheet (0.053 mm) and the rest made to
+/// measure alone (0.029 mm) are both within the tolerance, and are laid.
+#[test]
+fn a_rest_made_to_measure_alone_keeps_the_sheet_below_it_within_the_tolerance() {
+    let Some(dir) = fixtures_or_skip(
+        "a_rest_made_to_measure_alone_keeps_the_sheet_below_it_within_the_tolerance",
+    ) else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/UKI60998.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let plan = Planner::new(&s, guaranteed(0.1))
+        .unwrap()
+        .plan(&mut |_| {})
+        .unwrap();
+    let merge = -15.0 - 5.0 * 2f64.sqrt();
+    let under: Vec<_> = plan
+        .layers
+        .iter()
+        .filter(|l| l.z_bottom >= -22.3 - 1e-9 && l.z_top <= merge + 1e-5)
+        .collect();
+    assert_eq!(under.len(), 2, "{under:?}");
+    assert!((under[0].thickness - 0.2).abs() < 1e-9 && under[0].sheet.is_some());
+    assert_eq!(under[1].limited_by, trusurf_slicer::LimitedBy::Custom);
+    assert!(under[1].thickness < 0.03);
+    for l in under {
+        let e = l.actual_error.unwrap();
+        assert!(
+            e <= 0.1,
+            "layer {} [{}, {}]: {e}",
+            l.index,
+            l.z_bottom,
+            l.z_top
+        );
+    }
+}

@@ -274,9 +274,8 @@ impl Planner<'_, '_> {
                 // Less than the thinnest sheet is left: the last layer of
                 // the gap is made to measure (or the whole gap, if it is
                 // thinner than any sheet).
-                let z0 = out.last().map_or(z, |l| l.z_bottom);
-                let t = end_z - z0;
-                let j = self.judge(z0, t, false)?;
+                let mut z0 = out.last().map_or(z, |l| l.z_bottom);
+                let mut j = self.judge(z0, end_z - z0, false)?;
                 // Over the tolerance, such a layer gives way to stock
                 // sheets within it: the last layers laid and the rest
                 // refilled, looking further back than where no sheet fits
@@ -289,8 +288,22 @@ impl Planner<'_, '_> {
                         self.lay_tail(&mut out, a, tail, &at);
                         break;
                     }
+                    // Else the rest alone is made to measure, the last
+                    // layer kept as laid, where the rest is within the
+                    // tolerance (UKI60998's 0.2289 mm gap under the merge
+                    // at z = -22.071: one layer read 0.159 mm at 0.1, a
+                    // 0.2 mm sheet and the 0.0289 mm rest 0.053 and 0.029).
+                    if z0 < z {
+                        let rest = self.judge(z, end_z - z, false)?;
+                        if rest.error <= self.allowed(&rest) {
+                            (z0, j) = (z, rest);
+                        }
+                    }
                 }
-                out.pop();
+                if z0 < z {
+                    out.pop();
+                }
+                let t = end_z - z0;
                 let from = self.cut_from(t);
                 // (Named by the error that judged it.)
                 let by = self.settings.judging_error();
