@@ -401,6 +401,53 @@ fn planning_by_the_exact_error_meets_the_tolerance() {
     }
 }
 
+/// The guaranteed plan is the same on one worker thread and on four: the
+/// greedy fill judges its sheets two at a time, the second on another
+/// thread where one is idle (`Planner::thickest_within`), and takes the
+/// first within the tolerance, as judging them in turn does.
+#[test]
+fn the_guaranteed_plan_does_not_depend_on_the_threads() {
+    let Some(dir) = fixtures_or_skip("the_guaranteed_plan_does_not_depend_on_the_threads") else {
+        return;
+    };
+    for (name, tol) in [
+        ("revolved_3surf_b128.igs", 0.01),
+        ("real/occt/UKI60998.igs", 0.1),
+        ("real/occt/occ22470.igs", 0.1),
+    ] {
+        let m = trusurf_iges::read_file(&dir.join(name)).unwrap();
+        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+        let plan_on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
+                settings.inflection = Inflection::Exact;
+                Planner::new(&s, settings)
+                    .unwrap()
+                    .plan(&mut |_| {})
+                    .unwrap()
+            })
+        };
+        let (one, four) = (plan_on(1), plan_on(4));
+        let key = |l: &trusurf_slicer::Layer| {
+            (
+                l.z_bottom,
+                l.z_top,
+                l.sheet.clone(),
+                l.limited_by,
+                l.actual_error,
+            )
+        };
+        assert_eq!(one.layers.len(), four.layers.len(), "{name}");
+        for (a, b) in one.layers.iter().zip(&four.layers) {
+            assert_eq!(key(a), key(b), "{name}: layer {}", a.index);
+        }
+    }
+}
+
 /// Square edges are cut as vertical walls through the contour at
 /// mid-height: on the sphere (centre (0, 0, 50), radius 50) the wall of a
 /// layer is the cylinder of the mid-height circle's radius, so its exact

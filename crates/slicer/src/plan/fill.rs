@@ -2,6 +2,8 @@
 //! a combination exists (the fewest layers for a short gap, the greedy
 //! choice otherwise), a layer made to measure where none does.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use super::*;
 
 fn gcd(a: u64, b: u64) -> u64 {
@@ -315,18 +317,7 @@ impl Planner<'_, '_> {
                 out.push(self.layer(z0, end_z, from, LimitedBy::Custom, &j));
                 break;
             }
-            let mut chosen: Option<(usize, Judged)> = None;
-            let mut rejected_fit = false;
-            for &i in &fits {
-                // (Kept for a refill of the gap's end, which judges the
-                // same layers again.)
-                let j = self.judge_kept(z, (used_q, i), &mut memo)?;
-                if j.error <= self.allowed(&j) {
-                    chosen = Some((i, j));
-                    break;
-                }
-                rejected_fit = true;
-            }
+            let (chosen, rejected_fit) = self.thickest_within(z, used_q, &fits, &mut memo)?;
             let (i, j, lim) = match chosen {
                 Some((i, j)) => {
                     let lim = if rejected_fit {
@@ -398,6 +389,66 @@ impl Planner<'_, '_> {
         }
         out.extend(top_layers.into_iter().rev());
         Ok(out)
+    }
+
+    /// The first of the sheets `fits` (thickest first) that makes the
+    /// layer from `z` (`q` quanta up the gap) within the tolerance, with
+    /// whether any before it was rejected. The sheets are judged two at a
+    /// time: the second is judged on another worker thread while the
+    /// first is, where one is idle (the plan's last gaps, a part whose
+    /// every candidate is measured whole: the hammer's top), and after it
+    /// on this one only where the first is rejected; so the work and the
+    /// answer are those of judging them in turn. (Kept in `memo` for a
+    /// refill of the gap's end, which judges the same layers again.)
+    fn thickest_within(
+        &self,
+        z: f64,
+        q: u64,
+        fits: &[usize],
+        memo: &mut JudgeMemo,
+    ) -> Result<(Option<(usize, Judged)>, bool), PlanError> {
+        let sheets = self.settings.stock.sheets();
+        let within = |j: &Judged| j.error <= self.allowed(j);
+        let mut rejected = false;
+        for pair in fits.chunks(2) {
+            let (first, second) = (pair[0], pair.get(1).copied());
+            let kept_first = memo.get(&(q, first)).cloned();
+            if let Some(a) = kept_first.as_ref().filter(|a| within(a)) {
+                return Ok((Some((first, a.clone())), rejected));
+            }
+            let kept_second = second.and_then(|i| memo.get(&(q, i)).cloned());
+            let passed = AtomicBool::new(false);
+            let judge = |i: usize| self.judge(z, sheets[i].thickness, true);
+            let (a, b) = rayon::join(
+                || {
+                    let a = kept_first.map_or_else(|| judge(first), Ok);
+                    if a.as_ref().is_ok_and(within) {
+                        passed.store(true, Ordering::Relaxed);
+                    }
+                    a
+                },
+                || match (second, kept_second) {
+                    (None, _) => None,
+                    (Some(_), Some(b)) => Some(Ok(b)),
+                    (Some(_), None) if passed.load(Ordering::Relaxed) => None,
+                    (Some(i), None) => Some(judge(i)),
+                },
+            );
+            let a = a?;
+            memo.insert((q, first), a.clone());
+            if within(&a) {
+                return Ok((Some((first, a)), rejected));
+            }
+            rejected = true;
+            if let (Some(i), Some(b)) = (second, b) {
+                let b = b?;
+                memo.insert((q, i), b.clone());
+                if within(&b) {
+                    return Ok((Some((i, b)), rejected));
+                }
+            }
+        }
+        Ok((None, rejected))
     }
 
     /// The thinnest sheet a layer `t` thick can be cut from.
