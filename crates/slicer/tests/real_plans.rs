@@ -357,8 +357,8 @@ fn a_base_whose_section_closes_only_above_the_files_accuracy_is_measured_there()
 /// layer's bottom section held the old loop alone, and the ruling ends of
 /// the new loops were measured against it, 6.5 m away: an in-plane
 /// difference of 6512 mm. The section is now taken where it has the loops
-/// the part has above the edge (three; from some 6e-5 mm up), the nearest
-/// depth by decades within a quarter of the layer.
+/// the part has above the edge (three; seen 2e-5 mm up, not 2e-6), the
+/// nearest depth by decades within a quarter of the layer.
 #[test]
 fn loops_born_along_a_horizontal_edge_are_measured_where_the_section_shows_them() {
     let Some(dir) = fixtures_or_skip(

@@ -62,7 +62,8 @@ impl Planner<'_, '_> {
         // Whether the section `d` inside closes, and whether it has those
         // loops (a loop born along a horizontal edge is thinner a hair
         // above it than the tracer resolves: the hammer's 4 m edge at
-        // z = 22655.628, whose two new loops show 6e-5 mm above it).
+        // z = 22655.628, whose two new loops the tracer sees 2e-5 mm
+        // above it, not 2e-6).
         let look = |d: f64| {
             let sec = self.sectioner.trace(z + inward * d, false);
             let closed = sec.open_pieces.is_empty();
