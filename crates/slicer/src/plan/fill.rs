@@ -393,13 +393,13 @@ impl Planner<'_, '_> {
 
     /// The first of the sheets `fits` (thickest first) that makes the
     /// layer from `z` (`q` quanta up the gap) within the tolerance, with
-    /// whether any before it was rejected. The sheets are judged two at a
-    /// time: the second is judged on another worker thread while the
-    /// first is, where one is idle (the plan's last gaps, a part whose
-    /// every candidate is measured whole: the hammer's top), and after it
-    /// on this one only where the first is rejected; so the work and the
-    /// answer are those of judging them in turn. (Kept in `memo` for a
-    /// refill of the gap's end, which judges the same layers again.)
+    /// whether any before it was rejected. Once [`SPECULATE_AFTER`] are
+    /// rejected, the sheets are judged two at a time: the second on another worker
+    /// thread while the first is, where one is idle (the plan's last
+    /// gaps, a part whose every candidate is measured whole: the hammer's
+    /// top), and after it on this one only where the first is rejected;
+    /// so the answer is that of judging them in turn. (Kept in `memo` for
+    /// a refill of the gap's end, which judges the same layers again.)
     fn thickest_within(
         &self,
         z: f64,
@@ -410,6 +410,7 @@ impl Planner<'_, '_> {
         let sheets = self.settings.stock.sheets();
         let within = |j: &Judged| j.error <= self.allowed(j);
         let mut rejected = false;
+        let mut rejections = 0;
         for pair in fits.chunks(2) {
             let (first, second) = (pair[0], pair.get(1).copied());
             let kept_first = memo.get(&(q, first)).cloned();
@@ -419,28 +420,37 @@ impl Planner<'_, '_> {
             let kept_second = second.and_then(|i| memo.get(&(q, i)).cloned());
             let passed = AtomicBool::new(false);
             let judge = |i: usize| self.judge(z, sheets[i].thickness, true);
-            let (a, b) = rayon::join(
-                || {
-                    let a = kept_first.map_or_else(|| judge(first), Ok);
-                    if a.as_ref().is_ok_and(within) {
-                        passed.store(true, Ordering::Relaxed);
-                    }
-                    a
-                },
-                || match (second, kept_second) {
-                    (None, _) => None,
-                    (Some(_), Some(b)) => Some(Ok(b)),
-                    (Some(_), None) if passed.load(Ordering::Relaxed) => None,
-                    (Some(i), None) => Some(judge(i)),
-                },
-            );
+            let judge_first = || {
+                let a = kept_first.map_or_else(|| judge(first), Ok);
+                if a.as_ref().is_ok_and(within) {
+                    passed.store(true, Ordering::Relaxed);
+                }
+                a
+            };
+            let judge_second = || match (second, kept_second) {
+                (None, _) => None,
+                (Some(_), Some(b)) => Some(Ok(b)),
+                (Some(_), None) if passed.load(Ordering::Relaxed) => None,
+                (Some(i), None) => Some(judge(i)),
+            };
+            // (Only once two sheets of this layer are rejected: where the
+            // first is within, a second judged beside it is work lost,
+            // and the pair waits for it.)
+            let (a, b) = if rejections >= SPECULATE_AFTER {
+                rayon::join(judge_first, judge_second)
+            } else {
+                let a = judge_first();
+                (a, judge_second())
+            };
             let a = a?;
             memo.insert((q, first), a.clone());
             if within(&a) {
                 return Ok((Some((first, a)), rejected));
             }
             rejected = true;
+            rejections += 1;
             if let (Some(i), Some(b)) = (second, b) {
+                rejections += 1;
                 let b = b?;
                 memo.insert((q, i), b.clone());
                 if within(&b) {

@@ -350,6 +350,12 @@ pub const REFILL_LAYERS: usize = 4;
 /// Layers taken up again, with the rest, before a gap ends in a layer made
 /// to measure that is over the tolerance.
 pub const CUSTOM_REFILL_LAYERS: usize = 8;
+/// Sheets of one layer rejected before the greedy fill judges the next two
+/// at a time, the second on another worker thread where one is idle: a
+/// sheet judged beside one within the tolerance is work lost, and the pair
+/// waits for it (after one rejection, `occ22470.igs` took 3.4% more
+/// instructions on two threads; after two, none more).
+pub const SPECULATE_AFTER: usize = 2;
 
 /// Relative height step (of the layer's thickness) used to look just
 /// inside a layer's bottom and top where the part is horizontal there.
