@@ -402,9 +402,10 @@ fn planning_by_the_exact_error_meets_the_tolerance() {
 }
 
 /// The guaranteed plan is the same on one worker thread and on four: the
-/// greedy fill judges its sheets two at a time, the second on another
-/// thread where one is idle (`Planner::thickest_within`), and takes the
-/// first within the tolerance, as judging them in turn does.
+/// greedy fill judges a layer's sheets two at a time once two are
+/// rejected, the second on another thread where one is idle
+/// (`Planner::thickest_within`), and takes the first within the
+/// tolerance, as judging them in turn does.
 #[test]
 fn the_guaranteed_plan_does_not_depend_on_the_threads() {
     let Some(dir) = fixtures_or_skip("the_guaranteed_plan_does_not_depend_on_the_threads") else {
