@@ -12,6 +12,11 @@ pub const SHIPPED: [(&str, &str); 3] = [
     ("5axis", include_str!("../machines/5axis.toml")),
 ];
 
+/// Degrees by which a ruling may lean beyond a machine's `max_taper` and
+/// still be reached: the rounding of a ruling limited to exactly that
+/// tilt (`--max-tilt`), its angle taken back from its ends.
+pub const TAPER_ROUNDING: f64 = 1e-9;
+
 /// What kind of program a machine reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -107,6 +112,13 @@ pub struct MachineProfile {
     /// tool axis (mm; CL).
     #[serde(default)]
     pub tip_below: f64,
+    /// The largest angle (degrees) between the wire or tool axis and the
+    /// layer axis the machine reaches: a wire-EDM's taper, a 5-axis head's
+    /// tilt, a hot-wire's towers' travel over their distance apart. A
+    /// layer whose rulings tilt further cannot be cut as programmed (its
+    /// program says so, and `nc/index.json`); absent, not checked.
+    #[serde(default)]
+    pub max_taper: Option<f64>,
 }
 
 /// What is wrong with a machine profile.
@@ -158,6 +170,13 @@ impl MachineProfile {
         Self::from_toml(&text, name_or_file)
     }
 
+    /// Whether the machine reaches a taper of `degrees` from the layer
+    /// axis (every taper, where the profile sets no [`Self::max_taper`]),
+    /// to [`TAPER_ROUNDING`].
+    pub fn reaches_taper(&self, degrees: f64) -> bool {
+        self.max_taper.is_none_or(|m| degrees <= m + TAPER_ROUNDING)
+    }
+
     /// A profile from TOML text (`source_name` for the messages).
     pub fn from_toml(text: &str, source_name: &str) -> Result<Self, MachineError> {
         let p: Self = toml::from_str(text).map_err(|e| MachineError::Parse {
@@ -181,6 +200,11 @@ impl MachineProfile {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(invalid(format!("{what} must be 0 or more, not {v}")));
             }
+        }
+        if let Some(t) = p.max_taper.filter(|t| !(*t > 0.0 && *t <= 90.0)) {
+            return Err(invalid(format!(
+                "max_taper must be an angle of more than 0 and at most 90 degrees, not {t}"
+            )));
         }
         if !p.origin.iter().all(|x| x.is_finite()) {
             return Err(invalid("origin must be two finite numbers".into()));
@@ -234,5 +258,31 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("m.toml"), "{e}");
+        let e = MachineProfile::from_toml(
+            "name = \"x\"\nkind = \"cl\"\nfeed = 1.0\nmax_taper = 95.0\n",
+            "m.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("max_taper"), "{e}");
+    }
+
+    /// A taper is reached up to the profile's limit, and every taper where
+    /// it sets none; every shipped profile sets one.
+    #[test]
+    fn a_taper_is_reached_up_to_the_profile_s_limit() {
+        let text = "name = \"x\"\nkind = \"cl\"\nfeed = 1.0\n";
+        let open = MachineProfile::from_toml(text, "m.toml").unwrap();
+        assert!(open.reaches_taper(89.9));
+        let limited =
+            MachineProfile::from_toml(&format!("{text}max_taper = 30.0\n"), "m.toml").unwrap();
+        assert!(limited.reaches_taper(30.0));
+        assert!(!limited.reaches_taper(30.001));
+        for (name, _) in SHIPPED {
+            assert!(
+                MachineProfile::load(name).unwrap().max_taper.is_some(),
+                "{name}"
+            );
+        }
     }
 }

@@ -87,6 +87,11 @@ pub struct NcProgram {
     pub loops: usize,
     /// Path length at the sheet's bottom face (mm).
     pub cut_length: f64,
+    /// The largest angle between a ruling and the layer axis (degrees):
+    /// the taper the machine must reach ([`largest_taper`]).
+    pub max_taper: f64,
+    /// Whether the machine reaches it (its profile's `max_taper`).
+    pub machine_reaches: bool,
     /// The program text.
     #[serde(skip)]
     pub text: String,
@@ -143,6 +148,18 @@ fn path_lines(r: &LayerRulings, kerf: f64) -> Vec<Vec<PathLine>> {
         .collect()
 }
 
+/// The largest angle (degrees) between a ruling of `r` and the layer axis:
+/// the taper (a wire's, a tool axis's) a machine must reach to cut the
+/// layer. Near a dome's top or a nearly flat face the rulings follow the
+/// surface's slope and lie almost flat.
+pub fn largest_taper(r: &LayerRulings) -> f64 {
+    (0..r.loops.len())
+        .flat_map(|li| (0..r.loops[li].len()).filter_map(move |k| r.ends(li, k)))
+        .filter_map(|(b, t)| (t - b).try_normalize())
+        .map(|axis| axis.z.abs().min(1.0).acos().to_degrees())
+        .fold(0.0, f64::max)
+}
+
 /// Text safe inside a G-code comment (no parentheses) or an APT line.
 fn clean(s: &str) -> String {
     s.chars()
@@ -183,9 +200,11 @@ pub fn program(job: &NcJob<'_>, layer: &Layer, cut: &CutLayer) -> NcProgram {
         sheet,
         layer.thickness
     );
+    let max_taper = largest_taper(r);
+    let machine_reaches = p.reaches_taper(max_taper);
     let text = match p.kind {
-        MachineKind::Xyuv => xyuv(job, &title, r, &loops),
-        MachineKind::Cl => cl(job, &title, layer, r, &loops),
+        MachineKind::Xyuv => xyuv(job, &title, max_taper, r, &loops),
+        MachineKind::Cl => cl(job, &title, max_taper, layer, r, &loops),
     };
     NcProgram {
         layer: layer.index,
@@ -193,6 +212,8 @@ pub fn program(job: &NcJob<'_>, layer: &Layer, cut: &CutLayer) -> NcProgram {
         rulings,
         loops: loops.len(),
         cut_length,
+        max_taper,
+        machine_reaches,
         text,
     }
 }
@@ -213,9 +234,17 @@ fn loop_label(k: usize, n: usize, l: &[PathLine], r: &LayerRulings) -> String {
 }
 
 /// The first comment lines of every program: the layer's title, the model
-/// and the machine (cleaned of what a comment cannot hold).
-fn identity(job: &NcJob<'_>, title: &str) -> [String; 2] {
+/// and the machine (cleaned of what a comment cannot hold), and the
+/// layer's largest taper `taper` against what the machine reaches.
+fn identity(job: &NcJob<'_>, title: &str, taper: f64) -> [String; 3] {
     let p = job.profile;
+    let taper = match p.max_taper {
+        Some(m) if !p.reaches_taper(taper) => format!(
+            "WARNING: rulings tilt up to {taper:.3} deg from the layer axis, this machine reaches {m} deg: the layer cannot be cut as programmed"
+        ),
+        Some(m) => format!("rulings tilt up to {taper:.3} deg from the layer axis; the machine reaches {m} deg"),
+        None => format!("rulings tilt up to {taper:.3} deg from the layer axis"),
+    };
     [
         clean(title),
         format!(
@@ -224,10 +253,17 @@ fn identity(job: &NcJob<'_>, title: &str) -> [String; 2] {
             clean(&p.name),
             clean(&p.description)
         ),
+        taper,
     ]
 }
 
-fn xyuv(job: &NcJob<'_>, title: &str, r: &LayerRulings, loops: &[Vec<PathLine>]) -> String {
+fn xyuv(
+    job: &NcJob<'_>,
+    title: &str,
+    taper: f64,
+    r: &LayerRulings,
+    loops: &[Vec<PathLine>],
+) -> String {
     let p = job.profile;
     let (Some(xy), Some(uv)) = (p.xy_plane, p.uv_plane) else {
         return String::new();
@@ -239,7 +275,7 @@ fn xyuv(job: &NcJob<'_>, title: &str, r: &LayerRulings, loops: &[Vec<PathLine>])
     let o = job.offset;
     let d = COORDINATE_DECIMALS;
     let mut s = String::new();
-    for line in identity(job, title) {
+    for line in identity(job, title, taper) {
         let _ = writeln!(s, "({line})");
     }
     let _ = writeln!(s, "(units mm; the layer axis z is the wire's axis)");
@@ -328,6 +364,7 @@ fn xyuv(job: &NcJob<'_>, title: &str, r: &LayerRulings, loops: &[Vec<PathLine>])
 fn cl(
     job: &NcJob<'_>,
     title: &str,
+    taper: f64,
     layer: &Layer,
     r: &LayerRulings,
     loops: &[Vec<PathLine>],
@@ -336,7 +373,7 @@ fn cl(
     let o = job.offset.extend(0.0);
     let (d, a) = (COORDINATE_DECIMALS, AXIS_DECIMALS);
     let mut s = String::new();
-    for line in identity(job, title) {
+    for line in identity(job, title, taper) {
         let _ = writeln!(s, "$$ {line}");
     }
     let _ = writeln!(
@@ -388,7 +425,8 @@ fn cl(
 }
 
 /// The index of all programs (JSON): the machine, and per layer its file,
-/// heights, sheet, loops, rulings and cut length.
+/// heights, sheet, loops, rulings, cut length, largest taper and whether
+/// the machine reaches it.
 pub fn index_json(job: &NcJob<'_>, layers: &[Layer], programs: &[NcProgram]) -> String {
     #[derive(Serialize)]
     struct Entry<'a> {
@@ -401,6 +439,8 @@ pub fn index_json(job: &NcJob<'_>, layers: &[Layer], programs: &[NcProgram]) -> 
         loops: usize,
         rulings: usize,
         cut_length: f64,
+        max_taper_deg: f64,
+        machine_reaches: bool,
     }
     #[derive(Serialize)]
     struct Index<'a> {
@@ -422,6 +462,8 @@ pub fn index_json(job: &NcJob<'_>, layers: &[Layer], programs: &[NcProgram]) -> 
             loops: p.loops,
             rulings: p.rulings,
             cut_length: p.cut_length,
+            max_taper_deg: p.max_taper,
+            machine_reaches: p.machine_reaches,
         })
         .collect();
     serde_json::to_string_pretty(&Index {

@@ -43,7 +43,7 @@ pub fn report_html(r: &ReportInput<'_>) -> String {
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\
 <style>body{{font-family:sans-serif;margin:24px;color:#222;max-width:1100px}}\
 table{{border-collapse:collapse;font-size:13px}}td,th{{border:1px solid #bbb;padding:3px 7px;text-align:right}}\
-th{{background:#eee}}td.l,th.l{{text-align:left}}tr.over td{{background:#fde0e0}}\
+th{{background:#eee}}td.l,th.l{{text-align:left}}tr.over td,td.over{{background:#fde0e0}}\
 .drawings{{display:flex;flex-wrap:wrap;gap:12px}}.drawings figure{{margin:0;border:1px solid #ddd}}\
 .drawings svg{{width:320px;height:auto}}</style></head><body>",
         escape(r.title)
@@ -99,7 +99,7 @@ th{{background:#eee}}td.l,th.l{{text-align:left}}tr.over td{{background:#fde0e0}
     let _ = write!(
         h,
         "<h2>Layers</h2><table id=\"layers\"><thead><tr><th>layer</th><th>z bottom</th><th>z top</th><th>thickness</th><th class=\"l\">sheet</th>\
-<th>predicted</th><th>exact</th><th>most inside</th><th>most outside</th><th class=\"l\">limited by</th><th>loops</th><th>rulings</th><th>crossings</th><th class=\"l\">program</th></tr></thead><tbody>"
+<th>predicted</th><th>exact</th><th>most inside</th><th>most outside</th><th class=\"l\">limited by</th><th>loops</th><th>rulings</th><th>crossings</th><th>taper (deg)</th><th class=\"l\">program</th></tr></thead><tbody>"
     );
     for (k, l) in p.layers.iter().enumerate() {
         let over = l
@@ -108,7 +108,7 @@ th{{background:#eee}}td.l,th.l{{text-align:left}}tr.over td{{background:#fde0e0}
         let prog = r.programs.get(k);
         let _ = write!(
             h,
-            "<tr{}><td>{}</td><td>{:.4}</td><td>{:.4}</td><td>{:.4}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td></tr>",
+            "<tr{}><td>{}</td><td>{:.4}</td><td>{:.4}</td><td>{:.4}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td{}>{}</td><td class=\"l\">{}</td></tr>",
             if over { " class=\"over\"" } else { "" },
             l.index + 1,
             l.z_bottom + 0.0,
@@ -126,6 +126,13 @@ th{{background:#eee}}td.l,th.l{{text-align:left}}tr.over td{{background:#fde0e0}
             l.loops,
             prog.map_or(0, |p| p.rulings),
             l.crossings.len(),
+            // (Red where the machine does not reach it.)
+            if prog.is_some_and(|p| !p.machine_reaches) {
+                " class=\"over\""
+            } else {
+                ""
+            },
+            prog.map_or("-".into(), |p| format!("{:.2}", p.max_taper)),
             prog.map_or(String::new(), |p| escape(&p.file))
         );
     }

@@ -196,3 +196,59 @@ fn programs_state_units_frame_and_layer() {
     assert!(prog.text.trim_end().ends_with("M30"));
     assert_eq!(prog.file, "layer_004.nc");
 }
+
+/// Each program's largest taper is the largest angle from the layer axis
+/// of the lines read back from it; a machine that does not reach it is
+/// told in the program's header and in the index, one that does is not.
+#[test]
+fn a_layer_tilted_beyond_the_machine_s_taper_says_so() {
+    let (plan, cut) = cut_sample(Placement::Mid);
+    let p = profile("xyuv", 0.0);
+    assert_eq!(p.max_taper, None);
+    let job = NcJob::new(&p, "sample", DVec2::ZERO, plan.layers.len());
+    let programs: Vec<_> = plan
+        .layers
+        .iter()
+        .zip(&cut)
+        .map(|(l, c)| program(&job, l, c))
+        .collect();
+    let mut steepest = (0.0f64, 0);
+    for prog in &programs {
+        let read = read_xyuv(&prog.text)
+            .into_iter()
+            .flatten()
+            .map(|(a, b)| ((b.z - a.z) / (b - a).length()).acos().to_degrees())
+            .fold(0.0, f64::max);
+        assert!(
+            (read - prog.max_taper).abs() <= 1e-6,
+            "layer {}: {read} read back, {} stated",
+            prog.layer,
+            prog.max_taper
+        );
+        assert!(prog.machine_reaches, "no limit: every taper is reached");
+        if prog.max_taper > steepest.0 {
+            steepest = (prog.max_taper, prog.layer);
+        }
+    }
+    // (The sample's dome: its top layers' rulings lie almost flat.)
+    assert!(steepest.0 > 60.0, "{steepest:?}");
+    let (taper, k) = steepest;
+    for (limit, reached) in [(taper + 0.01, true), (taper - 0.01, false)] {
+        let mut limited = p.clone();
+        limited.max_taper = Some(limit);
+        let job = NcJob::new(&limited, "sample", DVec2::ZERO, plan.layers.len());
+        let prog = program(&job, &plan.layers[k], &cut[k]);
+        assert_eq!(prog.machine_reaches, reached, "limit {limit}");
+        let head: String = prog.text.lines().take(4).collect();
+        assert_eq!(head.contains("WARNING"), !reached, "{head}");
+        let index: serde_json::Value = serde_json::from_str(&trusurf_output::nc::index_json(
+            &job,
+            &plan.layers[k..=k],
+            std::slice::from_ref(&prog),
+        ))
+        .unwrap();
+        let entry = &index["programs"][0];
+        assert_eq!(entry["machine_reaches"], reached);
+        assert!((entry["max_taper_deg"].as_f64().unwrap() - taper).abs() < 1e-12);
+    }
+}
