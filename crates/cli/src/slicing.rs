@@ -11,8 +11,8 @@ use trusurf_slicer::contour::{analyse_loop, DEFAULT_CREASE_ANGLE};
 use trusurf_slicer::measures::{cusp_height, in_plane_difference};
 use trusurf_slicer::plan::AUTO_MAX_ALPHA_DEG;
 use trusurf_slicer::{
-    ContourPoints, Edges, Inflection, Measure, Placement, Plan, PlanSettings, Planner,
-    SectionOptions, Sectioner, ThicknessDb,
+    ContourPoints, CutLayer, Edges, Inflection, Layer, Measure, Placement, Plan, PlanSettings,
+    Planner, SectionOptions, Sectioner, ThicknessDb,
 };
 
 use crate::commands::{BboxJson, ModelArgs, OrientArgs};
@@ -165,6 +165,13 @@ pub struct SliceArgs {
     /// always inside (intol), or half way (minerr).
     #[arg(long, value_enum, default_value = "mid")]
     placement: PlacementArg,
+    /// Largest tilt of a ruling from the layer axis (degrees): the reach of
+    /// the wire or tool that cuts the layers (a machine profile's
+    /// `max_taper`). Steeper rulings are limited to it, no longer tangent
+    /// to the surface, and predicted and measured so. Default: the
+    /// surface's own slope, however flat.
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    max_tilt: Option<f64>,
     /// Write everything for the shop floor into this folder: plan.json, one
     /// NC program per layer and nc/index.json, part.stl, a cutting drawing
     /// per layer, the error plots and report.html.
@@ -527,6 +534,12 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         EdgesArg::Square => Edges::Square,
     };
     settings.uniform = a.uniform;
+    settings.max_tilt = match a.max_tilt {
+        Some(deg) if !(deg > 0.0 && deg <= 90.0) => {
+            bail!("--max-tilt must be an angle of more than 0 and at most 90 degrees, not {deg}")
+        }
+        deg => deg.map(f64::to_radians),
+    };
     settings.points = match (a.points, a.spacing) {
         (Some(0), _) => bail!("--points must be at least 1"),
         (Some(n), _) => Some(ContourPoints::PerLoop(n)),
@@ -648,6 +661,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
             dir.display(),
             dir.join("report.html").display()
         );
+        warn_beyond_taper(&plan, &cut, machine);
     }
     match &a.json {
         Some(p) if p.as_os_str() == "-" => {
@@ -665,6 +679,32 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         eprintln!("wrote {}", p.display());
     }
     strictness(&plan, a.strict)
+}
+
+/// One warning for the layers whose rulings tilt further from the layer
+/// axis than `machine` reaches: their programs cannot be cut as written.
+fn warn_beyond_taper(plan: &Plan, cut: &[CutLayer], machine: &trusurf_output::MachineProfile) {
+    let beyond: Vec<(&Layer, f64)> = plan
+        .layers
+        .iter()
+        .zip(cut)
+        .map(|(l, c)| (l, trusurf_output::nc::largest_taper(&c.rulings)))
+        .filter(|&(_, taper)| !machine.reaches_taper(taper))
+        .collect();
+    let (Some(max), Some(&(worst, taper))) = (
+        machine.max_taper,
+        beyond.iter().max_by(|a, b| a.1.total_cmp(&b.1)),
+    ) else {
+        return;
+    };
+    eprintln!(
+        "trusurf: warning: {} layer(s) have rulings tilted further from the layer axis than machine {} reaches ({max} deg), up to {taper:.2} deg in layer {} (z {:.4}..{:.4}): their programs cannot be cut as written (see max_taper_deg in nc/index.json; --max-tilt {max} plans within it)",
+        beyond.len(),
+        machine.name,
+        worst.index + 1,
+        worst.z_bottom,
+        worst.z_top
+    );
 }
 
 /// With `--strict`, open pieces anywhere are an error.

@@ -276,6 +276,9 @@ fn slice_and_section_reject_bad_settings() {
         "slice --uniform 0.0000001",
         "slice --thicknesses 0.0001",
         "slice --auto-alpha 100",
+        "slice --max-tilt 0",
+        "slice --max-tilt 91",
+        "slice --max-tilt -5",
         "slice --points 0",
         "slice --spacing -1",
         "section --z 100 --chord-tol 1e-9",
@@ -439,7 +442,7 @@ fn the_readme_command_emits_everything_and_the_report_renders() {
     // The README's first command, into a temporary folder.
     let d = temp_dir("emit");
     let out_dir = d.join("out");
-    trusurf_ok(&[
+    let out = trusurf_ok(&[
         "slice",
         "--sample",
         "case-study",
@@ -467,6 +470,25 @@ fn the_readme_command_emits_everything_and_the_report_renders() {
         );
         assert!(p["rulings"].as_u64().unwrap() > 0);
     }
+    // The layers whose rulings tilt further than the machine reaches (the
+    // dome's, on the shipped hot-wire's 40 degrees) are listed in the index
+    // and named in one warning.
+    let beyond: Vec<&Value> = programs
+        .iter()
+        .filter(|p| !p["machine_reaches"].as_bool().unwrap())
+        .collect();
+    assert!(!beyond.is_empty());
+    assert!(beyond
+        .iter()
+        .all(|p| p["max_taper_deg"].as_f64().unwrap() > 40.0));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "warning: {} layer(s) have rulings tilted further from the layer axis than machine hotwire reaches (40 deg)",
+            beyond.len()
+        )),
+        "{stderr}"
+    );
     for k in 1..=n {
         let svg =
             std::fs::read_to_string(out_dir.join(format!("drawings/layer_{k:03}.svg"))).unwrap();
@@ -533,6 +555,51 @@ fn walk(dir: &std::path::Path) -> Vec<PathBuf> {
         }
     }
     out
+}
+
+/// Planned within the machine's tilt (`--max-tilt` at the shipped
+/// hot-wire's 40 degrees), every layer's program is one the machine
+/// reaches, and nothing warns of it; the layers the limited rulings cannot
+/// make within the tolerance (the dome's top) are reported, by the exact
+/// error, as limited by the thinnest sheet.
+#[test]
+fn a_plan_within_the_machine_s_tilt_gives_programs_it_reaches() {
+    let d = temp_dir("max-tilt");
+    let out_dir = d.join("out");
+    let out = trusurf_ok(&[
+        "slice",
+        "--sample",
+        "case-study",
+        "--tol",
+        "0.05",
+        "--guarantee",
+        "--max-tilt",
+        "40",
+        "--emit",
+        out_dir.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("tilted further"), "{stderr}");
+    let index: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("nc/index.json")).unwrap())
+            .unwrap();
+    let programs = index["programs"].as_array().unwrap();
+    let steepest = programs
+        .iter()
+        .map(|p| p["max_taper_deg"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(steepest > 39.9 && steepest <= 40.0 + 1e-9, "{steepest}");
+    assert!(programs.iter().all(|p| p["machine_reaches"] == true));
+    let j: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("plan.json")).unwrap()).unwrap();
+    assert!((j["settings"]["max_tilt"].as_f64().unwrap() - 40f64.to_radians()).abs() < 1e-15);
+    let layers = j["layers"].as_array().unwrap();
+    let over: Vec<&Value> = layers
+        .iter()
+        .filter(|l| l["actual_error"].as_f64().unwrap() > 0.05)
+        .collect();
+    assert!(!over.is_empty());
+    assert!(over.iter().all(|l| l["limited_by"] == "thinnest_sheet"));
 }
 
 #[test]

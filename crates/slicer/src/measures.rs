@@ -73,6 +73,84 @@ pub fn in_plane_difference(t: f64, alpha: f64, kappa: f64) -> (f64, f64) {
     }
 }
 
+/// The ruling's tilt from the layer axis where a machine reaches at most
+/// `max_tilt` (radians): the surface's own, `|alpha|` (the cutting vector
+/// is square to the normal in the normal's vertical plane), limited to
+/// `max_tilt`, on the slope's side.
+#[inline]
+pub fn limited_tilt(alpha: f64, max_tilt: f64) -> f64 {
+    alpha.clamp(-max_tilt, max_tilt)
+}
+
+/// In-plane difference at the top and at the bottom of the layer, and the
+/// cusp height, of a ruling tilted `beta` from the layer axis (on the
+/// slope's side, as [`limited_tilt`] gives it) through a contour point of
+/// slope `alpha` and normal curvature `kappa`: eqs 1-3's local circle
+/// against a ruling that is no tangent of it where `beta != alpha` (a
+/// machine that cannot tilt its wire or tool as far as the surface
+/// slopes). The layer plane `z = +-t/2` meets the circle nearest the
+/// ruling's end there (infinite where it misses the circle); the cusp is
+/// the largest distance from the ruling, within the layer, to the circle.
+/// With `beta == alpha` these are eqs 1-3 (to rounding).
+pub fn tilted_ruling_errors(t: f64, alpha: f64, kappa: f64, beta: f64) -> (f64, f64, f64) {
+    // In the normal's vertical plane: x outward, z up, the point at the
+    // origin, the normal (cos alpha, sin alpha), the ruling x = -tan(beta) z.
+    let (sa, ca) = alpha.sin_cos();
+    let (sb, cb) = beta.sin_cos();
+    if cb.abs() <= HORIZONTAL_COS {
+        return (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    }
+    let tb = sb / cb;
+    let h = 0.5 * t;
+    if kappa == 0.0 {
+        // The surface is the line x = -tan(alpha) z.
+        if ca.abs() <= HORIZONTAL_COS {
+            return (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        }
+        let apart = h * (sa / ca - tb).abs();
+        return (apart, apart, h * (sa * cb - ca * sb).abs() / cb);
+    }
+    let r = 1.0 / kappa.abs();
+    // The circle's centre: inside (against the normal) where convex.
+    let side = if kappa > 0.0 { -r } else { r };
+    let (cx, cz) = (side * ca, side * sa);
+    // Nearest point of the circle at height z to the ruling's end there:
+    // x = cx -+ sqrt(cx^2 + q), q = z (2 cz - z) (R^2 = cx^2 + cz^2), the
+    // root nearer the origin without cancellation.
+    let inplane = |z: f64| {
+        let q = z * (2.0 * cz - z);
+        let disc = cx * cx + q;
+        if disc < 0.0 {
+            return f64::INFINITY;
+        }
+        let root = disc.sqrt();
+        let near = if cx == 0.0 {
+            root
+        } else {
+            -cx.signum() * q / (cx.abs() + root)
+        };
+        let far = 2.0 * cx - near;
+        let x = -tb * z;
+        (near - x).abs().min((far - x).abs())
+    };
+    // Distance from the ruling's point at height z to the circle:
+    // (|p|^2 - 2 p.c) / (|p - c| + R), without cancellation.
+    let off = |z: f64| {
+        let (px, pz) = (-tb * z, z);
+        let num = px * px + pz * pz - 2.0 * (px * cx + pz * cz);
+        let d = ((px - cx).powi(2) + (pz - cz).powi(2)).sqrt();
+        (num / (d + r)).abs()
+    };
+    // The largest at an end, or where the ruling passes nearest the
+    // centre (inside the layer).
+    let nearest = cb * cb * (cz - tb * cx);
+    let mut cusp = off(h).max(off(-h));
+    if nearest.abs() < h {
+        cusp = cusp.max(off(nearest));
+    }
+    (inplane(h), inplane(-h), cusp)
+}
+
 /// Square-edged layer cusp (Dolenc & Makela): `t |n_z|`.
 #[inline]
 pub fn square_edge_cusp(t: f64, n_z: f64) -> f64 {
@@ -105,6 +183,91 @@ mod tests {
         // R = 1e12 mm: no cancellation.
         let c = cusp_height(1.0, 0.0, 1e-12);
         assert!((c - 0.125e-12).abs() < 1e-20, "{c}");
+    }
+
+    /// A ruling tilted as the surface slopes is eqs 1-3's tangent; one
+    /// tilted less, against the local circle and line measured directly
+    /// (points along the ruling, the circle's nearest point to each).
+    #[test]
+    fn a_ruling_tilted_less_than_the_surface_is_measured_against_its_circle() {
+        let cases: [(f64, f64, f64); 6] = [
+            (0.3, 0.02, 4.0),
+            (-0.5, 0.05, 2.0),
+            (1.1, 0.01, 3.0),
+            (0.7, -0.03, 2.0),
+            (1.45, 0.02, 0.2),
+            (1.2, 0.0, 1.0),
+        ];
+        for &(alpha, kappa, t) in &cases {
+            let (a, b, c) = tilted_ruling_errors(t, alpha, kappa, alpha);
+            if kappa != 0.0 {
+                let (ta, tb) = in_plane_difference(t, alpha, kappa);
+                let tc = cusp_height(t, alpha, kappa);
+                let near = |x: f64, y: f64| (x - y).abs() <= 1e-9 * (1.0 + y);
+                assert!(near(a, ta) && near(b, tb) && near(c, tc), "{alpha} {kappa}");
+            }
+            for max in [0.2f64, 0.6] {
+                let beta = limited_tilt(alpha, max);
+                let (top, bottom, cusp) = tilted_ruling_errors(t, alpha, kappa, beta);
+                // Brute force: the profile sampled densely, the ruling's
+                // points at many heights.
+                let (s, co) = alpha.sin_cos();
+                let profile: Vec<(f64, f64)> = (-40000..=40000)
+                    .map(|i| {
+                        // Arc length along the profile from the point.
+                        let u = i as f64 * 1e-4 * t;
+                        if kappa == 0.0 {
+                            (-s * u, co * u)
+                        } else {
+                            let th = u * kappa;
+                            // The circle through the origin with tangent
+                            // (-s, co), bending by kappa (convex: towards
+                            // the inside, -normal).
+                            let (st, ct) = th.sin_cos();
+                            let (tx, tz) = (-s, co);
+                            let (nx, nz) = (co, s);
+                            let r = 1.0 / kappa;
+                            (
+                                r * st * tx - r * (1.0 - ct) * nx,
+                                r * st * tz - r * (1.0 - ct) * nz,
+                            )
+                        }
+                    })
+                    .collect();
+                let ruling = |z: f64| (-beta.tan() * z, z);
+                let at_height = |z: f64| {
+                    let x = ruling(z).0;
+                    profile
+                        .windows(2)
+                        .filter(|w| (w[0].1 - z) * (w[1].1 - z) <= 0.0 && w[0].1 != w[1].1)
+                        .map(|w| {
+                            let f = (z - w[0].1) / (w[1].1 - w[0].1);
+                            (w[0].0 + f * (w[1].0 - w[0].0) - x).abs()
+                        })
+                        .fold(f64::INFINITY, f64::min)
+                };
+                let cusp_seen = (-50..=50)
+                    .map(|i| {
+                        let p = ruling(i as f64 / 100.0 * t);
+                        profile
+                            .iter()
+                            .map(|q| ((q.0 - p.0).powi(2) + (q.1 - p.1).powi(2)).sqrt())
+                            .fold(f64::INFINITY, f64::min)
+                    })
+                    .fold(0.0, f64::max);
+                let close = |x: f64, y: f64| (x - y).abs() <= 1e-5 * (1.0 + y) + 1e-6;
+                assert!(
+                    close(top, at_height(t / 2.0)) && close(bottom, at_height(-t / 2.0)),
+                    "alpha {alpha} kappa {kappa} max {max}: {top} {bottom} vs {} {}",
+                    at_height(t / 2.0),
+                    at_height(-t / 2.0)
+                );
+                assert!(
+                    close(cusp, cusp_seen),
+                    "alpha {alpha} kappa {kappa} max {max}: cusp {cusp} vs {cusp_seen}"
+                );
+            }
+        }
     }
 
     /// The in-plane formula against the exact intersection of the layer

@@ -21,8 +21,10 @@ use trusurf_slicer::{
 use trusurf_testkit::{fixtures_or_skip, REAL_CLOSED_MODELS};
 
 /// Predicted against exact (at the rulings) on every layer with a bounded
-/// prediction, for the in-plane and the cusp measure.
-fn predicted_is_exact(name: &str) {
+/// prediction, for the in-plane and the cusp measure; with `max_tilt`
+/// (degrees), the rulings limited to it (none leaning further) and
+/// predicted so.
+fn predicted_is_exact(name: &str, max_tilt: Option<f64>) {
     let Some(dir) = fixtures_or_skip(name) else {
         return;
     };
@@ -31,10 +33,23 @@ fn predicted_is_exact(name: &str) {
     for measure in [Measure::Inplane, Measure::Cusp] {
         let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
         settings.measure = measure;
+        settings.max_tilt = max_tilt.map(f64::to_radians);
         let p = Planner::new(&s, settings).unwrap();
         let plan = p.plan(&mut |_| {}).unwrap();
         let mut compared = 0;
+        let mut limited = 0;
         for l in &plan.layers {
+            if let Some(max) = max_tilt {
+                let r = p.rulings(l.z_bottom, l.thickness).unwrap();
+                for li in 0..r.loops.len() {
+                    for k in 0..r.loops[li].len() {
+                        let (b, t) = r.ends(li, k).unwrap();
+                        let tilt = (t - b).normalize().z.acos().to_degrees();
+                        assert!(tilt <= max + 1e-9, "{name} layer {}: {tilt} deg", l.index);
+                        limited += usize::from(tilt > max - 1e-9);
+                    }
+                }
+            }
             let Some(predicted) = l.predicted_error else {
                 continue; // unbounded (the layer plane misses the local circle)
             };
@@ -66,17 +81,30 @@ fn predicted_is_exact(name: &str) {
             compared += 1;
         }
         assert!(compared >= 2, "{name}: only {compared} layers compared");
+        assert!(
+            max_tilt.is_none() || limited > 0,
+            "{name}: no ruling was limited"
+        );
     }
 }
 
 #[test]
 fn on_a_sphere_the_prediction_is_exact() {
-    predicted_is_exact("sphere_r50_b128.igs");
+    predicted_is_exact("sphere_r50_b128.igs", None);
 }
 
 #[test]
 fn on_a_cone_the_prediction_is_exact() {
-    predicted_is_exact("cone_frustum_b128.igs");
+    predicted_is_exact("cone_frustum_b128.igs", None);
+}
+
+/// Rulings limited to a machine's tilt are no tangents, but they stay in
+/// the meridian plane: on a sphere and a cone the local circle (or line)
+/// is still the surface there, so the prediction is still exact.
+#[test]
+fn with_the_tilt_limited_the_prediction_is_still_exact_on_a_sphere_and_a_cone() {
+    predicted_is_exact("sphere_r50_b128.igs", Some(30.0));
+    predicted_is_exact("cone_frustum_b128.igs", Some(10.0));
 }
 
 /// The profile of `revolved_3surf` from its reference's `meridian`: the

@@ -21,7 +21,9 @@ use crate::contour::{
 use crate::exact::{
     exact_error, exact_error_with, ExactError, LayerRulings, PlaneSection, RulingAt, Scope,
 };
-use crate::measures::{cusp_height, in_plane_difference, square_edge_cusp};
+use crate::measures::{
+    cusp_height, in_plane_difference, limited_tilt, square_edge_cusp, tilted_ruling_errors,
+};
 use crate::placement::{place, resolve_crossings, Placement, CROSSING_MIN_STEP};
 use crate::section::{HorizontalKind, HorizontalPoint, SectionLoop, SectionPoint, Sectioner};
 use crate::stock::ThicknessDb;
@@ -97,6 +99,14 @@ pub struct PlanSettings {
     /// the tracer finds (its sampling grid's crossings), else the paper's
     /// user-chosen number per loop or spacing (junctions and creases kept).
     pub points: Option<ContourPoints>,
+    /// Largest tilt (radians) of a ruling from the layer axis, where the
+    /// machine cannot tilt its wire or tool as far as the surface slopes
+    /// (a wire-EDM's taper, a 5-axis head's reach): steeper rulings are
+    /// limited to it, no longer tangent to the surface, and predicted and
+    /// measured so (`measures::tilted_ruling_errors`). `None`: the paper's
+    /// rulings, along the surface's slope however flat.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_tilt: Option<f64>,
 }
 
 /// The user's choice of contour points.
@@ -143,6 +153,7 @@ impl PlanSettings {
             uniform: None,
             crease_angle: DEFAULT_CREASE_ANGLE,
             points: None,
+            max_tilt: None,
         }
     }
 }
@@ -755,20 +766,49 @@ impl<'s, 'm> Planner<'s, 'm> {
             kappa
         };
         match self.settings.measure {
-            Measure::Cusp => cusp_height(t, alpha, kappa),
-            Measure::Inplane => {
-                let (a, b) = in_plane_difference(t, alpha, kappa);
-                a.max(b)
-            }
+            Measure::Cusp => self.predicted_cusp(t, alpha, kappa),
+            Measure::Inplane => self.predicted_inplane(t, alpha, kappa),
             Measure::Auto { max_alpha } => {
-                let (a, b) = in_plane_difference(t, alpha, kappa);
-                let e = a.max(b);
+                let e = self.predicted_inplane(t, alpha, kappa);
                 if alpha.abs() <= max_alpha && e.is_finite() {
                     e
                 } else {
-                    cusp_height(t, alpha, kappa)
+                    self.predicted_cusp(t, alpha, kappa)
                 }
             }
+        }
+    }
+
+    /// The ruling's errors at a point of slope `alpha` where the machine's
+    /// tilt limit keeps it from the surface's slope (in-plane difference
+    /// at the top and bottom, cusp height); `None` where the ruling is the
+    /// paper's tangent.
+    fn tilt_limited(&self, t: f64, alpha: f64, kappa: f64) -> Option<(f64, f64, f64)> {
+        let max = self.settings.max_tilt.filter(|m| alpha.abs() > *m)?;
+        Some(tilted_ruling_errors(
+            t,
+            alpha,
+            kappa,
+            limited_tilt(alpha, max),
+        ))
+    }
+
+    /// The predicted in-plane difference of a point (the larger of top and
+    /// bottom: eqs 2 and 3, or the tilt-limited ruling's).
+    fn predicted_inplane(&self, t: f64, alpha: f64, kappa: f64) -> f64 {
+        let (a, b) = match self.tilt_limited(t, alpha, kappa) {
+            Some((a, b, _)) => (a, b),
+            None => in_plane_difference(t, alpha, kappa),
+        };
+        a.max(b)
+    }
+
+    /// The predicted cusp height of a point (eq 1, or the tilt-limited
+    /// ruling's).
+    fn predicted_cusp(&self, t: f64, alpha: f64, kappa: f64) -> f64 {
+        match self.tilt_limited(t, alpha, kappa) {
+            Some((_, _, c)) => c,
+            None => cusp_height(t, alpha, kappa),
         }
     }
 

@@ -72,6 +72,11 @@ impl Planner<'_, '_> {
             LayerRulings::new(loops, by_cusp, z_cut, planes).with_face_sides(self.sides.clone());
         if !square {
             self.converge_at_vertices(&mut r, z0, t);
+            if let Some(max) = self.settings.max_tilt {
+                for g in r.loops.iter_mut().flatten() {
+                    limit_tilt(g, max);
+                }
+            }
         }
         r
     }
@@ -255,9 +260,9 @@ impl Planner<'_, '_> {
             Measure::Inplane => false,
             Measure::Auto { max_alpha } => {
                 let k = p.kappa.unwrap_or(0.0);
-                let (a, b) =
-                    in_plane_difference(t, p.alpha, if k.abs() <= KAPPA_ZERO { 0.0 } else { k });
-                !(p.alpha.abs() <= max_alpha && a.max(b).is_finite())
+                let e =
+                    self.predicted_inplane(t, p.alpha, if k.abs() <= KAPPA_ZERO { 0.0 } else { k });
+                !(p.alpha.abs() <= max_alpha && e.is_finite())
             }
         }
     }
@@ -280,4 +285,20 @@ impl Planner<'_, '_> {
             .map(|(v, _)| v.truncate().extend(on))
             .min_by(|x, y| (*x - to).length().total_cmp(&(*y - to).length()))
     }
+}
+
+/// Tilts the ruling of `g` towards the layer axis, about its point at the
+/// cut height, where it leans further than `max` (radians) from it: its
+/// horizontal direction kept (a machine limited to `max` cuts it so).
+fn limit_tilt(g: &mut PointGeometry, max: f64) {
+    let c = g.cutting;
+    let horizontal = c.truncate();
+    if horizontal.length() <= c.z.abs() * max.tan() {
+        return;
+    }
+    let Some(h) = horizontal.try_normalize() else {
+        return;
+    };
+    let (s, co) = max.sin_cos();
+    g.cutting = (h * s).extend(co);
 }
