@@ -427,3 +427,51 @@ fn a_rest_made_to_measure_alone_keeps_the_sheet_below_it_within_the_tolerance() 
         );
     }
 }
+
+/// A guaranteed plan within a machine's tilt on a real file (`UKI60998`,
+/// some of whose rulings lean further than 30 degrees unlimited): no
+/// ruling of any layer leans further than the limit, and every layer over
+/// the tolerance by its exact error is one not even the thinnest sheet
+/// (or a sheet made to measure) makes within it.
+#[test]
+fn a_guaranteed_plan_within_a_tilt_limit_holds_on_a_real_file() {
+    let Some(dir) = fixtures_or_skip("a_guaranteed_plan_within_a_tilt_limit_holds_on_a_real_file")
+    else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/UKI60998.igs")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let max = 30.0f64;
+    let mut settings = guaranteed(0.1);
+    settings.max_tilt = Some(max.to_radians());
+    let p = Planner::new(&s, settings).unwrap();
+    let plan = p.plan(&mut |_| {}).unwrap();
+    let mut at_limit = 0;
+    for l in &plan.layers {
+        let r = p.rulings(l.z_bottom, l.thickness).unwrap();
+        for li in 0..r.loops.len() {
+            for k in 0..r.loops[li].len() {
+                let Some((b, t)) = r.ends(li, k) else {
+                    continue;
+                };
+                let tilt = (t - b).normalize().z.acos().to_degrees();
+                assert!(tilt <= max + 1e-9, "layer {}: {tilt} deg", l.index);
+                at_limit += usize::from(tilt > max - 1e-9);
+            }
+        }
+        let e = l.actual_error.unwrap_or(f64::INFINITY);
+        assert!(
+            e <= 0.1
+                || matches!(
+                    l.limited_by,
+                    trusurf_slicer::LimitedBy::ThinnestSheet | trusurf_slicer::LimitedBy::Custom
+                ),
+            "layer {} [{}, {}]: {e} mm, {:?}",
+            l.index,
+            l.z_bottom,
+            l.z_top,
+            l.limited_by
+        );
+    }
+    assert!(at_limit > 0, "no ruling was limited");
+}
