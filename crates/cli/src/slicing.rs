@@ -8,7 +8,9 @@ use clap::{Args, ValueEnum};
 use serde::Serialize;
 use trusurf_geometry::Model;
 use trusurf_slicer::contour::{analyse_loop, DEFAULT_CREASE_ANGLE};
-use trusurf_slicer::measures::{cusp_height, in_plane_difference};
+use trusurf_slicer::measures::{
+    cusp_height, in_plane_difference, limited_cutting, limited_tilt, tilted_ruling_errors,
+};
 use trusurf_slicer::plan::AUTO_MAX_ALPHA_DEG;
 use trusurf_slicer::{
     ContourPoints, CutLayer, Edges, Inflection, Layer, Measure, Placement, Plan, PlanSettings,
@@ -48,8 +50,23 @@ pub struct SectionArgs {
     /// default 0.001, or 1e-5 of the part's size if smaller).
     #[arg(long, value_name = "MM")]
     chord_tol: Option<f64>,
+    /// Largest tilt of a ruling from the layer axis (degrees), as `slice
+    /// --max-tilt`: the per-point errors and cutting vectors of rulings
+    /// limited to it.
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    max_tilt: Option<f64>,
     #[command(flatten)]
     join: JoinArgs,
+}
+
+/// `--max-tilt` in radians, checked: more than 0 and at most 90 degrees.
+fn max_tilt(deg: Option<f64>) -> Result<Option<f64>> {
+    match deg {
+        Some(deg) if !(deg > 0.0 && deg <= 90.0) => {
+            bail!("--max-tilt must be an angle of more than 0 and at most 90 degrees, not {deg}")
+        }
+        deg => Ok(deg.map(f64::to_radians)),
+    }
 }
 
 /// How loops are closed across gaps between faces.
@@ -311,6 +328,7 @@ pub fn section(a: &SectionArgs) -> Result<()> {
     if a.spacing.is_some_and(|mm| !(mm > 0.0)) {
         bail!("--spacing must be a positive number of mm");
     }
+    let tilt = max_tilt(a.max_tilt)?;
     let model = oriented_model(&a.model, &a.orient)?;
     let mut opts = a.join.options(&model)?;
     if let Some(c) = a.chord_tol {
@@ -347,9 +365,22 @@ pub fn section(a: &SectionArgs) -> Result<()> {
                 analyse_loop(&model, &l, DEFAULT_CREASE_ANGLE)
                     .iter()
                     .map(|p| {
-                        let (top, bottom) = p.kappa.map_or((f64::NAN, f64::NAN), |k| {
-                            in_plane_difference(a.thickness, p.alpha, k)
-                        });
+                        // (The ruling limited to the tilt, where it leans
+                        // further: its errors and direction.)
+                        let limited = tilt.filter(|m| p.alpha.abs() > *m);
+                        let errors = |k: f64| match limited {
+                            Some(m) => {
+                                let beta = limited_tilt(p.alpha, m);
+                                tilted_ruling_errors(a.thickness, p.alpha, k, beta)
+                            }
+                            None => {
+                                let (top, bottom) = in_plane_difference(a.thickness, p.alpha, k);
+                                (top, bottom, cusp_height(a.thickness, p.alpha, k))
+                            }
+                        };
+                        let (top, bottom, cusp) =
+                            p.kappa.map_or((f64::NAN, f64::NAN, f64::NAN), errors);
+                        let c = limited.map_or(p.cutting, |m| limited_cutting(p.cutting, m));
                         SampleJson {
                             xyz: p.at.xyz.to_array(),
                             face: p.at.face,
@@ -357,12 +388,10 @@ pub fn section(a: &SectionArgs) -> Result<()> {
                             crease: p.crease,
                             normal: p.normal.to_array(),
                             tangent: p.tangent.to_array(),
-                            c: p.cutting.to_array(),
+                            c: c.to_array(),
                             alpha_deg: p.alpha.to_degrees(),
                             kappa: p.kappa,
-                            cusp: p
-                                .kappa
-                                .and_then(|k| finite(cusp_height(a.thickness, p.alpha, k))),
+                            cusp: finite(cusp),
                             inplane_top: finite(top),
                             inplane_bottom: finite(bottom),
                         }
@@ -534,12 +563,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         EdgesArg::Square => Edges::Square,
     };
     settings.uniform = a.uniform;
-    settings.max_tilt = match a.max_tilt {
-        Some(deg) if !(deg > 0.0 && deg <= 90.0) => {
-            bail!("--max-tilt must be an angle of more than 0 and at most 90 degrees, not {deg}")
-        }
-        deg => deg.map(f64::to_radians),
-    };
+    settings.max_tilt = max_tilt(a.max_tilt)?;
     settings.points = match (a.points, a.spacing) {
         (Some(0), _) => bail!("--points must be at least 1"),
         (Some(n), _) => Some(ContourPoints::PerLoop(n)),

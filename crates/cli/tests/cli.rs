@@ -262,6 +262,52 @@ fn section_prints_loops_as_json() {
             "cutting vector points up"
         );
     }
+    // With the rulings limited to 20 degrees (the hemisphere slopes 23.6
+    // degrees at z = 170): each cutting vector 20 degrees from the axis,
+    // and the cusp height the largest distance of the ruling from the
+    // sphere (centre (0, 0, 150), radius 50), sampled along it here.
+    let j = ok_json(&[
+        "section",
+        "--sample",
+        "case-study",
+        "--z",
+        "170",
+        "--json",
+        "--points",
+        "12",
+        "--thickness",
+        "2",
+        "--max-tilt",
+        "20",
+    ]);
+    let samples = j["loops"][0]["samples"].as_array().unwrap();
+    assert!(samples.len() >= 12);
+    let centre = [0.0, 0.0, 150.0];
+    for p in samples {
+        let v = |key: &str| -> [f64; 3] {
+            let a = p[key].as_array().unwrap();
+            [0, 1, 2].map(|i| a[i].as_f64().unwrap())
+        };
+        let (x, c) = (v("xyz"), v("c"));
+        let from_centre = |q: [f64; 3]| {
+            ((q[0] - centre[0]).powi(2) + (q[1] - centre[1]).powi(2) + (q[2] - centre[2]).powi(2))
+                .sqrt()
+        };
+        assert!(
+            (from_centre(x) - 50.0).abs() < 1e-6,
+            "{x:?} is on the sphere"
+        );
+        assert!((c[2] - 20f64.to_radians().cos()).abs() < 1e-12, "{c:?}");
+        let cusp = (0..=400)
+            .map(|i| {
+                let dz = (i as f64 / 400.0 - 0.5) * 2.0;
+                let q = [0, 1, 2].map(|k| x[k] + c[k] * dz / c[2]);
+                (from_centre(q) - 50.0).abs()
+            })
+            .fold(0.0, f64::max);
+        let stated = p["cusp"].as_f64().unwrap();
+        assert!((stated - cusp).abs() < 1e-6, "cusp {stated} against {cusp}");
+    }
 }
 
 #[test]
@@ -279,6 +325,7 @@ fn slice_and_section_reject_bad_settings() {
         "slice --max-tilt 0",
         "slice --max-tilt 91",
         "slice --max-tilt -5",
+        "section --z 100 --max-tilt 0",
         "slice --points 0",
         "slice --spacing -1",
         "section --z 100 --chord-tol 1e-9",

@@ -82,6 +82,23 @@ pub fn limited_tilt(alpha: f64, max_tilt: f64) -> f64 {
     alpha.clamp(-max_tilt, max_tilt)
 }
 
+/// The cutting vector `c` (unit, up) turned towards the layer axis in its
+/// vertical plane where it leans further than `max_tilt` (radians) from it:
+/// the direction a machine limited to `max_tilt` cuts the ruling along.
+pub fn limited_cutting(c: glam::DVec3, max_tilt: f64) -> glam::DVec3 {
+    let horizontal = c.truncate();
+    if horizontal.length() <= c.z.abs() * max_tilt.tan() {
+        return c;
+    }
+    match horizontal.try_normalize() {
+        Some(h) => {
+            let (s, co) = max_tilt.sin_cos();
+            (h * s).extend(co)
+        }
+        None => c,
+    }
+}
+
 /// In-plane difference at the top and at the bottom of the layer, and the
 /// cusp height, of a ruling tilted `beta` from the layer axis (on the
 /// slope's side, as [`limited_tilt`] gives it) through a contour point of

@@ -74,7 +74,7 @@ impl Planner<'_, '_> {
             self.converge_at_vertices(&mut r, z0, t);
             if let Some(max) = self.settings.max_tilt {
                 for g in r.loops.iter_mut().flatten() {
-                    limit_tilt(g, max);
+                    g.cutting = crate::measures::limited_cutting(g.cutting, max);
                 }
             }
         }
@@ -285,20 +285,4 @@ impl Planner<'_, '_> {
             .map(|(v, _)| v.truncate().extend(on))
             .min_by(|x, y| (*x - to).length().total_cmp(&(*y - to).length()))
     }
-}
-
-/// Tilts the ruling of `g` towards the layer axis, about its point at the
-/// cut height, where it leans further than `max` (radians) from it: its
-/// horizontal direction kept (a machine limited to `max` cuts it so).
-fn limit_tilt(g: &mut PointGeometry, max: f64) {
-    let c = g.cutting;
-    let horizontal = c.truncate();
-    if horizontal.length() <= c.z.abs() * max.tan() {
-        return;
-    }
-    let Some(h) = horizontal.try_normalize() else {
-        return;
-    };
-    let (s, co) = max.sin_cos();
-    g.cutting = (h * s).extend(co);
 }
