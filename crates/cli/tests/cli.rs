@@ -240,21 +240,27 @@ fn section_prints_loops_as_json() {
     );
     assert!(loops[0]["outer"].as_bool().unwrap());
     assert!(loops[0]["area"].as_f64().unwrap() > 0.0);
-    let j = ok_json(&[
-        "section",
-        "--sample",
-        "case-study",
-        "--z",
-        "170",
-        "--json",
-        "--points",
-        "12",
-        "--thickness",
-        "2",
-    ]);
-    let samples = j["loops"][0]["samples"].as_array().unwrap();
-    assert!(samples.len() >= 12);
-    for p in samples {
+    // Twelve points of the hemisphere at z = 170, for a 2 mm layer.
+    let samples_at_170 = |more: &[&str]| -> Vec<Value> {
+        let mut args = vec![
+            "section",
+            "--sample",
+            "case-study",
+            "--z",
+            "170",
+            "--json",
+            "--points",
+            "12",
+            "--thickness",
+            "2",
+        ];
+        args.extend_from_slice(more);
+        let j = ok_json(&args);
+        let samples = j["loops"][0]["samples"].as_array().unwrap().clone();
+        assert!(samples.len() >= 12);
+        samples
+    };
+    for p in &samples_at_170(&[]) {
         let k = p["kappa"].as_f64().unwrap();
         assert!((k - 1.0 / 50.0).abs() < 1e-9, "hemisphere curvature {k}");
         assert!(
@@ -266,24 +272,8 @@ fn section_prints_loops_as_json() {
     // degrees at z = 170): each cutting vector 20 degrees from the axis,
     // and the cusp height the largest distance of the ruling from the
     // sphere (centre (0, 0, 150), radius 50), sampled along it here.
-    let j = ok_json(&[
-        "section",
-        "--sample",
-        "case-study",
-        "--z",
-        "170",
-        "--json",
-        "--points",
-        "12",
-        "--thickness",
-        "2",
-        "--max-tilt",
-        "20",
-    ]);
-    let samples = j["loops"][0]["samples"].as_array().unwrap();
-    assert!(samples.len() >= 12);
     let centre = [0.0, 0.0, 150.0];
-    for p in samples {
+    for p in &samples_at_170(&["--max-tilt", "20"]) {
         let v = |key: &str| -> [f64; 3] {
             let a = p[key].as_array().unwrap();
             [0, 1, 2].map(|i| a[i].as_f64().unwrap())

@@ -153,11 +153,7 @@ fn path_lines(r: &LayerRulings, kerf: f64) -> Vec<Vec<PathLine>> {
 /// layer. Near a dome's top or a nearly flat face the rulings follow the
 /// surface's slope and lie almost flat.
 pub fn largest_taper(r: &LayerRulings) -> f64 {
-    (0..r.loops.len())
-        .flat_map(|li| (0..r.loops[li].len()).filter_map(move |k| r.ends(li, k)))
-        .filter_map(|(b, t)| (t - b).try_normalize())
-        .map(|axis| axis.z.abs().min(1.0).acos().to_degrees())
-        .fold(0.0, f64::max)
+    r.tilts().fold(0.0, f64::max).to_degrees()
 }
 
 /// Text safe inside a G-code comment (no parentheses) or an APT line.

@@ -211,6 +211,16 @@ impl LayerRulings {
         ))
     }
 
+    /// Each ruling's tilt from the layer axis (radians), loop by loop: the
+    /// angle a machine's wire or tool must reach to cut it (a horizontal
+    /// ruling, which has no ends, left out).
+    pub fn tilts(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.loops.len())
+            .flat_map(move |li| (0..self.loops[li].len()).filter_map(move |k| self.ends(li, k)))
+            .filter_map(|(b, t)| (t - b).try_normalize())
+            .map(|axis| axis.z.abs().min(1.0).acos())
+    }
+
     /// Removes ruling `k` of loop `li`.
     pub fn remove(&mut self, li: usize, k: usize) {
         self.loops[li].remove(k);

@@ -40,14 +40,10 @@ fn predicted_is_exact(name: &str, max_tilt: Option<f64>) {
         let mut limited = 0;
         for l in &plan.layers {
             if let Some(max) = max_tilt {
-                let r = p.rulings(l.z_bottom, l.thickness).unwrap();
-                for li in 0..r.loops.len() {
-                    for k in 0..r.loops[li].len() {
-                        let (b, t) = r.ends(li, k).unwrap();
-                        let tilt = (t - b).normalize().z.acos().to_degrees();
-                        assert!(tilt <= max + 1e-9, "{name} layer {}: {tilt} deg", l.index);
-                        limited += usize::from(tilt > max - 1e-9);
-                    }
+                for tilt in p.rulings(l.z_bottom, l.thickness).unwrap().tilts() {
+                    let tilt = tilt.to_degrees();
+                    assert!(tilt <= max + 1e-9, "{name} layer {}: {tilt} deg", l.index);
+                    limited += usize::from(tilt > max - 1e-9);
                 }
             }
             let Some(predicted) = l.predicted_error else {

@@ -448,16 +448,10 @@ fn a_guaranteed_plan_within_a_tilt_limit_holds_on_a_real_file() {
     let plan = p.plan(&mut |_| {}).unwrap();
     let mut at_limit = 0;
     for l in &plan.layers {
-        let r = p.rulings(l.z_bottom, l.thickness).unwrap();
-        for li in 0..r.loops.len() {
-            for k in 0..r.loops[li].len() {
-                let Some((b, t)) = r.ends(li, k) else {
-                    continue;
-                };
-                let tilt = (t - b).normalize().z.acos().to_degrees();
-                assert!(tilt <= max + 1e-9, "layer {}: {tilt} deg", l.index);
-                at_limit += usize::from(tilt > max - 1e-9);
-            }
+        for tilt in p.rulings(l.z_bottom, l.thickness).unwrap().tilts() {
+            let tilt = tilt.to_degrees();
+            assert!(tilt <= max + 1e-9, "layer {}: {tilt} deg", l.index);
+            at_limit += usize::from(tilt > max - 1e-9);
         }
         let e = l.actual_error.unwrap_or(f64::INFINITY);
         assert!(
