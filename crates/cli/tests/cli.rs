@@ -551,6 +551,14 @@ fn the_readme_command_emits_everything_and_the_report_renders() {
         assert!(!report.contains(fetch), "the report fetches: {fetch}");
     }
     assert!(report.contains("id=\"layers\"") && report.contains("id=\"plot\""));
+    // It says which programs the machine cannot cut as written.
+    assert!(
+        report.contains(&format!(
+            "<p id=\"taper\" class=\"warning\">{} program(s) tilt",
+            beyond.len()
+        )),
+        "the report names the programs beyond the machine's taper"
+    );
 
     // The report in a real browser: it loads, its script runs without
     // errors, and it shows the layer table, the plots and every drawing.
@@ -627,6 +635,8 @@ fn a_plan_within_the_machine_s_tilt_gives_programs_it_reaches() {
         .fold(0.0, f64::max);
     assert!(steepest > 39.9 && steepest <= 40.0 + 1e-9, "{steepest}");
     assert!(programs.iter().all(|p| p["machine_reaches"] == true));
+    let report = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
+    assert!(!report.contains("id=\"taper\""));
     let j: Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("plan.json")).unwrap()).unwrap();
     assert!((j["settings"]["max_tilt"].as_f64().unwrap() - 40f64.to_radians()).abs() < 1e-15);

@@ -43,7 +43,7 @@ pub fn report_html(r: &ReportInput<'_>) -> String {
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\
 <style>body{{font-family:sans-serif;margin:24px;color:#222;max-width:1100px}}\
 table{{border-collapse:collapse;font-size:13px}}td,th{{border:1px solid #bbb;padding:3px 7px;text-align:right}}\
-th{{background:#eee}}td.l,th.l{{text-align:left}}tr.over td,td.over{{background:#fde0e0}}\
+th{{background:#eee}}td.l,th.l{{text-align:left}}tr.over td,td.over,.warning{{background:#fde0e0}}\
 .drawings{{display:flex;flex-wrap:wrap;gap:12px}}.drawings figure{{margin:0;border:1px solid #ddd}}\
 .drawings svg{{width:320px;height:auto}}</style></head><body>",
         escape(r.title)
@@ -64,6 +64,20 @@ th{{background:#eee}}td.l,th.l{{text-align:left}}tr.over td,td.over{{background:
             "{n} layer(s) over"
         ))
     );
+    // Programs the machine cannot cut as written.
+    let beyond: Vec<&NcProgram> = r.programs.iter().filter(|p| !p.machine_reaches).collect();
+    if let Some(worst) = beyond
+        .iter()
+        .max_by(|a, b| a.max_taper.total_cmp(&b.max_taper))
+    {
+        let _ = write!(
+            h,
+            "<p id=\"taper\" class=\"warning\">{} program(s) tilt the wire or tool further than the machine reaches, up to {:.2} degrees ({}): they cannot be cut as written (the layer table's taper column; <code>--max-tilt</code> plans within the machine's reach).</p>",
+            beyond.len(),
+            worst.max_taper,
+            escape(&worst.file)
+        );
+    }
     // Settings.
     let _ = write!(h, "<h2>Settings</h2><table id=\"settings\">");
     if let Some(obj) = r.settings.as_object() {
