@@ -2,7 +2,8 @@
 //! error of the layered part as cut:
 //! - `outtol` leaves no point of any layer's boundary inside the CAD
 //!   surface, `intol` none outside, on `revolved_3surf` (a concave spline,
-//!   a cone, a dome) and `wavy_vase` (ten inflections);
+//!   a cone, a dome) and `wavy_vase` (ten inflections), with the paper's
+//!   rulings and with rulings limited to a machine's tilt;
 //! - `minerr` is never worse than the paper's placement (each ruling's
 //!   signed range is centred on zero, where the paper's contains zero);
 //! - two neighbouring rulings that cross are found and merged, a crease
@@ -18,10 +19,13 @@ use trusurf_testkit::fixtures_or_skip;
 /// to, a thousandth of the section's chord tolerance (0.001 mm here).
 const SETTLED: f64 = 1e-6;
 
-/// The plan at 0.1 mm, cut and verified with each placement.
-fn placed(m: &trusurf_geometry::Model) -> Vec<(Placement, Plan)> {
+/// The plan at 0.1 mm (its rulings limited to `max_tilt` radians where
+/// given), cut and verified with each placement.
+fn placed(m: &trusurf_geometry::Model, max_tilt: Option<f64>) -> Vec<(Placement, Plan)> {
     let s = Sectioner::new(m, SectionOptions::for_model(m).0);
-    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+    settings.max_tilt = max_tilt;
+    let p = Planner::new(&s, settings).unwrap();
     let plan = p.plan(&mut |_| {}).unwrap();
     [
         Placement::Mid,
@@ -45,9 +49,15 @@ fn outtol_and_intol_keep_the_promised_side_on_every_layer() {
     else {
         return;
     };
-    for file in ["revolved_3surf_b128.igs", "wavy_vase_b128.igs"] {
+    // (And with the rulings limited to a machine's 40 degrees: no longer
+    // tangents where the surface is flatter, placed all the same.)
+    let cases = ["revolved_3surf_b128.igs", "wavy_vase_b128.igs"]
+        .into_iter()
+        .flat_map(|f| [(f, None), (f, Some(40f64.to_radians()))]);
+    for (file, max_tilt) in cases {
         let m = trusurf_iges::read_file(&dir.join(file)).unwrap();
-        let plans = placed(&m);
+        let plans = placed(&m, max_tilt);
+        let file = format!("{file} (max tilt {max_tilt:?})");
         let of = |want: Placement| &plans.iter().find(|(p, _)| *p == want).unwrap().1;
         let (mid, outtol, intol, minerr) = (
             of(Placement::Mid),
