@@ -59,6 +59,23 @@ pub struct SectionArgs {
     join: JoinArgs,
 }
 
+/// `slice --max-tilt`: degrees, or the machine's own reach.
+#[derive(Clone, Copy, Debug)]
+enum TiltArg {
+    Degrees(f64),
+    Machine,
+}
+
+fn tilt_arg(s: &str) -> Result<TiltArg, String> {
+    match s {
+        "machine" => Ok(TiltArg::Machine),
+        _ => s
+            .parse()
+            .map(TiltArg::Degrees)
+            .map_err(|_| format!("{s:?} is neither a number of degrees nor `machine`")),
+    }
+}
+
 /// `--max-tilt` in radians, checked: more than 0 and at most 90 degrees.
 fn max_tilt(deg: Option<f64>) -> Result<Option<f64>> {
     match deg {
@@ -182,13 +199,13 @@ pub struct SliceArgs {
     /// always inside (intol), or half way (minerr).
     #[arg(long, value_enum, default_value = "mid")]
     placement: PlacementArg,
-    /// Largest tilt of a ruling from the layer axis (degrees): the reach of
-    /// the wire or tool that cuts the layers (a machine profile's
-    /// `max_taper`). Steeper rulings are limited to it, no longer tangent
-    /// to the surface, and predicted and measured so. Default: the
-    /// surface's own slope, however flat.
-    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
-    max_tilt: Option<f64>,
+    /// Largest tilt of a ruling from the layer axis (degrees), or
+    /// `machine`: the `max_taper` of the `--machine` the programs are for.
+    /// The reach of the wire or tool that cuts the layers: steeper rulings
+    /// are limited to it, no longer tangent to the surface, and predicted
+    /// and measured so. Default: the surface's own slope, however flat.
+    #[arg(long, value_name = "DEG|machine", allow_hyphen_values = true, value_parser = tilt_arg)]
+    max_tilt: Option<TiltArg>,
     /// Write everything for the shop floor into this folder: plan.json, one
     /// NC program per layer and nc/index.json, part.stl, a cutting drawing
     /// per layer, the error plots and report.html.
@@ -563,7 +580,25 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         EdgesArg::Square => Edges::Square,
     };
     settings.uniform = a.uniform;
-    settings.max_tilt = max_tilt(a.max_tilt)?;
+    // (The machine first: `--max-tilt machine` plans within its reach.)
+    let machine = match &a.emit {
+        Some(_) => Some(trusurf_output::MachineProfile::load(&a.machine)?),
+        None => None,
+    };
+    settings.max_tilt = match (a.max_tilt, &machine) {
+        (None, _) => None,
+        (Some(TiltArg::Degrees(deg)), _) => max_tilt(Some(deg))?,
+        (Some(TiltArg::Machine), Some(m)) => match m.max_taper {
+            Some(deg) => max_tilt(Some(deg))?,
+            None => bail!(
+                "--max-tilt machine: machine {} states no max_taper (give --max-tilt DEG)",
+                m.name
+            ),
+        },
+        (Some(TiltArg::Machine), None) => {
+            bail!("--max-tilt machine needs --emit (the programs' --machine)")
+        }
+    };
     settings.points = match (a.points, a.spacing) {
         (Some(0), _) => bail!("--points must be at least 1"),
         (Some(n), _) => Some(ContourPoints::PerLoop(n)),
@@ -586,10 +621,6 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     // rulings are measured again).
     let placed = placement != Placement::Mid;
     let verify = a.verify || (placed && settings.inflection == Inflection::Exact);
-    let machine = match &a.emit {
-        Some(_) => Some(trusurf_output::MachineProfile::load(&a.machine)?),
-        None => None,
-    };
     // (A plan by the exact error at mid placement was judged on its layers
     // as cut, crossings merged and listed: verified already.)
     let measure_again = verify && (placed || settings.inflection != Inflection::Exact);
@@ -722,7 +753,7 @@ fn warn_beyond_taper(plan: &Plan, cut: &[CutLayer], machine: &trusurf_output::Ma
         return;
     };
     eprintln!(
-        "trusurf: warning: {} layer(s) have rulings tilted further from the layer axis than machine {} reaches ({max} deg), up to {taper:.2} deg in layer {} (z {:.4}..{:.4}): their programs cannot be cut as written (see max_taper_deg in nc/index.json; --max-tilt {max} plans within it)",
+        "trusurf: warning: {} layer(s) have rulings tilted further from the layer axis than machine {} reaches ({max} deg), up to {taper:.2} deg in layer {} (z {:.4}..{:.4}): their programs cannot be cut as written (see max_taper_deg in nc/index.json; --max-tilt machine plans within it)",
         beyond.len(),
         machine.name,
         worst.index + 1,

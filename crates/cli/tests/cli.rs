@@ -316,6 +316,7 @@ fn slice_and_section_reject_bad_settings() {
         "slice --max-tilt 91",
         "slice --max-tilt -5",
         "section --z 100 --max-tilt 0",
+        "slice --max-tilt machine",
         "slice --points 0",
         "slice --spacing -1",
         "section --z 100 --chord-tol 1e-9",
@@ -345,6 +346,7 @@ fn slice_and_section_reject_bad_settings() {
     for (line, says) in [
         ("slice --machine 5axis", "--emit"),
         ("slice --placement sideways", "sideways"),
+        ("slice --max-tilt steep", "steep"),
     ] {
         let mut args: Vec<&str> = line.split_whitespace().collect();
         args.splice(1..1, ["--sample", "case-study"]);
@@ -602,7 +604,7 @@ fn walk(dir: &std::path::Path) -> Vec<PathBuf> {
     out
 }
 
-/// Planned within the machine's tilt (`--max-tilt` at the shipped
+/// Planned within the machine's tilt (`--max-tilt machine`: the shipped
 /// hot-wire's 40 degrees), every layer's program is one the machine
 /// reaches, and nothing warns of it; the layers the limited rulings cannot
 /// make within the tolerance (the dome's top) are reported, by the exact
@@ -619,7 +621,7 @@ fn a_plan_within_the_machine_s_tilt_gives_programs_it_reaches() {
         "0.05",
         "--guarantee",
         "--max-tilt",
-        "40",
+        "machine",
         "--emit",
         out_dir.to_str().unwrap(),
     ]);

@@ -72,7 +72,7 @@ th{{background:#eee}}td.l,th.l{{text-align:left}}tr.over td,td.over,.warning{{ba
     {
         let _ = write!(
             h,
-            "<p id=\"taper\" class=\"warning\">{} program(s) tilt the wire or tool further than the machine reaches, up to {:.2} degrees ({}): they cannot be cut as written (the layer table's taper column; <code>--max-tilt</code> plans within the machine's reach).</p>",
+            "<p id=\"taper\" class=\"warning\">{} program(s) tilt the wire or tool further than the machine reaches, up to {:.2} degrees ({}): they cannot be cut as written (the layer table's taper column; <code>--max-tilt machine</code> plans within the machine's reach).</p>",
             beyond.len(),
             worst.max_taper,
             escape(&worst.file)
