@@ -13,8 +13,8 @@ use trusurf_slicer::measures::{
 };
 use trusurf_slicer::plan::AUTO_MAX_ALPHA_DEG;
 use trusurf_slicer::{
-    ContourPoints, CutLayer, Edges, Inflection, Layer, Measure, Placement, Plan, PlanSettings,
-    Planner, SectionOptions, Sectioner, ThicknessDb,
+    ContourPoints, Edges, Inflection, Measure, Placement, Plan, PlanSettings, Planner,
+    SectionOptions, Sectioner, ThicknessDb,
 };
 
 use crate::commands::{BboxJson, ModelArgs, OrientArgs};
@@ -692,7 +692,7 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     };
     let text = serde_json::to_string_pretty(&j)?;
     if let (Some(dir), Some(machine)) = (&a.emit, &machine) {
-        let written = trusurf_output::emit(
+        let emitted = trusurf_output::emit(
             dir,
             &trusurf_output::EmitInput {
                 plan: &plan,
@@ -712,11 +712,11 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
         )?;
         eprintln!(
             "wrote {} files into {} (open {})",
-            written.len(),
+            emitted.files.len(),
             dir.display(),
             dir.join("report.html").display()
         );
-        warn_beyond_taper(&plan, &cut, machine);
+        warn_beyond_taper(&plan, &emitted.beyond_taper, machine);
     }
     match &a.json {
         Some(p) if p.as_os_str() == "-" => {
@@ -736,22 +736,21 @@ pub fn slice(a: &SliceArgs) -> Result<()> {
     strictness(&plan, a.strict)
 }
 
-/// One warning for the layers whose rulings tilt further from the layer
-/// axis than `machine` reaches: their programs cannot be cut as written.
-fn warn_beyond_taper(plan: &Plan, cut: &[CutLayer], machine: &trusurf_output::MachineProfile) {
-    let beyond: Vec<(&Layer, f64)> = plan
-        .layers
-        .iter()
-        .zip(cut)
-        .map(|(l, c)| (l, trusurf_output::nc::largest_taper(&c.rulings)))
-        .filter(|&(_, taper)| !machine.reaches_taper(taper))
-        .collect();
-    let (Some(max), Some(&(worst, taper))) = (
+/// One warning for the layers whose programs tilt further from the layer
+/// axis than `machine` reaches (`beyond`: layer index and largest taper,
+/// as `emit` found them): they cannot be cut as written.
+fn warn_beyond_taper(
+    plan: &Plan,
+    beyond: &[(usize, f64)],
+    machine: &trusurf_output::MachineProfile,
+) {
+    let (Some(max), Some(&(k, taper))) = (
         machine.max_taper,
         beyond.iter().max_by(|a, b| a.1.total_cmp(&b.1)),
     ) else {
         return;
     };
+    let worst = &plan.layers[k];
     eprintln!(
         "trusurf: warning: {} layer(s) have rulings tilted further from the layer axis than machine {} reaches ({max} deg), up to {taper:.2} deg in layer {} (z {:.4}..{:.4}): their programs cannot be cut as written (see max_taper_deg in nc/index.json; --max-tilt machine plans within it)",
         beyond.len(),

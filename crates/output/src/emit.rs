@@ -59,6 +59,16 @@ pub enum EmitError {
     },
 }
 
+/// What [`emit`] wrote.
+#[derive(Debug)]
+pub struct Emitted {
+    /// The files written, relative to the folder.
+    pub files: Vec<PathBuf>,
+    /// The layers (index, largest taper in degrees) whose programs tilt
+    /// further than the machine reaches: they cannot be cut as written.
+    pub beyond_taper: Vec<(usize, f64)>,
+}
+
 /// What one output file holds.
 enum Content<'a> {
     /// Its bytes.
@@ -68,8 +78,9 @@ enum Content<'a> {
 }
 
 /// Writes every output of `input` into `dir` (made if missing); returns
-/// the files written, relative to `dir`.
-pub fn emit(dir: &Path, input: &EmitInput<'_>) -> Result<Vec<PathBuf>, EmitError> {
+/// the files written, relative to `dir`, and the programs the machine
+/// cannot cut as written.
+pub fn emit(dir: &Path, input: &EmitInput<'_>) -> Result<Emitted, EmitError> {
     let plan = input.plan;
     if plan.layers.len() != input.cut.len() {
         return Err(EmitError::Mismatch {
@@ -169,5 +180,12 @@ pub fn emit(dir: &Path, input: &EmitInput<'_>) -> Result<Vec<PathBuf>, EmitError
     }
     plot_plan(plan, input.tolerance, input.title, &dir.join(&png))?;
     written.push(png);
-    Ok(written)
+    Ok(Emitted {
+        files: written,
+        beyond_taper: programs
+            .iter()
+            .filter(|p| !p.machine_reaches)
+            .map(|p| (p.layer, p.max_taper))
+            .collect(),
+    })
 }

@@ -16,7 +16,7 @@ pub mod plot;
 pub mod report;
 pub mod stl;
 
-pub use emit::{emit, EmitError, EmitInput};
+pub use emit::{emit, EmitError, EmitInput, Emitted};
 pub use machine::{MachineError, MachineKind, MachineProfile};
 pub use plot::{plot_plan, plot_svg, PlotError};
 pub use stl::{layered_part, LayerSolid, Mesh};
