@@ -73,6 +73,28 @@ pub fn in_plane_difference(t: f64, alpha: f64, kappa: f64) -> (f64, f64) {
     }
 }
 
+/// Whether both in-plane differences of [`in_plane_difference`] are
+/// finite (the layer's two planes meet the local circle), without
+/// computing them: with `phi = alpha +- atan(L / R)`, `d cos phi` is
+/// `R cos alpha -+ L sin alpha`, so both planes meet the circle where
+/// `|R cos alpha| - L |sin alpha| >= L` (the smaller of the two against
+/// `L`; it cannot be below `-L`, as `|sin alpha| <= 1`). (One `sin_cos` where the
+/// differences take an `atan2` and three cosines: it decides, for every
+/// ruling of every measured layer, whether the ruling is judged in plane.)
+#[inline]
+pub fn in_plane_difference_is_finite(t: f64, alpha: f64, kappa: f64) -> bool {
+    if kappa == 0.0 {
+        return true;
+    }
+    let (s, c) = alpha.sin_cos();
+    if c.abs() <= HORIZONTAL_COS {
+        return false;
+    }
+    let l = t / (2.0 * c.abs());
+    let r = 1.0 / kappa.abs();
+    (r * c).abs() - l * s.abs() >= l
+}
+
 /// The ruling's tilt from the layer axis where a machine reaches at most
 /// `max_tilt` (radians): the surface's own, `|alpha|` (the cutting vector
 /// is square to the normal in the normal's vertical plane), limited to
@@ -177,6 +199,47 @@ pub fn square_edge_cusp(t: f64, n_z: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The finiteness test agrees with the in-plane differences themselves
+    /// over slopes from -90 to 90 degrees, convex and concave curvatures
+    /// whose circles the planes meet or miss, and thicknesses up to past
+    /// the circle's diameter (away from the tangent planes themselves,
+    /// where either may round either way), and some of each kind occur.
+    #[test]
+    fn the_in_plane_finiteness_test_agrees_with_the_differences() {
+        let (mut finite, mut infinite) = (0, 0);
+        for i in 0..=180 {
+            let alpha = (i as f64 - 90.0).to_radians();
+            for kappa in [-2.0, -0.5, -0.01, 0.0, 0.01, 0.3, 1.0, 4.0] {
+                for t in [0.05, 0.2, 0.5, 1.0, 2.0, 5.0] {
+                    let (a, b) = in_plane_difference(t, alpha, kappa);
+                    let expected = a.is_finite() && b.is_finite();
+                    // (The margin from tangency, as the test computes it.)
+                    let (s, c) = (alpha.sin(), alpha.cos().abs());
+                    if kappa != 0.0 && c > HORIZONTAL_COS {
+                        let (l, r) = (t / (2.0 * c), 1.0 / kappa.abs());
+                        if ((r * c).abs() - l * s.abs() - l).abs() <= 1e-9 * (r + l) {
+                            continue;
+                        }
+                    }
+                    assert_eq!(
+                        in_plane_difference_is_finite(t, alpha, kappa),
+                        expected,
+                        "t {t} alpha {alpha} kappa {kappa}: {a} {b}"
+                    );
+                    if expected {
+                        finite += 1;
+                    } else {
+                        infinite += 1;
+                    }
+                }
+            }
+        }
+        assert!(
+            finite > 1000 && infinite > 100,
+            "{finite} finite, {infinite} not"
+        );
+    }
 
     #[test]
     fn sphere_equator_cusp_is_closed_form() {

@@ -259,10 +259,18 @@ impl Planner<'_, '_> {
             Measure::Cusp => true,
             Measure::Inplane => false,
             Measure::Auto { max_alpha } => {
+                if p.alpha.abs() > max_alpha {
+                    return true;
+                }
                 let k = p.kappa.unwrap_or(0.0);
-                let e =
-                    self.predicted_inplane(t, p.alpha, if k.abs() <= KAPPA_ZERO { 0.0 } else { k });
-                !(p.alpha.abs() <= max_alpha && e.is_finite())
+                let k = if k.abs() <= KAPPA_ZERO { 0.0 } else { k };
+                let finite = match self.settings.max_tilt {
+                    Some(m) if p.alpha.abs() > m => {
+                        self.predicted_inplane(t, p.alpha, k).is_finite()
+                    }
+                    _ => crate::measures::in_plane_difference_is_finite(t, p.alpha, k),
+                };
+                !finite
             }
         }
     }
