@@ -22,13 +22,14 @@ pub(crate) struct SegmentIndex {
     members: Vec<Member>,
 }
 
-/// A segment in a cell: its first end, its vector and that vector's
-/// squared length (made once, not at every visit), and its index.
+/// A segment in a cell: its first end, its vector and the reciprocal of
+/// that vector's squared length (0 for a segment of no length; made once,
+/// not divided by at every visit), and its index.
 #[derive(Clone, Copy, Default)]
 struct Member {
     a: DVec2,
     ab: DVec2,
-    length_squared: f64,
+    inverse_length_squared: f64,
     segment: u32,
 }
 
@@ -121,16 +122,12 @@ impl SegmentIndex {
     /// The index of the segments of closed polylines (each loop's last
     /// point joined to its first).
     pub(crate) fn of_closed_loops(loops: &[Vec<DVec2>]) -> Self {
-        Self::new(
-            loops
-                .iter()
-                .enumerate()
-                .flat_map(|(li, l)| {
-                    let n = l.len();
-                    (0..n).map(move |k| (l[k], l[(k + 1) % n], li, k))
-                })
-                .collect(),
-        )
+        let mut segments = Vec::with_capacity(loops.iter().map(Vec::len).sum());
+        for (li, l) in loops.iter().enumerate() {
+            let n = l.len();
+            segments.extend((0..n).map(|k| (l[k], l[(k + 1) % n], li, k)));
+        }
+        Self::new(segments)
     }
 
     /// Grid coordinates of `p`, clamped to the grid.
@@ -252,10 +249,11 @@ fn point_segment_squared(q: DVec2, a: DVec2, b: DVec2) -> (f64, f64) {
 impl Member {
     /// The segment `a-b`, index `segment`.
     fn new(a: DVec2, b: DVec2, segment: u32) -> Self {
+        let l2 = (b - a).length_squared();
         Self {
             a,
             ab: b - a,
-            length_squared: (b - a).length_squared(),
+            inverse_length_squared: if l2 > 0.0 { 1.0 / l2 } else { 0.0 },
             segment,
         }
     }
@@ -267,14 +265,10 @@ impl Member {
         let Self {
             a,
             ab,
-            length_squared: l2,
+            inverse_length_squared: inv,
             ..
         } = *self;
-        let t = if l2 > 0.0 {
-            ((q - a).dot(ab) / l2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let t = ((q - a).dot(ab) * inv).clamp(0.0, 1.0);
         ((a + t * ab - q).length_squared(), t)
     }
 }
