@@ -183,11 +183,15 @@ impl SegmentIndex {
             let run = self.starts[c] as usize..self.starts[c + 1] as usize;
             let (mut d2_min, mut k_min, mut t_min) =
                 best.unwrap_or((f64::INFINITY, usize::MAX, 0.0));
+            // (Selected without branches: which member is nearest is as
+            // good as random, and a mispredicted branch costs more than
+            // the three selects.)
             for m in &self.members[run] {
                 let (d2, t) = m.squared_from(q);
-                if d2 < d2_min || k_min == usize::MAX {
-                    (d2_min, k_min, t_min) = (d2, m.segment as usize, t);
-                }
+                let take = d2 < d2_min || k_min == usize::MAX;
+                d2_min = if take { d2 } else { d2_min };
+                k_min = if take { m.segment as usize } else { k_min };
+                t_min = if take { t } else { t_min };
             }
             if k_min != usize::MAX {
                 *best = Some((d2_min, k_min, t_min));
@@ -234,7 +238,12 @@ impl SegmentIndex {
         let inside = (q - lo).min(hi - q).min_element();
         // Off the grid (its cell clamped), from the cell's box instead.
         let own_lo = self.origin + self.cell * DVec2::new(ci as f64, cj as f64);
-        let off = (q - q.clamp(own_lo, own_lo + DVec2::splat(self.cell))).length();
+        let outside = q - q.clamp(own_lo, own_lo + DVec2::splat(self.cell));
+        let off = if outside == DVec2::ZERO {
+            0.0
+        } else {
+            outside.length()
+        };
         inside.max(r * self.cell - off).max(0.0)
     }
 }
