@@ -62,7 +62,7 @@ fn verify_every_layer_at_0_01(bencher: Bencher) {
     });
 }
 
-#[divan::bench(args = [0.1, 0.01], sample_count = 3)]
+#[divan::bench(args = [0.1, 0.01], sample_count = 10)]
 fn plan_by_the_exact_error(bencher: Bencher, tol: f64) {
     let m = model();
     let s = Sectioner::new(&m, SectionOptions::default());

@@ -1610,6 +1610,45 @@ pub fn exact_error_with<T: std::ops::Deref<Target = PlaneSection>>(
 mod tests {
     use super::*;
 
+    /// The Hermite cubic's interior peak is the largest of the cubic
+    /// sampled densely wherever that rises above both ends, and `None`
+    /// wherever it does not: over a spread of end values and slopes.
+    #[test]
+    fn a_hermite_edge_model_peaks_where_its_cubic_does() {
+        let (mut peaks, mut none) = (0, 0);
+        let values = [-1.0, -0.3, 0.0, 0.2, 1.0];
+        let slopes = [-3.0, -1.0, -0.2, 0.0, 0.5, 2.0, 4.0];
+        for f0 in values {
+            for f1 in values {
+                for g0 in slopes {
+                    for g1 in slopes {
+                        let c2 = 3.0 * (f1 - f0) - 2.0 * g0 - g1;
+                        let c3 = 2.0 * (f0 - f1) + g0 + g1;
+                        let h = |t: f64| f0 + t * (g0 + t * (c2 + t * c3));
+                        let n = 20000;
+                        let (tm, hm) = (1..n).map(|k| k as f64 / n as f64).map(|t| (t, h(t))).fold(
+                            (0.0, f64::NEG_INFINITY),
+                            |a, b| if b.1 > a.1 { b } else { a },
+                        );
+                        let interior = hm > f0.max(f1) + 1e-9 && tm > 1e-3 && tm < 1.0 - 1e-3;
+                        match hermite_peak(f0, g0, f1, g1) {
+                            Some((v, t)) => {
+                                assert!(interior, "{f0} {g0} {f1} {g1}: peak {v} at {t}");
+                                assert!((v - hm).abs() <= 1e-6 && (t - tm).abs() <= 1e-3);
+                                peaks += 1;
+                            }
+                            None => {
+                                assert!(!interior, "{f0} {g0} {f1} {g1}: missed {hm} at {tm}");
+                                none += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(peaks > 100 && none > 100, "{peaks} peaks, {none} none");
+    }
+
     fn sample(t: f64, d: f64) -> Option<Sample> {
         Some(Sample {
             d,
