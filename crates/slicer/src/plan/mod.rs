@@ -857,9 +857,15 @@ impl<'s, 'm> Planner<'s, 'm> {
                     self.sectioner.resample_loop(&l, None, Some(mm))
                 }
             };
-            let before = points.len();
-            points.extend(analyse_loop(model, &l, self.settings.crease_angle));
-            per_loop.push(points.len() - before);
+            let analysed = analyse_loop(model, &l, self.settings.crease_angle);
+            per_loop.push(analysed.len());
+            // (The first loop's points moved, not copied: a refined loop
+            // holds some hundred kilobytes of them.)
+            if points.is_empty() {
+                points = analysed;
+            } else {
+                points.extend(analysed);
+            }
         }
         Ok(Contour {
             points,
