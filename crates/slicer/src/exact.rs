@@ -352,15 +352,17 @@ fn refine_max(
 /// The layer's boundary at height `z`: each loop's ruling ends in order,
 /// with their loop and point indices. `None` when a ruling is horizontal.
 fn ruling_polygons(r: &LayerRulings, z: f64) -> Option<Vec<Vec<(DVec3, usize)>>> {
-    r.loops
-        .iter()
-        .enumerate()
-        .map(|(li, l)| {
-            (0..l.len())
-                .map(|k| r.end_at(li, k, z).map(|p| (p, k)))
-                .collect()
-        })
-        .collect()
+    // (Each loop made at its size: collected through `Option`, a vector
+    // is grown from nothing by doubling.)
+    let mut polys = Vec::with_capacity(r.loops.len());
+    for (li, l) in r.loops.iter().enumerate() {
+        let mut poly = Vec::with_capacity(l.len());
+        for k in 0..l.len() {
+            poly.push((r.end_at(li, k, z)?, k));
+        }
+        polys.push(poly);
+    }
+    Some(polys)
 }
 
 /// The largest of some distances, and where.
