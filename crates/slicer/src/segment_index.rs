@@ -183,15 +183,11 @@ impl SegmentIndex {
             let run = self.starts[c] as usize..self.starts[c + 1] as usize;
             let (mut d2_min, mut k_min, mut t_min) =
                 best.unwrap_or((f64::INFINITY, usize::MAX, 0.0));
-            // (Selected without branches: which member is nearest is as
-            // good as random, and a mispredicted branch costs more than
-            // the three selects.)
             for m in &self.members[run] {
                 let (d2, t) = m.squared_from(q);
-                let take = d2 < d2_min || k_min == usize::MAX;
-                d2_min = if take { d2 } else { d2_min };
-                k_min = if take { m.segment as usize } else { k_min };
-                t_min = if take { t } else { t_min };
+                if d2 < d2_min || k_min == usize::MAX {
+                    (d2_min, k_min, t_min) = (d2, m.segment as usize, t);
+                }
             }
             if k_min != usize::MAX {
                 *best = Some((d2_min, k_min, t_min));

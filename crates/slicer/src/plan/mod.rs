@@ -860,7 +860,7 @@ impl<'s, 'm> Planner<'s, 'm> {
             let analysed = analyse_loop(model, &l, self.settings.crease_angle);
             per_loop.push(analysed.len());
             // (The first loop's points moved, not copied: a refined loop
-            // holds some hundred kilobytes of them.)
+            // holds some tens of kilobytes of them.)
             if points.is_empty() {
                 points = analysed;
             } else {
