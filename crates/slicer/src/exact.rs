@@ -451,11 +451,10 @@ fn inplane_at(
         };
         return (e, e, e.value);
     }
-    // Distance from a point of the plane to the exact CAD section: the
-    // nearest polyline segment, then Newton's method on the exact curve
-    // from its nearer end.
-    let to_cad = |q: DVec2| -> Option<Distance> {
-        let (d_poly, k, t) = cad_index.nearest(q)?;
+    // Distance from a point of the plane to the exact CAD section, from
+    // its nearest polyline segment `k` (at distance `d_poly`, foot at `t`
+    // along it): Newton's method on the exact curve from the foot.
+    let cad_distance = |q: DVec2, d_poly: f64, k: usize, t: f64| -> Option<Distance> {
         let (a, b, li, i) = cad_index.segments[k];
         let l = cad[li];
         let n = l.len();
@@ -548,16 +547,35 @@ fn inplane_at(
             d_poly
         }))
     };
+    // Distance from a point of the plane to the exact CAD section: the
+    // nearest polyline segment, then Newton's method on the exact curve
+    // from its nearer end. (With that segment's index.)
+    let to_cad_on = |q: DVec2| -> Option<(Distance, usize)> {
+        let (d_poly, k, t) = cad_index.nearest(q)?;
+        let d = cad_distance(q, d_poly, k, t)?;
+        Some((d, k))
+    };
+    let to_cad = |q: DVec2| to_cad_on(q).map(|x| x.0);
+    let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
+    // (The CAD segment of each ruling end's foot.)
+    let mut feet: Vec<Vec<usize>> = Vec::with_capacity(polys.len());
     // The layer's boundary against the CAD section: every ruling end and
     // every edge's middle, then the edges whose parabola through those
     // three values peaks inside and above the largest so far, refined most
     // promising first.
     for (li, l) in polys.iter().enumerate() {
         let n = l.len();
+        let mut on_segment = Vec::with_capacity(n);
         let dist: Vec<Distance> = l
             .iter()
-            .map(|p| to_cad(p.0.truncate()).unwrap_or(Distance::bound(0.0)))
+            .map(|p| {
+                let (d, k) =
+                    to_cad_on(p.0.truncate()).unwrap_or((Distance::bound(0.0), usize::MAX));
+                on_segment.push(k);
+                d
+            })
             .collect();
+        feet.push(on_segment);
         let ds: Vec<f64> = dist.iter().map(|d| d.value).collect();
         // (Each ruling end's distance from a point of the part, where its
         // foot is one: a bound for the cusp height's foot there.)
@@ -592,7 +610,6 @@ fn inplane_at(
         // is the edge against the unit vector from the foot), or, where
         // an end's foot is not known exactly, the parabola through the
         // ends and the edge's middle.
-        let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
         let mut edges: Vec<(f64, usize, f64)> = (0..n)
             .filter_map(|k| {
                 let kn = (k + 1) % n;
@@ -629,22 +646,24 @@ fn inplane_at(
             }
         }
     }
-    // (Indexed only now: the lower bound never needs it.)
     let poly_xy: Vec<Vec<DVec2>> = polys
         .iter()
         .map(|l| l.iter().map(|p| p.0.truncate()).collect())
         .collect();
-    let poly_index = SegmentIndex::of_closed_loops(&poly_xy);
+    // (Indexed only when a CAD point needs it: the lower bound never does,
+    // nor a layer whose boundary follows the section.)
+    let poly_index = std::cell::OnceCell::new();
+    let poly_index = || poly_index.get_or_init(|| SegmentIndex::of_closed_loops(&poly_xy));
     // The CAD section against the layer's boundary: every exact point,
     // then the local maxima refined along the exact curve (the curve is
     // within the chord tolerance of its chords), most promising first.
     // A CAD point belongs to the ruling at the nearer end of the nearest
     // edge of the layer's boundary.
-    let to_poly = |q: DVec2| poly_index.nearest(q).map(|x| x.0);
+    let to_poly = |q: DVec2| poly_index().nearest(q).map(|x| x.0);
     // The ruling at the nearer end of the layer's boundary's segment `s`
     // (at `t` along it).
     let ruling_of = |(_, s, t): (f64, usize, f64)| {
-        let (_, _, li, i) = poly_index.segments[s];
+        let (_, _, li, i) = poly_index().segments[s];
         let n = polys[li].len();
         (li, polys[li][if t < 0.5 { i } else { (i + 1) % n }].1)
     };
@@ -667,18 +686,45 @@ fn inplane_at(
             }
         }
     };
-    for l in &cad {
+    // Each CAD point's distance from the boundary is at most its distance
+    // from the edges at the ruling ends whose feet lie on its loop just
+    // before and just after it: where that is within the resolution of
+    // what is judged already, the point cannot raise it and is not
+    // searched for its nearest edge.
+    let owners = ruling_end_owners(&cad, cad_index, &feet);
+    let upper = |q: DVec2, owner: Option<RulingEnd>| {
+        owner.map_or(f64::INFINITY, |(pl, i)| {
+            let l = &poly_xy[pl];
+            let n = l.len();
+            let (prev, here, next) = (l[(i + n - 1) % n], l[i], l[(i + 1) % n]);
+            segment_distance(q, prev, here).min(segment_distance(q, here, next))
+        })
+    };
+    for (l, owners) in cad.iter().zip(&owners) {
         let n = l.len();
-        let near: Vec<Option<(f64, usize, f64)>> = l
+        let settled = judged.value + resolution;
+        // (Each point's distance: exact with its nearest edge, or the
+        // bound that settles it.)
+        let near: Vec<(f64, Option<SegmentFoot>)> = l
             .iter()
-            .map(|p| poly_index.nearest(p.xyz.truncate()))
+            .zip(owners)
+            .map(|(p, &(before, after))| {
+                let q = p.xyz.truncate();
+                let bound = upper(q, before).min(upper(q, after));
+                if bound <= settled {
+                    (bound, None)
+                } else {
+                    let x = poly_index().nearest(q);
+                    (x.map_or(0.0, |x| x.0), x)
+                }
+            })
             .collect();
-        let ds: Vec<f64> = near.iter().map(|x| x.map_or(0.0, |x| x.0)).collect();
+        let ds: Vec<f64> = near.iter().map(|x| x.0).collect();
         let mut peaks: Vec<(f64, usize)> = Vec::new();
         for k in 0..n {
             take(
                 ds[k],
-                near[k].map(ruling_of),
+                near[k].1.map(ruling_of),
                 l[k].xyz,
                 &mut best,
                 &mut judged,
@@ -699,6 +745,8 @@ fn inplane_at(
                 continue;
             }
             let counts = near[k]
+                .1
+                .or_else(|| poly_index().nearest(l[k].xyz.truncate()))
                 .map(ruling_of)
                 .is_some_and(|(li, p)| in_plane(li, p));
             if bound <= best.value && !counts {
@@ -714,7 +762,7 @@ fn inplane_at(
                 if let Some((t, d)) = refine_max(&on, 0.5, 0.5, PeakSearch::Brent) {
                     let p = sectioner.point_between(a, b, t).map_or(a.xyz, |p| p.xyz);
                     if d > judged.value || d > best.value {
-                        let ruling = poly_index.nearest(p.truncate()).map(ruling_of);
+                        let ruling = poly_index().nearest(p.truncate()).map(ruling_of);
                         take(d, ruling, p, &mut best, &mut judged);
                     }
                 }
@@ -722,6 +770,67 @@ fn inplane_at(
         }
     }
     (best, judged, at_rulings)
+}
+
+/// A ruling end of a layer's boundary at a plane: (loop, index in it).
+type RulingEnd = (usize, usize);
+/// A nearest segment: (distance, segment, parameter of the foot on it).
+type SegmentFoot = (f64, usize, f64);
+
+/// The distance from `q` to the segment `a`-`b`.
+fn segment_distance(q: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let ab = b - a;
+    let l2 = ab.length_squared();
+    let t = if l2 > 0.0 {
+        ((q - a).dot(ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + t * ab - q).length()
+}
+
+/// For each point of each CAD loop, the ruling ends (boundary loop, index)
+/// whose feet on the CAD section lie nearest before and after it along
+/// its loop: `feet[pl][i]` is the CAD segment (in `cad_index`) of the
+/// foot of ruling end `i` of boundary loop `pl` (`usize::MAX`: none).
+/// A point of a loop that no foot reaches has none.
+fn ruling_end_owners<T>(
+    cad: &[&[T]],
+    cad_index: &SegmentIndex,
+    feet: &[Vec<usize>],
+) -> Vec<Vec<(Option<RulingEnd>, Option<RulingEnd>)>> {
+    let mut marks: Vec<Vec<Option<RulingEnd>>> = cad.iter().map(|l| vec![None; l.len()]).collect();
+    for (pl, f) in feet.iter().enumerate() {
+        for (i, &k) in f.iter().enumerate() {
+            if let Some(&(_, _, cl, ci)) = cad_index.segments.get(k) {
+                marks[cl][ci] = Some((pl, i));
+            }
+        }
+    }
+    marks
+        .iter()
+        .map(|m| {
+            let n = m.len();
+            let mut owners = vec![(None, None); n];
+            // Segment `j - 1` ends at point `j` and segment `j` starts
+            // there (the loop closed: the last before the first).
+            let mut last = m.iter().rev().flatten().next().copied();
+            for j in 0..n {
+                owners[j].0 = last;
+                if m[j].is_some() {
+                    last = m[j];
+                }
+            }
+            let mut next = m.iter().flatten().next().copied();
+            for j in (0..n).rev() {
+                if m[j].is_some() {
+                    next = m[j];
+                }
+                owners[j].1 = next;
+            }
+            owners
+        })
+        .collect()
 }
 
 /// The signed distance from `x` to the CAD surface (positive outside the
@@ -1615,6 +1724,64 @@ mod tests {
     /// The Hermite cubic's interior peak is the largest of the cubic
     /// sampled densely wherever that rises above both ends, and `None`
     /// wherever it does not: over a spread of end values and slopes.
+    #[test]
+    fn each_cad_point_is_owned_by_the_feet_either_side_of_it() {
+        // A CAD loop of 8 points (a square's corners and midpoints) and
+        // one of 4; ruling ends of one boundary loop with feet on CAD
+        // segments 1 and 5 of the first, none on the second.
+        let square: Vec<DVec2> = [
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (2.0, 0.0),
+            (2.0, 1.0),
+            (2.0, 2.0),
+            (1.0, 2.0),
+            (0.0, 2.0),
+            (0.0, 1.0),
+        ]
+        .map(|(x, y)| DVec2::new(x, y))
+        .to_vec();
+        let other: Vec<DVec2> = square.iter().take(4).map(|p| *p + 10.0).collect();
+        let index = SegmentIndex::of_closed_loops(&[square.clone(), other.clone()]);
+        let cad: Vec<&[DVec2]> = vec![&square, &other];
+        let feet = vec![vec![1, usize::MAX, 5]];
+        let owners = ruling_end_owners(&cad, &index, &feet);
+        let (a, c) = (Some((0, 0)), Some((0, 2)));
+        // Point j lies after segment j - 1 and before segment j.
+        let expect = [
+            (c, a),
+            (c, a),
+            (a, c),
+            (a, c),
+            (a, c),
+            (a, c),
+            (c, a),
+            (c, a),
+        ];
+        assert_eq!(owners[0], expect);
+        assert_eq!(owners[1], vec![(None, None); 4]);
+    }
+
+    #[test]
+    fn a_segment_s_distance_is_its_nearest_point_s() {
+        let (a, b) = (DVec2::new(1.0, 1.0), DVec2::new(4.0, 5.0));
+        for i in 0..50 {
+            let q = DVec2::new((i as f64 * 0.37).sin() * 6.0, (i as f64 * 0.71).cos() * 6.0);
+            let nearest = (0..=20000)
+                .map(|k| (a.lerp(b, k as f64 / 20000.0) - q).length())
+                .fold(f64::INFINITY, f64::min);
+            let d = segment_distance(q, a, b);
+            assert!(
+                d <= nearest + 1e-12 && d >= nearest - 1e-3 * 5.0 / 20000.0,
+                "{q}: {d} {nearest}"
+            );
+        }
+        assert_eq!(
+            segment_distance(DVec2::new(2.0, 3.0), a, a),
+            DVec2::new(1.0, 2.0).length()
+        );
+    }
+
     #[test]
     fn a_hermite_edge_model_peaks_where_its_cubic_does() {
         let (mut peaks, mut none) = (0, 0);
