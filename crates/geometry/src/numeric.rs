@@ -23,36 +23,72 @@ pub const VERTICAL_NORMAL: f64 = 1e-9;
 
 /// Golden-section search for the maximum of `f` on `[a, b]`: `(t, f(t))`
 /// after at most `iters` steps (or when the bracket stops shrinking).
-pub fn golden_section_max(
+pub fn golden_section_max(f: impl Fn(f64) -> f64, a: f64, b: f64, iters: usize) -> (f64, f64) {
+    golden_section_max_within(f, a, b, iters, f64::NEG_INFINITY)
+}
+
+/// [`golden_section_max`] stopped as soon as the peak is known to
+/// `value_tol`: once the best point evaluated and its neighbours in the
+/// bracket (between which the peak of a unimodal `f` lies) are so close
+/// that `f`, rising at most as steeply as it does between them, cannot
+/// rise more than `value_tol` above the best point between them. (At a
+/// smooth peak the slopes fall as the bracket shrinks, so this comes
+/// well before the bracket's width does; at a kink they do not, and the
+/// bracket must close in as far as the plain search's. The steps are
+/// golden sections throughout, so a jump of `f` does not draw them as a
+/// parabola's step would.) `(t, f(t))` of that best point; else as
+/// [`golden_section_max`].
+pub fn golden_section_max_within(
     f: impl Fn(f64) -> f64,
     mut a: f64,
     mut b: f64,
     iters: usize,
+    value_tol: f64,
 ) -> (f64, f64) {
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let mut c = b - g * (b - a);
     let mut d = a + g * (b - a);
     let (mut fc, mut fd) = (f(c), f(d));
+    // (The bracket's ends' values, once they are points evaluated.)
+    let (mut fa, mut fb) = (f64::NAN, f64::NAN);
     for _ in 0..iters {
         if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
+            (b, fb) = (d, fd);
+            (d, fd) = (c, fc);
             c = b - g * (b - a);
             fc = f(c);
         } else {
-            a = c;
-            c = d;
-            fc = fd;
+            (a, fa) = (c, fc);
+            (c, fc) = (d, fd);
             d = a + g * (b - a);
             fd = f(d);
         }
         if (b - a).abs() <= f64::EPSILON * (a.abs() + b.abs()) {
             break;
         }
+        let triple = if fc > fd {
+            [(a, fa), (c, fc), (d, fd)]
+        } else {
+            [(c, fc), (d, fd), (b, fb)]
+        };
+        if steep_rise(triple).is_some_and(|rise| rise <= value_tol) {
+            return triple[1];
+        }
     }
     let t = 0.5 * (a + b);
     (t, f(t))
+}
+
+/// How far `f` can rise above the middle of three points `(x, f)` (in
+/// increasing `x`, the middle the highest) between the outer two, at the
+/// steeper of the slopes between them: that slope times their span.
+/// `None` where a value is not finite or the middle is not the highest.
+fn steep_rise([(x0, f0), (x1, f1), (x2, f2)]: [(f64, f64); 3]) -> Option<f64> {
+    if !(f0.is_finite() && f1.is_finite() && f2.is_finite()) || f1 < f0 || f1 < f2 {
+        return None;
+    }
+    let slope = ((f1 - f0) / (x1 - x0)).max((f1 - f2) / (x2 - x1));
+    Some(slope * (x2 - x0))
 }
 
 /// Brent's search for the maximum of `f` on `[a, b]` from `x0` inside
@@ -214,6 +250,47 @@ pub fn dist_point_segment(p: glam::DVec3, a: glam::DVec3, b: glam::DVec3) -> f64
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The rise bound is the steeper slope times the span, and none where
+    /// the middle is not the highest.
+    #[test]
+    fn the_rise_between_three_points_is_the_steeper_slope_times_the_span() {
+        let rise = steep_rise([(0.0, 1.0), (0.5, 2.0), (2.0, 1.5)]).unwrap();
+        assert!((rise - 2.0 * 2.0).abs() < 1e-15, "{rise}");
+        assert_eq!(steep_rise([(0.0, 1.0), (1.0, 0.5), (2.0, 0.0)]), None);
+        assert_eq!(steep_rise([(0.0, 1.0), (1.0, 1.0), (2.0, 1.0)]), Some(0.0));
+        assert_eq!(steep_rise([(0.0, f64::NAN), (1.0, 1.0), (2.0, 0.0)]), None);
+    }
+
+    /// Stopped at a value tolerance, the golden sections find a smooth
+    /// peak to it in fewer evaluations than the forty of a bracket shrunk
+    /// 1e8-fold, and a kink's peak as the plain search does.
+    #[test]
+    fn golden_sections_stop_once_the_peak_is_known_to_the_tolerance() {
+        use std::cell::Cell;
+        let calls = Cell::new(0);
+        let smooth = |t: f64| {
+            calls.set(calls.get() + 1);
+            (3.0 * t + 0.2).sin() + 0.1 * t * t * t
+        };
+        let (_, plain) = golden_section_max(smooth, 0.0, 1.0, 40);
+        let plain_calls = calls.replace(0);
+        for tol in [1e-6, 1e-9, 1e-12] {
+            let (t, v) = golden_section_max_within(smooth, 0.0, 1.0, 40, tol);
+            assert_eq!(v, smooth(t));
+            assert!(
+                v <= plain + 1e-15 && v >= plain - 2.0 * tol,
+                "{tol}: {v} {plain}"
+            );
+            assert!(
+                calls.replace(0) < plain_calls,
+                "{tol}: no fewer evaluations"
+            );
+        }
+        let kink = |t: f64| 1.0 - (t - 0.3).abs();
+        let (t, v) = golden_section_max_within(kink, 0.0, 1.0, 60, 1e-9);
+        assert!((t - 0.3).abs() < 1e-8 && (v - 1.0).abs() < 1e-8, "{t} {v}");
+    }
 
     /// Brent's search finds smooth peaks to its tolerance in a few
     /// evaluations, a kink's peak as golden sections do, a peak at the

@@ -313,7 +313,7 @@ impl Distance {
 }
 
 /// How a local maximum of a distance is refined.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum PeakSearch {
     /// Brent's search from the modelled peak: for distances from the
     /// exact sections, whose feet are the nearest points found through
@@ -324,8 +324,13 @@ enum PeakSearch {
     /// long, nearly horizontal ruling (where the contour point's own
     /// distance is a weak bound); Brent's steps land on such jumps where
     /// the golden sections' do not (the twisted loft's layer at z =
-    /// 150.201 read 2.94 mm at a point lying on the part).
-    Golden,
+    /// 150.201 read 2.94 mm at a point lying on the part). They stop
+    /// where the parabola through the best point and its neighbours in
+    /// the bracket rises at most `resolution` above it.
+    Golden {
+        /// The resolution (mm) to which the peak is wanted.
+        resolution: f64,
+    },
 }
 
 /// The maximum of `f` on `[0, 1]` near `t0` on the bracket
@@ -342,9 +347,13 @@ fn refine_max(
         PeakSearch::Brent => {
             trusurf_geometry::numeric::brent_max(value, a, b, t0, PEAK_PARAMETER, REFINE_STEPS)
         }
-        PeakSearch::Golden => {
-            trusurf_geometry::numeric::golden_section_max(value, a, b, REFINE_STEPS)
-        }
+        PeakSearch::Golden { resolution } => trusurf_geometry::numeric::golden_section_max_within(
+            value,
+            a,
+            b,
+            REFINE_STEPS,
+            resolution,
+        ),
     };
     v.is_finite().then_some((t, v))
 }
@@ -1448,7 +1457,7 @@ fn cusp(
             let rises = |peak: f64| peak > worst.0 + resolution;
             if t0 > 0.0 && t0 < 1.0 && interior_peak(&samples).is_none_or(rises) {
                 let f = |t: f64| Some(probe.on_ruling(t).abs());
-                if let Some((t, d)) = refine_max(&f, t0, 0.25, PeakSearch::Golden) {
+                if let Some((t, d)) = refine_max(&f, t0, 0.25, PeakSearch::Golden { resolution }) {
                     let x = probe.point(t);
                     // (Its side: the peak's sign, measured again.)
                     let signed = probe.on_ruling(t);
@@ -1547,7 +1556,8 @@ fn cusp(
             }
             let probe = &probes[k];
             let f = |s: f64| probe.strip_at(t, s).map(|x| sign * probe.distance(x));
-            if let Some((s, v)) = refine_max(&f, s, PEAK_BRACKET, PeakSearch::Golden) {
+            if let Some((s, v)) = refine_max(&f, s, PEAK_BRACKET, PeakSearch::Golden { resolution })
+            {
                 let x = probe.strip_at(t, s).unwrap_or_else(|| probe.point(t));
                 take(
                     decisive(probe, k, sign * v, x, (&best, &judged)),
