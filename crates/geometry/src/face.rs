@@ -72,8 +72,8 @@ impl EdgeSlabs {
         let mut slabs = vec![Vec::new(); count];
         for &i in &edges {
             let (a, b) = (polygon[i].y, polygon[(i + 1) % n].y);
-            let k0 = (((a.min(b) - lo) / height).floor().max(0.0) as usize).min(count - 1);
-            let k1 = (((a.max(b) - lo) / height).floor().max(0.0) as usize).min(count - 1);
+            let k0 = (((a.min(b) - lo) / height).max(0.0) as usize).min(count - 1);
+            let k1 = (((a.max(b) - lo) / height).max(0.0) as usize).min(count - 1);
             for slab in &mut slabs[k0..=k1] {
                 slab.push(i as u32);
             }
@@ -87,7 +87,10 @@ impl EdgeSlabs {
 
     /// The edges that may span `v` (none outside the polygon's range).
     fn at(&self, v: f64) -> &[u32] {
-        let k = ((v - self.v0) / self.height).floor();
+        // (A conversion truncates, so of a value not below 0 it is the
+        // floor, inline: `floor` itself is a call to the C library on a
+        // processor without SSE4.1, a few percent of the hammer's plan.)
+        let k = (v - self.v0) / self.height;
         if !(k >= 0.0) || k as usize >= self.slabs.len() {
             return &[];
         }
@@ -96,7 +99,7 @@ impl EdgeSlabs {
 
     /// The slab holding `v`, clamped to the slabs there are.
     fn slab_of(&self, v: f64) -> usize {
-        let k = ((v - self.v0) / self.height).floor();
+        let k = (v - self.v0) / self.height;
         if k >= 0.0 {
             (k as usize).min(self.slabs.len() - 1)
         } else {
