@@ -66,6 +66,10 @@ pub fn golden_section_max_within(
         if (b - a).abs() <= f64::EPSILON * (a.abs() + b.abs()) {
             break;
         }
+        // (No tolerance, no test: the plain search.)
+        if value_tol == f64::NEG_INFINITY {
+            continue;
+        }
         let triple = if fc > fd {
             [(a, fa), (c, fc), (d, fd)]
         } else {
