@@ -266,17 +266,22 @@ mod tests {
         assert_eq!(steep_rise([(0.0, f64::NAN), (1.0, 1.0), (2.0, 0.0)]), None);
     }
 
+    /// A smooth function with one peak in [0, 1] (near 0.46), counting
+    /// its evaluations in `calls`.
+    fn counted_peak(calls: &std::cell::Cell<usize>) -> impl Fn(f64) -> f64 + Copy + '_ {
+        move |t: f64| {
+            calls.set(calls.get() + 1);
+            (3.0 * t + 0.2).sin() + 0.1 * t * t * t
+        }
+    }
+
     /// Stopped at a value tolerance, the golden sections find a smooth
     /// peak to it in fewer evaluations than the forty of a bracket shrunk
     /// 1e8-fold, and a kink's peak as the plain search does.
     #[test]
     fn golden_sections_stop_once_the_peak_is_known_to_the_tolerance() {
-        use std::cell::Cell;
-        let calls = Cell::new(0);
-        let smooth = |t: f64| {
-            calls.set(calls.get() + 1);
-            (3.0 * t + 0.2).sin() + 0.1 * t * t * t
-        };
+        let calls = std::cell::Cell::new(0);
+        let smooth = counted_peak(&calls);
         let (_, plain) = golden_section_max(smooth, 0.0, 1.0, 40);
         let plain_calls = calls.replace(0);
         for tol in [1e-6, 1e-9, 1e-12] {
@@ -301,12 +306,8 @@ mod tests {
     /// bracket's end, and skips points where `f` has no value.
     #[test]
     fn brent_finds_peaks_in_few_evaluations() {
-        use std::cell::Cell;
-        let calls = Cell::new(0);
-        let smooth = |t: f64| {
-            calls.set(calls.get() + 1);
-            (3.0 * t + 0.2).sin() + 0.1 * t * t * t
-        };
+        let calls = std::cell::Cell::new(0);
+        let smooth = counted_peak(&calls);
         // The peak: 3 cos(3t + 0.2) + 0.3 t^2 = 0, by bisection here.
         let (mut lo, mut hi) = (0.3f64, 0.6f64);
         for _ in 0..100 {
