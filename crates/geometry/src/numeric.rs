@@ -37,7 +37,8 @@ pub fn golden_section_max(f: impl Fn(f64) -> f64, a: f64, b: f64, iters: usize) 
 /// bracket must close in as far as the plain search's. The steps are
 /// golden sections throughout, so a jump of `f` does not draw them as a
 /// parabola's step would.) `(t, f(t))` of that best point; else as
-/// [`golden_section_max`].
+/// [`golden_section_max`], but the best point evaluated where it is
+/// higher than the bracket's middle.
 pub fn golden_section_max_within(
     f: impl Fn(f64) -> f64,
     mut a: f64,
@@ -80,7 +81,16 @@ pub fn golden_section_max_within(
         }
     }
     let t = 0.5 * (a + b);
-    (t, f(t))
+    let last = (t, f(t));
+    // (With a tolerance, the best point evaluated where it is higher than
+    // the bracket's middle: on a function with a notch by the peak, the
+    // middle can fall into it.)
+    let best = if fc > fd { (c, fc) } else { (d, fd) };
+    if value_tol > f64::NEG_INFINITY && best.1 > last.1 {
+        best
+    } else {
+        last
+    }
 }
 
 /// How far `f` can rise above the middle of three points `(x, f)` (in
@@ -299,6 +309,32 @@ mod tests {
         let kink = |t: f64| 1.0 - (t - 0.3).abs();
         let (t, v) = golden_section_max_within(kink, 0.0, 1.0, 60, 1e-9);
         assert!((t - 0.3).abs() < 1e-8 && (v - 1.0).abs() < 1e-8, "{t} {v}");
+    }
+
+    /// Run to its end with a tolerance, the search returns the best point
+    /// it evaluated where the bracket's middle is lower: a notch just at
+    /// the plain search's last point (a projection's foot jumping there)
+    /// does not hide the peak it had found.
+    #[test]
+    fn a_notch_at_the_last_middle_does_not_hide_the_peak() {
+        let kink = |t: f64| 1.0 - (t - 0.3).abs();
+        let (t_plain, _) = golden_section_max(kink, 0.0, 1.0, 30);
+        let highest = std::cell::Cell::new(f64::NEG_INFINITY);
+        let notched = |t: f64| {
+            let v = if t == t_plain { kink(t) - 1.0 } else { kink(t) };
+            highest.set(highest.get().max(v));
+            v
+        };
+        let (_, plain) = golden_section_max(notched, 0.0, 1.0, 30);
+        assert!(
+            plain < 0.5,
+            "the notch is at the plain search's end: {plain}"
+        );
+        highest.set(f64::NEG_INFINITY);
+        // (A kink never meets a zero tolerance: the search runs its steps.)
+        let (t, v) = golden_section_max_within(notched, 0.0, 1.0, 30, 0.0);
+        assert_eq!(v, highest.get(), "the best value evaluated");
+        assert!((t - 0.3).abs() < 1e-6 && v > 1.0 - 1e-6, "{t} {v}");
     }
 
     /// Brent's search finds smooth peaks to its tolerance in a few
