@@ -229,6 +229,36 @@ impl LayerRulings {
     }
 }
 
+/// The items by their `key`, largest first, and where keys tie in their
+/// own order (as a stable sort gives them), ordered only as far as they
+/// are taken: a loop that stops once the rest cannot matter pays for a
+/// heap (linear) and the items it takes, not for sorting them all.
+fn largest_first<T>(items: Vec<T>, key: impl Fn(&T) -> f64) -> impl Iterator<Item = T> {
+    struct Keyed<T>(f64, std::cmp::Reverse<usize>, T);
+    impl<T> Ord for Keyed<T> {
+        fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+            self.0.total_cmp(&other.0).then(self.1.cmp(&other.1))
+        }
+    }
+    impl<T> PartialOrd for Keyed<T> {
+        fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(other))
+        }
+    }
+    impl<T> PartialEq for Keyed<T> {
+        fn eq(&self, other: &Self) -> bool {
+            self.cmp(other).is_eq()
+        }
+    }
+    impl<T> Eq for Keyed<T> {}
+    let mut heap: std::collections::BinaryHeap<Keyed<T>> = items
+        .into_iter()
+        .enumerate()
+        .map(|(i, x)| Keyed(key(&x), std::cmp::Reverse(i), x))
+        .collect();
+    std::iter::from_fn(move || heap.pop().map(|k| k.2))
+}
+
 /// The peak of the parabola through `(0, a)`, `(1/2, m)`, `(1, b)` where
 /// it lies strictly inside and above both ends: `(value, t)`; `None`
 /// otherwise (the largest value is at an end).
@@ -619,7 +649,7 @@ fn inplane_at(
         // is the edge against the unit vector from the foot), or, where
         // an end's foot is not known exactly, the parabola through the
         // ends and the edge's middle.
-        let mut edges: Vec<(f64, usize, f64)> = (0..n)
+        let edges: Vec<(f64, usize, f64)> = (0..n)
             .filter_map(|k| {
                 let kn = (k + 1) % n;
                 let (a, b) = (l[k].0, l[kn].0);
@@ -637,8 +667,11 @@ fn inplane_at(
             // largest so far only grows.)
             .filter(|e| e.0 > judged.value + resolution)
             .collect();
-        edges.sort_by(|x, y| y.0.total_cmp(&x.0));
-        for (bound, k, t_peak) in edges {
+        for (bound, k, t_peak) in largest_first(edges, |e| e.0) {
+            // (Once neither can be raised, neither can by a later one.)
+            if bound <= best.value + resolution && bound <= judged.value + resolution {
+                break;
+            }
             let counts = in_plane(li, l[k].1) || in_plane(li, l[(k + 1) % n].1);
             if bound <= best.value + resolution && !(counts && bound > judged.value + resolution) {
                 continue;
@@ -748,10 +781,9 @@ fn inplane_at(
                 }
             }
         }
-        peaks.sort_by(|x, y| y.0.total_cmp(&x.0));
-        for (bound, k) in peaks {
+        for (bound, k) in largest_first(peaks, |p| p.0) {
             if bound <= best.value && bound <= judged.value {
-                continue;
+                break;
             }
             let counts = near[k]
                 .1
@@ -1543,8 +1575,16 @@ fn cusp(
                 }
             }
         }
-        peaks.sort_by(|x, y| y.0.total_cmp(&x.0));
-        for (bound, sign, k, t, s) in peaks {
+        for (bound, sign, k, t, s) in largest_first(peaks, |p| p.0) {
+            // (Once nothing can be raised, nothing can by a later one.)
+            let settled = best
+                .value
+                .min(judged.value)
+                .min(sides.outside)
+                .min(sides.inside);
+            if bound <= settled + resolution {
+                break;
+            }
             let side = if sign > 0.0 {
                 sides.outside
             } else {
@@ -1574,8 +1614,7 @@ fn cusp(
     // The distances kept unconfirmed, largest first: each bounds its own
     // confirmed value, so once one cannot raise what is confirmed, no
     // later one can.
-    unconfirmed.sort_by(|a, b| b.d.abs().total_cmp(&a.d.abs()));
-    for u in &unconfirmed {
+    for u in largest_first(unconfirmed, |u| u.d.abs()) {
         let size = u.d.abs();
         if size <= sides.outside.min(sides.inside).min(sides.on_rulings) {
             break;
@@ -1731,9 +1770,9 @@ pub fn exact_error_with<T: std::ops::Deref<Target = PlaneSection>>(
 mod tests {
     use super::*;
 
-    /// The Hermite cubic's interior peak is the largest of the cubic
-    /// sampled densely wherever that rises above both ends, and `None`
-    /// wherever it does not: over a spread of end values and slopes.
+    /// Each point of a CAD loop is owned by the ruling ends whose feet lie
+    /// on its loop just before and just after it; a loop no foot lies on
+    /// has no owners.
     #[test]
     fn each_cad_point_is_owned_by_the_feet_either_side_of_it() {
         // A CAD loop of 8 points (a square's corners and midpoints) and
@@ -1772,6 +1811,8 @@ mod tests {
         assert_eq!(owners[1], vec![(None, None); 4]);
     }
 
+    /// A segment's distance from a point is that of its nearest point,
+    /// sampled densely; a segment shrunk to a point is that point's.
     #[test]
     fn a_segment_s_distance_is_its_nearest_point_s() {
         let (a, b) = (DVec2::new(1.0, 1.0), DVec2::new(4.0, 5.0));
@@ -1792,6 +1833,9 @@ mod tests {
         );
     }
 
+    /// The Hermite cubic's interior peak is the largest of the cubic
+    /// sampled densely wherever that rises above both ends, and `None`
+    /// wherever it does not: over a spread of end values and slopes.
     #[test]
     fn a_hermite_edge_model_peaks_where_its_cubic_does() {
         let (mut peaks, mut none) = (0, 0);
@@ -1826,6 +1870,28 @@ mod tests {
             }
         }
         assert!(peaks > 100 && none > 100, "{peaks} peaks, {none} none");
+    }
+
+    /// Taken whole, the items come as a stable sort by decreasing key
+    /// gives them (ties in their own order, infinities included); taken
+    /// in part, as its first ones.
+    #[test]
+    fn largest_first_is_a_stable_sort_taken_as_far_as_needed() {
+        for n in [0usize, 1, 2, 7, 64, 301] {
+            // Keys with many ties: (i * 37) mod 11, some infinite.
+            let items: Vec<(f64, usize)> = (0..n)
+                .map(|i| {
+                    let k = ((i * 37) % 11) as f64;
+                    (if k == 10.0 { f64::INFINITY } else { k }, i)
+                })
+                .collect();
+            let mut sorted = items.clone();
+            sorted.sort_by(|x, y| y.0.total_cmp(&x.0));
+            let taken: Vec<(f64, usize)> = largest_first(items.clone(), |x| x.0).collect();
+            assert_eq!(taken, sorted, "n = {n}");
+            let first: Vec<(f64, usize)> = largest_first(items, |x| x.0).take(n / 3).collect();
+            assert_eq!(first, sorted[..n / 3], "n = {n}");
+        }
     }
 
     fn sample(t: f64, d: f64) -> Option<Sample> {
