@@ -567,19 +567,20 @@ fn inplane_at(
                     .map(|p| (p.xyz.truncate() - q).length())
             }
         };
-        let best = [i + n - 1, i, i + 1]
-            .into_iter()
-            .filter_map(|j| {
-                let f = on(j);
-                let (_, v) = trusurf_geometry::numeric::golden_section_min(
-                    |s| f(s).unwrap_or(f64::INFINITY),
-                    0.0,
-                    1.0,
-                    REFINE_STEPS,
-                );
-                v.is_finite().then_some(v)
-            })
-            .fold(f64::INFINITY, f64::min);
+        let chord_distance = |j: usize| {
+            let (pa, pb) = (l[j % n].xyz.truncate(), l[(j + 1) % n].xyz.truncate());
+            segment_distance(q, pa, pb)
+        };
+        let best = least_near(&[i, i + n - 1, i + 1], chord_distance, chord, |j| {
+            let f = on(j);
+            let (_, v) = trusurf_geometry::numeric::golden_section_min(
+                |s| f(s).unwrap_or(f64::INFINITY),
+                0.0,
+                1.0,
+                REFINE_STEPS,
+            );
+            v
+        });
         Some(Distance::bound(if best.is_finite() {
             best.min(d_poly + chord)
         } else {
@@ -811,6 +812,31 @@ fn inplane_at(
         }
     }
     (best, judged, at_rulings)
+}
+
+/// The least of `search(j)` over the `segments` of a polyline (the
+/// nearest first), the least value on segment `j`'s piece of the curve
+/// being at least its chord's distance `chord_distance(j)` less `sag`
+/// (the curve is within `sag` of its chords): a segment whose chord is
+/// farther than the least found plus `sag` holds nothing nearer and is
+/// not searched. Values that are not finite count as none.
+fn least_near(
+    segments: &[usize],
+    chord_distance: impl Fn(usize) -> f64,
+    sag: f64,
+    mut search: impl FnMut(usize) -> f64,
+) -> f64 {
+    segments.iter().fold(f64::INFINITY, |least, &j| {
+        if chord_distance(j) - sag >= least {
+            return least;
+        }
+        let v = search(j);
+        if v.is_finite() {
+            least.min(v)
+        } else {
+            least
+        }
+    })
 }
 
 /// A ruling end of a layer's boundary at a plane: (loop, index in it).
@@ -1870,6 +1896,55 @@ mod tests {
             }
         }
         assert!(peaks > 100 && none > 100, "{peaks} peaks, {none} none");
+    }
+
+    /// The least over a polyline's segments is the least of all their
+    /// searches where a skipped segment's chord is far enough that its
+    /// piece of the curve (within the sag of the chord) holds nothing
+    /// nearer; segments whose chords are near are searched.
+    #[test]
+    fn least_near_skips_only_segments_that_cannot_be_nearer() {
+        let sag = 0.01;
+        let mut skipped = 0;
+        for case in 0..200u32 {
+            // Chord distances and true least values (each within the sag
+            // below its chord's distance, or above it).
+            let wobble = |k: u32| ((case * 7 + k * 13) % 17) as f64 / 16.0;
+            let chords = [1.0, 1.0 + 0.02 * wobble(1), 1.0 + 0.03 * wobble(2) - 0.005];
+            let truth: Vec<f64> = (0..3)
+                .map(|j| chords[j] - sag * wobble(3 + j as u32) + 0.01 * wobble(9))
+                .collect();
+            let mut searched = Vec::new();
+            let least = least_near(
+                &[0, 1, 2],
+                |j| chords[j],
+                sag,
+                |j| {
+                    searched.push(j);
+                    truth[j]
+                },
+            );
+            let all = truth.iter().copied().fold(f64::INFINITY, f64::min);
+            assert_eq!(least, all, "case {case}: searched {searched:?}");
+            skipped += 3 - searched.len();
+        }
+        assert!(skipped > 0, "nothing skipped");
+        // A segment far beyond the nearest is not searched; one whose
+        // chord is within the sag of the least found is.
+        let mut searched = Vec::new();
+        least_near(
+            &[0, 1, 2],
+            |j| [1.0, 1.5, 1.005][j],
+            sag,
+            |j| {
+                searched.push(j);
+                1.0
+            },
+        );
+        assert_eq!(searched, vec![0, 2]);
+        // Values that are not finite are none.
+        let none = least_near(&[0, 1], |_| 0.0, sag, |j| [f64::NAN, 2.0][j]);
+        assert_eq!(none, 2.0);
     }
 
     /// Taken whole, the items come as a stable sort by decreasing key
