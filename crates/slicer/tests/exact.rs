@@ -749,6 +749,52 @@ fn to_loops(q: glam::DVec2, loops: &[Vec<glam::DVec2>]) -> f64 {
     best
 }
 
+/// The in-plane difference at plane `z` by brute force: the two-sided
+/// distance between the layer's boundary `r` there (ruling ends and
+/// points along the chords between them) and the section traced by
+/// `fine`.
+fn inplane_by_brute_force(
+    fine: &Sectioner<'_>,
+    r: &trusurf_slicer::exact::LayerRulings,
+    z: f64,
+) -> f64 {
+    use glam::DVec2;
+    let cad: Vec<Vec<DVec2>> = fine
+        .section(z)
+        .loops
+        .iter()
+        .map(|l| l.points.iter().map(|p| p.xyz.truncate()).collect())
+        .collect();
+    let layer: Vec<Vec<DVec2>> = (0..r.loops.len())
+        .map(|li| {
+            (0..r.loops[li].len())
+                .filter_map(|k| r.end_at(li, k, z).map(|p| p.truncate()))
+                .collect()
+        })
+        .collect();
+    let mut d = 0.0f64;
+    for l in &layer {
+        for k in 0..l.len() {
+            let (a, b) = (l[k], l[(k + 1) % l.len()]);
+            for f in [0.0, 0.25, 0.5, 0.75] {
+                d = d.max(to_loops(a.lerp(b, f), &cad));
+            }
+        }
+    }
+    for q in cad.iter().flatten() {
+        d = d.max(to_loops(*q, &layer));
+    }
+    d
+}
+
+/// A section ten thousand times finer than `options`'.
+fn fine_options(options: SectionOptions) -> SectionOptions {
+    SectionOptions {
+        chord_tolerance: 1e-4 * options.chord_tolerance,
+        ..options
+    }
+}
+
 /// Where a filleted box's flat sides meet its fillets (faces meeting
 /// tangentially, junctions in every section), the exact in-plane
 /// difference equals an independent one: the two-sided distance between
@@ -758,7 +804,6 @@ fn to_loops(q: glam::DVec2, loops: &[Vec<glam::DVec2>]) -> f64 {
 /// of a point lay across a junction.)
 #[test]
 fn exact_inplane_at_fillet_junctions_matches_a_fine_section() {
-    use glam::DVec2;
     let Some(dir) = fixtures_or_skip("exact_inplane_at_fillet_junctions_matches_a_fine_section")
     else {
         return;
@@ -766,44 +811,15 @@ fn exact_inplane_at_fillet_junctions_matches_a_fine_section() {
     let m = trusurf_iges::read_file(&dir.join("filleted_box_trimmed.igs")).unwrap();
     let options = SectionOptions::for_model(&m).0;
     let s = Sectioner::new(&m, options);
-    let fine = Sectioner::new(
-        &m,
-        SectionOptions {
-            chord_tolerance: 1e-4 * options.chord_tolerance,
-            ..options
-        },
-    );
+    let fine = Sectioner::new(&m, fine_options(options));
     let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
     for (z0, t) in [(4.0, 2.0), (52.0, 2.0)] {
         let (e, _) = p.exact_layer(z0, t).unwrap();
         let r = p.rulings(z0, t).unwrap();
-        let mut independent = 0.0f64;
-        for z in [z0, z0 + t] {
-            let cad: Vec<Vec<DVec2>> = fine
-                .section(z)
-                .loops
-                .iter()
-                .map(|l| l.points.iter().map(|p| p.xyz.truncate()).collect())
-                .collect();
-            let layer: Vec<Vec<DVec2>> = (0..r.loops.len())
-                .map(|li| {
-                    (0..r.loops[li].len())
-                        .map(|k| r.end_at(li, k, z).unwrap().truncate())
-                        .collect()
-                })
-                .collect();
-            for l in &layer {
-                for k in 0..l.len() {
-                    let (a, b) = (l[k], l[(k + 1) % l.len()]);
-                    for f in [0.0, 0.25, 0.5, 0.75] {
-                        independent = independent.max(to_loops(a.lerp(b, f), &cad));
-                    }
-                }
-            }
-            for q in cad.iter().flatten() {
-                independent = independent.max(to_loops(*q, &layer));
-            }
-        }
+        let independent = [z0, z0 + t]
+            .map(|z| inplane_by_brute_force(&fine, &r, z))
+            .into_iter()
+            .fold(0.0, f64::max);
         assert!(
             (e.inplane - independent).abs() <= 1e-5,
             "layer [{z0}, {}]: exact in-plane {} against {independent}",
@@ -811,6 +827,44 @@ fn exact_inplane_at_fillet_junctions_matches_a_fine_section() {
             e.inplane
         );
     }
+}
+
+/// On a real file, under its top (`occ22470.igs`, the layer z = 119.8 to
+/// 120, 2.7 mm in plane, `thinnest_sheet` at 0.1 mm): ruling ends farther
+/// from the CAD section than its chords are long, measured at a plane a
+/// hair inside the flat at 120. The exact in-plane difference equals the
+/// brute-force one at that plane to 1e-6 mm. (It read 2.2e-5 mm high
+/// where the nearest point was searched along the nearest chord alone.)
+#[test]
+fn exact_inplane_far_from_a_real_section_matches_a_fine_section() {
+    let Some(dir) =
+        fixtures_or_skip("exact_inplane_far_from_a_real_section_matches_a_fine_section")
+    else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/occ22470.igs")).unwrap();
+    let options = SectionOptions::for_model(&m).0;
+    let s = Sectioner::new(&m, options);
+    let fine = Sectioner::new(&m, fine_options(options));
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    let (z0, t) = (119.8, 0.2);
+    let (e, _) = p.exact_layer(z0, t).unwrap();
+    let z = e.inplane_at.expect("where the in-plane difference is").xyz[2];
+    assert!(z > z0 + 0.5 * t && z < z0 + t, "measured at {z}");
+    // The rulings as measured: crossing neighbours merged (under the top
+    // some cross; unmerged, their ends read 3.8 mm off).
+    let mut r = p.rulings(z0, t).unwrap();
+    let merged = trusurf_slicer::placement::resolve_crossings(
+        &mut r,
+        trusurf_slicer::placement::CROSSING_MIN_STEP * options.chord_tolerance,
+    );
+    assert!(!merged.is_empty(), "no rulings crossed");
+    let independent = inplane_by_brute_force(&fine, &r, z);
+    assert!(
+        e.inplane > 1.0 && (e.inplane - independent).abs() <= 1e-6,
+        "exact in-plane {} against {independent} at z = {z}",
+        e.inplane
+    );
 }
 
 /// The largest of `f` on `[0, 1]`: sampled, then refined by golden
