@@ -265,6 +265,32 @@ pub fn dist_point_segment(p: glam::DVec3, a: glam::DVec3, b: glam::DVec3) -> f64
 mod tests {
     use super::*;
 
+    /// A segment's distance from a point is that of its nearest point,
+    /// sampled densely; a segment shrunk to a point is that point's.
+    #[test]
+    fn a_segment_s_distance_is_its_nearest_point_s() {
+        use glam::DVec3;
+        let (a, b) = (DVec3::new(1.0, 1.0, -1.0), DVec3::new(4.0, 5.0, 2.0));
+        let n = 20000;
+        for i in 0..50 {
+            let f = i as f64;
+            let q = DVec3::new((f * 0.37).sin(), (f * 0.71).cos(), (f * 0.13).sin()) * 6.0;
+            let nearest = (0..=n)
+                .map(|k| (a.lerp(b, k as f64 / n as f64) - q).length())
+                .fold(f64::INFINITY, f64::min);
+            let d = dist_point_segment(q, a, b);
+            // (The samples lie (b - a) / n apart: the nearest one is at
+            // most half that along the segment from the nearest point.)
+            let step = (b - a).length() / n as f64;
+            assert!(
+                d <= nearest + 1e-12 && d >= nearest - 0.5 * step,
+                "{q}: {d} {nearest}"
+            );
+        }
+        let q = DVec3::new(2.0, 3.0, 1.0);
+        assert_eq!(dist_point_segment(q, a, a), (q - a).length());
+    }
+
     /// The rise bound is the steeper slope times the span, and none where
     /// the middle is not the highest.
     #[test]

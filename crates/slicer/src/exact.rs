@@ -355,8 +355,8 @@ enum PeakSearch {
     /// distance is a weak bound); Brent's steps land on such jumps where
     /// the golden sections' do not (the twisted loft's layer at z =
     /// 150.201 read 2.94 mm at a point lying on the part). They stop
-    /// where the parabola through the best point and its neighbours in
-    /// the bracket rises at most `resolution` above it.
+    /// once the best point and its neighbours in the bracket, at the
+    /// steeper of their slopes, cannot hide a rise above `resolution`.
     Golden {
         /// The resolution (mm) to which the peak is wanted.
         resolution: f64,
@@ -839,12 +839,11 @@ fn least_near(
     })
 }
 
-/// A ruling end of a layer's boundary at a plane: (loop, index in it).
-type RulingEnd = (usize, usize);
-/// A nearest segment: (distance, segment, parameter of the foot on it).
-type SegmentFoot = (f64, usize, f64);
-
-/// The distance from `q` to the segment `a`-`b`.
+/// The distance from `q` to the segment `a`-`b`, in the plane. (Not
+/// `numeric::dist_point_segment` on points lifted to 3-D: this bounds
+/// every CAD point's distance twice, and that form, through a
+/// three-component `lerp`, took 0.9% more of the guaranteed plan's
+/// instructions.)
 fn segment_distance(q: DVec2, a: DVec2, b: DVec2) -> f64 {
     let ab = b - a;
     let l2 = ab.length_squared();
@@ -855,6 +854,11 @@ fn segment_distance(q: DVec2, a: DVec2, b: DVec2) -> f64 {
     };
     (a + t * ab - q).length()
 }
+
+/// A ruling end of a layer's boundary at a plane: (loop, index in it).
+type RulingEnd = (usize, usize);
+/// A nearest segment: (distance, segment, parameter of the foot on it).
+type SegmentFoot = (f64, usize, f64);
 
 /// For each point of each CAD loop, the ruling ends (boundary loop, index)
 /// whose feet on the CAD section lie nearest before and after it along
@@ -1842,14 +1846,18 @@ mod tests {
     #[test]
     fn a_segment_s_distance_is_its_nearest_point_s() {
         let (a, b) = (DVec2::new(1.0, 1.0), DVec2::new(4.0, 5.0));
+        let n = 20000;
         for i in 0..50 {
             let q = DVec2::new((i as f64 * 0.37).sin() * 6.0, (i as f64 * 0.71).cos() * 6.0);
-            let nearest = (0..=20000)
-                .map(|k| (a.lerp(b, k as f64 / 20000.0) - q).length())
+            let nearest = (0..=n)
+                .map(|k| (a.lerp(b, k as f64 / n as f64) - q).length())
                 .fold(f64::INFINITY, f64::min);
             let d = segment_distance(q, a, b);
+            // (The nearest sample is at most half a step from the nearest
+            // point.)
+            let step = (b - a).length() / n as f64;
             assert!(
-                d <= nearest + 1e-12 && d >= nearest - 1e-3 * 5.0 / 20000.0,
+                d <= nearest + 1e-12 && d >= nearest - 0.5 * step,
                 "{q}: {d} {nearest}"
             );
         }

@@ -787,12 +787,25 @@ fn inplane_by_brute_force(
     d
 }
 
-/// A section ten thousand times finer than `options`'.
-fn fine_options(options: SectionOptions) -> SectionOptions {
-    SectionOptions {
-        chord_tolerance: 1e-4 * options.chord_tolerance,
-        ..options
-    }
+/// The model in `file` planned at 0.1 mm, handed to `check` with a
+/// sectioner ten thousand times finer than the planner's (and the
+/// planner's section options).
+fn with_a_fine_sectioner(
+    file: &std::path::Path,
+    check: impl FnOnce(&Planner<'_, '_>, &Sectioner<'_>, SectionOptions),
+) {
+    let m = trusurf_iges::read_file(file).unwrap();
+    let options = SectionOptions::for_model(&m).0;
+    let s = Sectioner::new(&m, options);
+    let fine = Sectioner::new(
+        &m,
+        SectionOptions {
+            chord_tolerance: 1e-4 * options.chord_tolerance,
+            ..options
+        },
+    );
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    check(&p, &fine, options);
 }
 
 /// Where a filleted box's flat sides meet its fillets (faces meeting
@@ -808,25 +821,22 @@ fn exact_inplane_at_fillet_junctions_matches_a_fine_section() {
     else {
         return;
     };
-    let m = trusurf_iges::read_file(&dir.join("filleted_box_trimmed.igs")).unwrap();
-    let options = SectionOptions::for_model(&m).0;
-    let s = Sectioner::new(&m, options);
-    let fine = Sectioner::new(&m, fine_options(options));
-    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
-    for (z0, t) in [(4.0, 2.0), (52.0, 2.0)] {
-        let (e, _) = p.exact_layer(z0, t).unwrap();
-        let r = p.rulings(z0, t).unwrap();
-        let independent = [z0, z0 + t]
-            .map(|z| inplane_by_brute_force(&fine, &r, z))
-            .into_iter()
-            .fold(0.0, f64::max);
-        assert!(
-            (e.inplane - independent).abs() <= 1e-5,
-            "layer [{z0}, {}]: exact in-plane {} against {independent}",
-            z0 + t,
-            e.inplane
-        );
-    }
+    with_a_fine_sectioner(&dir.join("filleted_box_trimmed.igs"), |p, fine, _| {
+        for (z0, t) in [(4.0, 2.0), (52.0, 2.0)] {
+            let (e, _) = p.exact_layer(z0, t).unwrap();
+            let r = p.rulings(z0, t).unwrap();
+            let independent = [z0, z0 + t]
+                .map(|z| inplane_by_brute_force(fine, &r, z))
+                .into_iter()
+                .fold(0.0, f64::max);
+            assert!(
+                (e.inplane - independent).abs() <= 1e-5,
+                "layer [{z0}, {}]: exact in-plane {} against {independent}",
+                z0 + t,
+                e.inplane
+            );
+        }
+    });
 }
 
 /// On a real file, under its top (`occ22470.igs`, the layer z = 119.8 to
@@ -842,29 +852,26 @@ fn exact_inplane_far_from_a_real_section_matches_a_fine_section() {
     else {
         return;
     };
-    let m = trusurf_iges::read_file(&dir.join("real/occt/occ22470.igs")).unwrap();
-    let options = SectionOptions::for_model(&m).0;
-    let s = Sectioner::new(&m, options);
-    let fine = Sectioner::new(&m, fine_options(options));
-    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
-    let (z0, t) = (119.8, 0.2);
-    let (e, _) = p.exact_layer(z0, t).unwrap();
-    let z = e.inplane_at.expect("where the in-plane difference is").xyz[2];
-    assert!(z > z0 + 0.5 * t && z < z0 + t, "measured at {z}");
-    // The rulings as measured: crossing neighbours merged (under the top
-    // some cross; unmerged, their ends read 3.8 mm off).
-    let mut r = p.rulings(z0, t).unwrap();
-    let merged = trusurf_slicer::placement::resolve_crossings(
-        &mut r,
-        trusurf_slicer::placement::CROSSING_MIN_STEP * options.chord_tolerance,
-    );
-    assert!(!merged.is_empty(), "no rulings crossed");
-    let independent = inplane_by_brute_force(&fine, &r, z);
-    assert!(
-        e.inplane > 1.0 && (e.inplane - independent).abs() <= 1e-6,
-        "exact in-plane {} against {independent} at z = {z}",
-        e.inplane
-    );
+    with_a_fine_sectioner(&dir.join("real/occt/occ22470.igs"), |p, fine, options| {
+        let (z0, t) = (119.8, 0.2);
+        let (e, _) = p.exact_layer(z0, t).unwrap();
+        let z = e.inplane_at.expect("where the in-plane difference is").xyz[2];
+        assert!(z > z0 + 0.5 * t && z < z0 + t, "measured at {z}");
+        // The rulings as measured: crossing neighbours merged (under the top
+        // some cross; unmerged, their ends read 3.8 mm off).
+        let mut r = p.rulings(z0, t).unwrap();
+        let merged = trusurf_slicer::placement::resolve_crossings(
+            &mut r,
+            trusurf_slicer::placement::CROSSING_MIN_STEP * options.chord_tolerance,
+        );
+        assert!(!merged.is_empty(), "no rulings crossed");
+        let independent = inplane_by_brute_force(fine, &r, z);
+        assert!(
+            e.inplane > 1.0 && (e.inplane - independent).abs() <= 1e-6,
+            "exact in-plane {} against {independent} at z = {z}",
+            e.inplane
+        );
+    });
 }
 
 /// The largest of `f` on `[0, 1]`: sampled, then refined by golden
