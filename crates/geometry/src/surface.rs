@@ -41,30 +41,38 @@ pub struct NurbsSurface {
     offset: f64,
     /// The net's polynomial pieces in Bezier form, made on the first
     /// evaluation.
-    pieces: PieceCache,
+    pieces: Derived<Option<BezierPieces>>,
+    /// The box of the control points, made when first asked for (the
+    /// exact error asks for every face's at many of its feet).
+    net_box: Derived<crate::Aabb>,
 }
 
-/// A surface's Bezier pieces, made once when first needed. It is derived
-/// from the net, so a clone starts without it (a clone may change its net)
-/// and it takes no part in comparisons.
-#[derive(Default)]
-struct PieceCache(std::sync::OnceLock<Option<BezierPieces>>);
+/// Something derived from a surface's net (its Bezier pieces, its control
+/// box), made once when first needed. A clone starts without it (a clone
+/// may change its net) and it takes no part in comparisons.
+struct Derived<T>(std::sync::OnceLock<T>);
 
-impl Clone for PieceCache {
+impl<T> Default for Derived<T> {
+    fn default() -> Self {
+        Self(std::sync::OnceLock::new())
+    }
+}
+
+impl<T> Clone for Derived<T> {
     fn clone(&self) -> Self {
         Self::default()
     }
 }
 
-impl PartialEq for PieceCache {
+impl<T> PartialEq for Derived<T> {
     fn eq(&self, _: &Self) -> bool {
         true
     }
 }
 
-impl std::fmt::Debug for PieceCache {
+impl<T> std::fmt::Debug for Derived<T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("PieceCache")
+        f.write_str("Derived")
     }
 }
 
@@ -204,7 +212,8 @@ impl NurbsSurface {
             periodic: spec.periodic,
             closed: [false; 2],
             offset: 0.0,
-            pieces: PieceCache::default(),
+            pieces: Derived::default(),
+            net_box: Derived::default(),
         };
         s.closed = s.measure_closed();
         Ok(s)
@@ -284,10 +293,13 @@ impl NurbsSurface {
     /// Box of the control points (contains the surface: convex hull),
     /// grown by the offset distance for an offset surface.
     pub fn control_bbox(&self) -> crate::Aabb {
-        let mut b = crate::Aabb::EMPTY;
-        for c in &self.control {
-            b.include(c.truncate() / c.w);
-        }
+        let mut b = *self.net_box.0.get_or_init(|| {
+            let mut b = crate::Aabb::EMPTY;
+            for c in &self.control {
+                b.include(c.truncate() / c.w);
+            }
+            b
+        });
         if !b.is_empty() {
             b.min -= DVec3::splat(self.offset.abs());
             b.max += DVec3::splat(self.offset.abs());
@@ -628,7 +640,8 @@ impl NurbsSurface {
             closed: [self.closed[1], self.closed[0]],
             // Swapping u and v turns the natural normal round.
             offset: -self.offset,
-            pieces: PieceCache::default(),
+            pieces: Derived::default(),
+            net_box: Derived::default(),
         }
     }
 
@@ -727,7 +740,8 @@ impl NurbsSurface {
             periodic: [false, false],
             closed: [false, false],
             offset: 0.0,
-            pieces: PieceCache::default(),
+            pieces: Derived::default(),
+            net_box: Derived::default(),
         }
     }
 }
@@ -736,6 +750,36 @@ impl NurbsSurface {
 mod tests {
     use super::*;
     use std::f64::consts::TAU;
+
+    /// The control box, kept once asked for, is each surface's own: a
+    /// copy moved or offset after the original's box was kept has the box
+    /// of its own control points (grown by its offset), not the original's.
+    #[test]
+    fn a_kept_control_box_is_not_carried_to_a_changed_copy() {
+        let own = |s: &NurbsSurface| {
+            let mut b = crate::Aabb::EMPTY;
+            for c in s.control() {
+                b.include(c.truncate() / c.w);
+            }
+            let grow = DVec3::splat(s.offset_distance().abs());
+            (b.min - grow, b.max + grow)
+        };
+        let s = wavy(3, 2);
+        let first = s.control_bbox();
+        assert_eq!((first.min, first.max), own(&s));
+        // (Asked again: the kept box.)
+        assert_eq!(s.control_bbox().min, first.min);
+        let m = DAffine3::from_scale_rotation_translation(
+            DVec3::splat(2.0),
+            glam::DQuat::from_rotation_z(0.3),
+            DVec3::new(5.0, -3.0, 7.0),
+        );
+        for copy in [s.transformed(&m), s.offset_by(1.5), s.clone()] {
+            let b = copy.control_bbox();
+            assert_eq!((b.min, b.max), own(&copy));
+        }
+        assert_ne!(s.transformed(&m).control_bbox().min, first.min);
+    }
 
     #[test]
     fn revolved_line_is_a_cylinder_with_outward_normal() {
