@@ -39,6 +39,10 @@ struct EdgeSlabs {
     /// Indices `i` of the edges `polygon[i] -> polygon[i + 1]` (wrapping)
     /// meeting each slab.
     slabs: Vec<Vec<u32>>,
+    /// The lowest slab each edge meets, by its index `i` (so a band's
+    /// query takes an edge once, in the first of its slabs, without
+    /// looking at its ends again).
+    lowest: Vec<u32>,
 }
 
 /// Edges per slab aimed at when a polygon is bucketed.
@@ -66,10 +70,12 @@ impl EdgeSlabs {
                 v0: lo,
                 height: 1.0,
                 slabs: vec![edges.iter().map(|&i| i as u32).collect()],
+                lowest: vec![0; n],
             };
         }
         let height = (hi - lo) / count as f64;
         let mut slabs = vec![Vec::new(); count];
+        let mut lowest = vec![0; n];
         for &i in &edges {
             let (a, b) = (polygon[i].y, polygon[(i + 1) % n].y);
             let k0 = (((a.min(b) - lo) / height).max(0.0) as usize).min(count - 1);
@@ -77,11 +83,13 @@ impl EdgeSlabs {
             for slab in &mut slabs[k0..=k1] {
                 slab.push(i as u32);
             }
+            lowest[i] = k0 as u32;
         }
         Self {
             v0: lo,
             height,
             slabs,
+            lowest,
         }
     }
 
@@ -109,23 +117,14 @@ impl EdgeSlabs {
 
     /// Each edge that may meet the band `lo <= v <= hi`, once: an edge is
     /// taken in the first slab of the band that it meets.
-    fn in_band<'a>(
-        &'a self,
-        polygon: &'a [DVec2],
-        lo: f64,
-        hi: f64,
-    ) -> impl Iterator<Item = usize> + 'a {
+    fn in_band(&self, lo: f64, hi: f64) -> impl Iterator<Item = usize> + '_ {
         let (k0, k1) = (self.slab_of(lo), self.slab_of(hi));
-        let n = polygon.len();
-        let first_slab = move |i: usize| {
-            let (a, b) = (polygon[i].y, polygon[(i + 1) % n].y);
-            self.slab_of(a.min(b)).max(k0)
-        };
+        // (Slab indices fit: there are at most MAX_SLABS.)
         (k0..=k1).flat_map(move |k| {
             self.slabs[k]
                 .iter()
                 .map(|&i| i as usize)
-                .filter(move |&i| first_slab(i) == k)
+                .filter(move |&i| self.lowest[i].max(k0 as u32) == k as u32)
         })
     }
 }
@@ -460,8 +459,8 @@ impl TrimLoop {
         let p = &self.polygon;
         let n = p.len();
         self.slabs
-            .in_band(p, a.y.min(b.y), a.y.max(b.y))
-            .filter(|&i| segments_cross(a, b, p[i], p[(i + 1) % n]))
+            .in_band(a.y.min(b.y), a.y.max(b.y))
+            .filter(|&i| segments_cross(a, b, p[i], p[if i + 1 == n { 0 } else { i + 1 }]))
             .count()
     }
 
@@ -472,7 +471,8 @@ impl TrimLoop {
         let mut count = 0;
         for &i in self.slabs.at(q.y) {
             let i = i as usize;
-            let j = (i + 1) % n;
+            // (Not `% n`: a division, in the inside test's inner loop.)
+            let j = if i + 1 == n { 0 } else { i + 1 };
             let a = self.polygon[i];
             let b = self.polygon[j];
             if (a.y > q.y) != (b.y > q.y) {
@@ -1034,5 +1034,46 @@ mod tests {
         // An untrimmed face has no cuts.
         let plain = Face::untrimmed(f.surface.clone(), FaceOrigin::default());
         assert_eq!(plain.boundary_cuts(a, b), 0);
+    }
+
+    /// On a polygon of many edges (many slabs), the cuts of a segment are
+    /// every edge it crosses, each counted once however many slabs of its
+    /// band the edge meets: a comb of 60 teeth, crossed straight and
+    /// slanting, short and across the whole face.
+    #[test]
+    fn a_segment_s_cuts_are_every_edge_it_crosses_once() {
+        let teeth = 60;
+        let mut corners = vec![(0.05, 0.05), (0.95, 0.05)];
+        for k in (0..teeth).rev() {
+            let u0 = 0.1 + 0.8 * k as f64 / teeth as f64;
+            let u1 = u0 + 0.4 / teeth as f64;
+            // Tooth tips at varied heights, so edges span varied slabs.
+            let tip = 0.5 + 0.4 * ((k * 7) % 11) as f64 / 11.0;
+            corners.extend([(u1, 0.3), (u1, tip), (u0, tip), (u0, 0.3)]);
+        }
+        let f = face_with(&corners);
+        let outer = f.outer.as_ref().unwrap();
+        assert!(outer.slabs.slabs.len() > 10, "{} slabs", outer.slabs.slabs.len());
+        let p = &outer.polygon;
+        let n = p.len();
+        let brute = |a: DVec2, b: DVec2| {
+            (0..n)
+                .filter(|&i| segments_cross(a, b, p[i], p[(i + 1) % n]))
+                .count()
+        };
+        let mut crossed = 0;
+        for k in 0..40 {
+            let t = k as f64 / 40.0;
+            for (a, b) in [
+                (DVec2::new(0.02, 0.1 + 0.8 * t), DVec2::new(0.98, 0.9 - 0.8 * t)),
+                (DVec2::new(0.1 + 0.8 * t, 0.0), DVec2::new(0.9 - 0.8 * t, 1.0)),
+                (DVec2::new(0.3 + 0.01 * t, 0.2), DVec2::new(0.31, 0.2 + 0.7 * t)),
+            ] {
+                let expect = brute(a, b);
+                crossed += expect;
+                assert_eq!(f.boundary_cuts(a, b), expect, "{a} - {b}");
+            }
+        }
+        assert!(crossed > 1000, "{crossed} crossings");
     }
 }
