@@ -422,21 +422,23 @@ impl<'m> Sectioner<'m> {
             .iter()
             .zip(&boundary_sag)
             .map(|((_, pts), sag)| {
-                pts.windows(2)
-                    .zip(sag)
-                    .collect::<Vec<_>>()
-                    .chunks(BOUNDARY_CHUNK)
-                    .map(|chunk| {
-                        let mut b = Aabb::EMPTY;
-                        let mut most: f64 = 0.0;
-                        for (w, &sag) in chunk {
-                            b.include(w[0].1);
-                            b.include(w[1].1);
-                            most = most.max(sag);
-                        }
-                        (b, most)
-                    })
-                    .collect()
+                super::boxes::ChunkBoxes::new(
+                    pts.windows(2)
+                        .zip(sag)
+                        .collect::<Vec<_>>()
+                        .chunks(BOUNDARY_CHUNK)
+                        .map(|chunk| {
+                            let mut b = Aabb::EMPTY;
+                            let mut most: f64 = 0.0;
+                            for (w, &sag) in chunk {
+                                b.include(w[0].1);
+                                b.include(w[1].1);
+                                most = most.max(sag);
+                            }
+                            (b, most)
+                        })
+                        .collect(),
+                )
             })
             .collect();
         let closed = s.closed_directions();

@@ -22,6 +22,7 @@
 //! from below, taken once (the lowest height of the part is the limit from
 //! above).
 
+mod boxes;
 mod chain;
 mod grid;
 mod measure;
@@ -484,8 +485,9 @@ struct FaceGrid<'m> {
     /// Boundary curves of a trimmed face with samples `(t, point)`.
     boundary: Vec<(BoundaryCurve<'m>, Vec<(f64, DVec3)>)>,
     /// For each boundary curve, boxes of its samples in chunks of
-    /// [`BOUNDARY_CHUNK`] chords, with the chunk's largest chord sagitta.
-    boundary_boxes: Vec<Vec<(Aabb, f64)>>,
+    /// [`BOUNDARY_CHUNK`] chords, with the chunk's largest chord sagitta
+    /// (and boxes of groups of those).
+    boundary_boxes: Vec<boxes::ChunkBoxes>,
     /// For each boundary curve, how far each chord between its samples
     /// may stray from the curve ([`chord_sagitta`]).
     boundary_sag: Vec<Vec<f64>>,
@@ -734,26 +736,35 @@ impl<'m> Sectioner<'m> {
     /// nearest sample of any curve (or than a curve already refined) cannot
     /// come nearer and is not refined.
     pub fn trim_distance(&self, f: usize, x: DVec3) -> f64 {
+        use boxes::Offered;
         let g = &self.grids[f];
         let outside = |b: &Aabb| (b.min - x).max(x - b.max).max(DVec3::ZERO).length();
         // The nearest sample of a curve nearer than `within`, skipping the
-        // chunks whose boxes lie farther than that or the nearest so far.
-        let nearest_sample = |samples: &[(f64, DVec3)], boxes: &[(Aabb, f64)], within: f64| {
+        // chunks (and groups of them) whose boxes lie farther than that or
+        // the nearest so far.
+        let nearest_sample = |samples: &[(f64, DVec3)], boxes: &boxes::ChunkBoxes, within: f64| {
             let mut nearest: Option<(usize, f64)> = None;
-            for (chunk, (b, _)) in boxes.iter().enumerate() {
-                let outside = outside(b);
-                if outside >= nearest.map_or(within, |(_, d)| d.min(within)) {
-                    continue;
-                }
-                let first = chunk * BOUNDARY_CHUNK;
-                let last = (first + BOUNDARY_CHUNK).min(samples.len().saturating_sub(1));
-                for (i, sample) in samples.iter().enumerate().take(last + 1).skip(first) {
-                    let d = (sample.1 - x).length();
-                    if nearest.is_none_or(|(_, best)| d < best) {
-                        nearest = Some((i, d));
+            boxes.visit(|o| {
+                let limit = nearest.map_or(within, |(_, d)| d.min(within));
+                match o {
+                    Offered::Group((b, _)) => outside(b) < limit,
+                    Offered::Chunk(chunk, (b, _)) => {
+                        if outside(b) < limit {
+                            let first = chunk * BOUNDARY_CHUNK;
+                            let last =
+                                (first + BOUNDARY_CHUNK).min(samples.len().saturating_sub(1));
+                            for (i, sample) in samples.iter().enumerate().take(last + 1).skip(first)
+                            {
+                                let d = (sample.1 - x).length();
+                                if nearest.is_none_or(|(_, best)| d < best) {
+                                    nearest = Some((i, d));
+                                }
+                            }
+                        }
+                        true
                     }
                 }
-            }
+            });
             nearest
         };
         // Every curve is at most as far as its nearest sample.
@@ -770,11 +781,15 @@ impl<'m> Sectioner<'m> {
             .zip(&g.boundary_sag)
         {
             // (The curve lies within its chunks' boxes widened by their
-            // largest sagittas.)
-            let reach = boxes
-                .iter()
-                .map(|(b, most)| outside(b) - most)
-                .fold(f64::INFINITY, f64::min);
+            // largest sagittas; a group's bound is below its chunks'.)
+            let mut reach = f64::INFINITY;
+            boxes.visit(|o| {
+                match o {
+                    Offered::Group((b, most)) => return outside(b) - most < reach,
+                    Offered::Chunk(_, (b, most)) => reach = reach.min(outside(b) - most),
+                }
+                true
+            });
             if reach >= best {
                 continue;
             }

@@ -540,23 +540,27 @@ impl<'m> Sectioner<'m> {
     /// face `fi` (exact: a chord that may come that near is refined on its
     /// curve piece; a sample of the curve that near decides at once).
     pub(super) fn near_boundary(&self, fi: usize, p: DVec3, limit: f64) -> bool {
+        use super::boxes::Offered;
         let g = &self.grids[fi];
+        // (A box, with how far its curve may stray outside it, that cannot
+        // come within the limit.)
+        let far = |(b, most): &super::boxes::Bounded| {
+            (b.min - p).max(p - b.max).max(DVec3::ZERO).length() - most > limit
+        };
         for (((c, pts), boxes), sags) in g
             .boundary
             .iter()
             .zip(&g.boundary_boxes)
             .zip(&g.boundary_sag)
         {
-            for (k, (b, most)) in boxes.iter().enumerate() {
-                let outside = (b.min - p).max(p - b.max).max(DVec3::ZERO).length();
-                if outside - most > limit {
-                    continue;
-                }
+            // Whether chunk `k`'s chords leave the curve's pieces along
+            // them farther than the limit (false: one comes within it).
+            let chunk_far = |k: usize| {
                 let first = k * BOUNDARY_CHUNK;
                 let last = (first + BOUNDARY_CHUNK).min(pts.len().saturating_sub(1));
                 for (w, &sag) in (first..last).map(|s| (&pts[s..s + 2], &sags[s])) {
                     if (w[0].1 - p).length() <= limit || (w[1].1 - p).length() <= limit {
-                        return true;
+                        return false;
                     }
                     let d = dist_point_segment(p, w[0].1, w[1].1);
                     // The chord may be off the curve by its sagitta: refine only
@@ -568,7 +572,7 @@ impl<'m> Sectioner<'m> {
                     // point mostly settles it; else search the piece.
                     let s = trusurf_geometry::numeric::foot_on_segment(p, w[0].1, w[1].1);
                     if (c.point(w[0].0 + s * (w[1].0 - w[0].0)) - p).length() <= limit {
-                        return true;
+                        return false;
                     }
                     // Searched until the bracket is a small share of the
                     // limit long (the chord's parameter speed).
@@ -579,9 +583,17 @@ impl<'m> Sectioner<'m> {
                     let (t, _) =
                         golden_section_min(|t| (c.point(t) - p).length(), w[0].0, w[1].0, steps);
                     if (c.point(t) - p).length() <= limit {
-                        return true;
+                        return false;
                     }
                 }
+                true
+            };
+            let all_far = boxes.visit(|o| match o {
+                Offered::Group(b) => !far(b),
+                Offered::Chunk(k, b) => far(b) || chunk_far(k),
+            });
+            if !all_far {
+                return true;
             }
         }
         false
