@@ -1053,7 +1053,11 @@ mod tests {
         }
         let f = face_with(&corners);
         let outer = f.outer.as_ref().unwrap();
-        assert!(outer.slabs.slabs.len() > 10, "{} slabs", outer.slabs.slabs.len());
+        assert!(
+            outer.slabs.slabs.len() > 10,
+            "{} slabs",
+            outer.slabs.slabs.len()
+        );
         let p = &outer.polygon;
         let n = p.len();
         let brute = |a: DVec2, b: DVec2| {
@@ -1065,9 +1069,18 @@ mod tests {
         for k in 0..40 {
             let t = k as f64 / 40.0;
             for (a, b) in [
-                (DVec2::new(0.02, 0.1 + 0.8 * t), DVec2::new(0.98, 0.9 - 0.8 * t)),
-                (DVec2::new(0.1 + 0.8 * t, 0.0), DVec2::new(0.9 - 0.8 * t, 1.0)),
-                (DVec2::new(0.3 + 0.01 * t, 0.2), DVec2::new(0.31, 0.2 + 0.7 * t)),
+                (
+                    DVec2::new(0.02, 0.1 + 0.8 * t),
+                    DVec2::new(0.98, 0.9 - 0.8 * t),
+                ),
+                (
+                    DVec2::new(0.1 + 0.8 * t, 0.0),
+                    DVec2::new(0.9 - 0.8 * t, 1.0),
+                ),
+                (
+                    DVec2::new(0.3 + 0.01 * t, 0.2),
+                    DVec2::new(0.31, 0.2 + 0.7 * t),
+                ),
             ] {
                 let expect = brute(a, b);
                 crossed += expect;
