@@ -198,13 +198,29 @@ fn ruling_range(sectioner: &Sectioner<'_>, r: &LayerRulings, li: usize, k: usize
 pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
     let mut found = Vec::new();
     for li in 0..r.loops.len() {
+        let n = r.loops[li].len();
+        if n == 0 {
+            continue;
+        }
+        // The loop's rulings as a ring of their indices, unlinked as they
+        // are merged away and dropped together at the end (dropping each
+        // at once moved every later one: 1.4% of the instructions of
+        // `bearing.iges`'s guaranteed plan). The walk is as along the
+        // shrinking list: `k` goes forward, and back by one after a
+        // ruling is dropped for the one after it.
+        let mut alive = vec![true; n];
+        let mut before: Vec<usize> = (0..n).map(|i| (i + n - 1) % n).collect();
+        let mut after: Vec<usize> = (0..n).map(|i| (i + 1) % n).collect();
+        let mut left = n;
         let mut k = 0;
         // (The next ruling's ends, kept for the step after where nothing
         // was removed.)
         let mut next: Option<(usize, Option<(DVec3, DVec3)>)> = None;
-        while r.loops[li].len() > 3 && k < r.loops[li].len() {
-            let n = r.loops[li].len();
-            let kn = (k + 1) % n;
+        while left > 3 {
+            let kn = after[k];
+            // (The last ruling's step forward ends the walk: the rings'
+            // order is the indices'.)
+            let forward = |k: usize| (after[k] > k).then_some(after[k]);
             let here = match next.take() {
                 Some((at, ends)) if at == k => ends,
                 _ => r.ends(li, k),
@@ -212,18 +228,26 @@ pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
             let there = r.ends(li, kn);
             next = Some((kn, there));
             let (Some((b0, t0)), Some((b1, t1))) = (here, there) else {
-                k += 1;
+                match forward(k) {
+                    Some(f) => k = f,
+                    None => break,
+                }
                 continue;
             };
             let (db, dt) = ((b1 - b0).truncate(), (t1 - t0).truncate());
             if db.length() <= min_step || dt.length() <= min_step || !(db.dot(dt) < 0.0) {
-                k += 1;
+                match forward(k) {
+                    Some(f) => k = f,
+                    None => break,
+                }
                 continue;
             }
-            // Where the two cross (nearest): the middle of the four ends.
+            // Where the two cross (nearest): the middle of the four ends;
+            // `point` is the later one's place in the loop as it is now.
+            let place = alive[..kn].iter().filter(|&&a| a).count();
             found.push(RulingAt {
                 contour_loop: li,
-                point: kn,
+                point: place,
                 xyz: (0.25 * (b0 + b1 + t0 + t1)).to_array(),
             });
             // A crease or a junction is a vertex of the section: it stays,
@@ -233,17 +257,41 @@ pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
             let drop_first = vertex(&r.loops[li][kn]) && !vertex(&r.loops[li][k]);
             next = None;
             if drop_first {
-                r.remove(li, k);
-                k = if k == 0 { 0 } else { k - 1 };
+                // (The first ruling dropped: the walk goes on from the
+                // new first.)
+                let back = if before[k] < k { before[k] } else { kn };
+                unlink(k, &mut alive, &mut before, &mut after);
+                k = back;
             } else {
-                r.remove(li, kn);
-                if kn < k {
-                    k -= 1;
-                }
+                unlink(kn, &mut alive, &mut before, &mut after);
             }
+            left -= 1;
+        }
+        if left < n {
+            keep_alive(&mut r.loops[li], &alive);
+            keep_alive(&mut r.by_cusp[li], &alive);
+            keep_alive(&mut r.shift[li], &alive);
         }
     }
     found
+}
+
+/// Takes ruling `i` out of the ring (`before`, `after`: each ruling's
+/// neighbours) and marks it dropped.
+fn unlink(i: usize, alive: &mut [bool], before: &mut [usize], after: &mut [usize]) {
+    alive[i] = false;
+    let (b, a) = (before[i], after[i]);
+    after[b] = a;
+    before[a] = b;
+}
+
+/// Keeps the items of `v` whose flag in `alive` is set, in order.
+fn keep_alive<T>(v: &mut Vec<T>, alive: &[bool]) {
+    let mut i = 0;
+    v.retain(|_| {
+        i += 1;
+        alive[i - 1]
+    });
 }
 
 #[cfg(test)]

@@ -7,7 +7,8 @@
 //! - `minerr` is never worse than the paper's placement (each ruling's
 //!   signed range is centred on zero, where the paper's contains zero);
 //! - two neighbouring rulings that cross are found and merged, a crease
-//!   ruling kept.
+//!   ruling kept; many, chained, merged as along a list that shrinks as
+//!   they are.
 
 use trusurf_slicer::placement::resolve_crossings;
 use trusurf_slicer::{
@@ -158,4 +159,95 @@ fn a_crossing_keeps_the_crease() {
     );
     assert!(!r.loops[0].iter().any(|q| q.at.xyz == g.at.xyz));
     assert!(resolve_crossings(&mut r, 1e-6).is_empty());
+}
+
+/// Crossings merged as along a list that shrinks as they are (each drop
+/// moving the later rulings up, the walk stepping back after a ruling is
+/// dropped for its successor): the reference the ring walk must equal.
+fn merged_along_a_list(
+    r: &mut trusurf_slicer::exact::LayerRulings,
+    min_step: f64,
+) -> Vec<(usize, usize, [f64; 3])> {
+    let mut found = Vec::new();
+    for li in 0..r.loops.len() {
+        let mut k = 0;
+        while r.loops[li].len() > 3 && k < r.loops[li].len() {
+            let kn = (k + 1) % r.loops[li].len();
+            let (Some((b0, t0)), Some((b1, t1))) = (r.ends(li, k), r.ends(li, kn)) else {
+                k += 1;
+                continue;
+            };
+            let (db, dt) = ((b1 - b0).truncate(), (t1 - t0).truncate());
+            if db.length() <= min_step || dt.length() <= min_step || db.dot(dt) >= 0.0 {
+                k += 1;
+                continue;
+            }
+            found.push((li, kn, (0.25 * (b0 + b1 + t0 + t1)).to_array()));
+            let vertex = |g: &trusurf_slicer::contour::PointGeometry| g.crease || g.at.junction;
+            if vertex(&r.loops[li][kn]) && !vertex(&r.loops[li][k]) {
+                r.remove(li, k);
+                k = k.saturating_sub(1);
+            } else {
+                r.remove(li, kn);
+                if kn < k {
+                    k -= 1;
+                }
+            }
+        }
+    }
+    found
+}
+
+/// Many crossings in one loop, chained (rulings leaning on past two
+/// neighbours), against creases (kept: the walk steps back to test the
+/// ruling before against them) and at the loop's start (its first ruling
+/// leaning back): the rulings kept and the crossings
+/// found, in order and with their places, are those of the list walk.
+#[test]
+fn crossings_are_merged_as_along_a_shrinking_list() {
+    let mut r = sample_rulings();
+    let n = r.loops[0].len();
+    assert!(n > 60, "{n} rulings");
+    // Ruling `k` leaned along the loop so that its ends lie `spacings`
+    // of its own spacing on (top) and back (bottom) at the layer's planes,
+    // 5 mm from its cut height.
+    let mut lean = |k: usize, spacings: f64| {
+        let g = r.loops[0][k];
+        let kn = (k + 1) % n;
+        let spacing = (r.loops[0][kn].at.xyz - g.at.xyz).length();
+        let slope = spacings * spacing / 5.0;
+        r.loops[0][k].cutting = (g.cutting + g.tangent * slope).normalize();
+    };
+    // (Neighbours cross where their offsets differ by more than the
+    // rulings between them, plus one.)
+    for c in (10..n - 8).step_by(16) {
+        // A crease at c, unleaned, after a fan of rulings leaning on: c - 1
+        // crosses it and goes, then the walk steps back and c - 2, which
+        // crosses neither c - 1 nor c - 3, goes too.
+        for (back, offset) in [(1, 2.2), (2, 2.5), (3, 1.8), (4, 1.0), (5, 0.2)] {
+            lean(c - back, offset);
+        }
+        // Eight on, a ruling leaning past two neighbours (a chain).
+        lean(c + 8, 2.5);
+    }
+    // The first ruling leaning back past its neighbours.
+    lean(0, -1.5);
+    for c in (10..n - 8).step_by(16) {
+        r.loops[0][c].crease = true;
+    }
+    let mut reference = r.clone();
+    let expected = merged_along_a_list(&mut reference, 1e-6);
+    let found = resolve_crossings(&mut r, 1e-6);
+    assert!(expected.len() > 20, "{} crossings", expected.len());
+    let found: Vec<(usize, usize, [f64; 3])> = found
+        .iter()
+        .map(|c| (c.contour_loop, c.point, c.xyz))
+        .collect();
+    assert_eq!(found, expected);
+    let points = |r: &trusurf_slicer::exact::LayerRulings| {
+        r.loops[0].iter().map(|g| g.at.xyz).collect::<Vec<_>>()
+    };
+    assert_eq!(points(&r), points(&reference));
+    assert_eq!(r.by_cusp, reference.by_cusp);
+    assert_eq!(r.shift, reference.shift);
 }
