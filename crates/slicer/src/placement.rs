@@ -208,19 +208,17 @@ pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
         // `bearing.iges`'s guaranteed plan). The walk is as along the
         // shrinking list: `k` goes forward, and back by one after a
         // ruling is dropped for the one after it.
-        let mut alive = vec![true; n];
-        let mut before: Vec<usize> = (0..n).map(|i| (i + n - 1) % n).collect();
-        let mut after: Vec<usize> = (0..n).map(|i| (i + 1) % n).collect();
+        let mut ring = Ring::new(n);
         let mut left = n;
         let mut k = 0;
         // (The next ruling's ends, kept for the step after where nothing
         // was removed.)
         let mut next: Option<(usize, Option<(DVec3, DVec3)>)> = None;
         while left > 3 {
-            let kn = after[k];
-            // (The last ruling's step forward ends the walk: the rings'
+            let kn = ring.after(k);
+            // (The last ruling's step forward ends the walk: the ring's
             // order is the indices'.)
-            let forward = |k: usize| (after[k] > k).then_some(after[k]);
+            let forward = (kn > k).then_some(kn);
             let here = match next.take() {
                 Some((at, ends)) if at == k => ends,
                 _ => r.ends(li, k),
@@ -228,7 +226,7 @@ pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
             let there = r.ends(li, kn);
             next = Some((kn, there));
             let (Some((b0, t0)), Some((b1, t1))) = (here, there) else {
-                match forward(k) {
+                match forward {
                     Some(f) => k = f,
                     None => break,
                 }
@@ -236,7 +234,7 @@ pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
             };
             let (db, dt) = ((b1 - b0).truncate(), (t1 - t0).truncate());
             if db.length() <= min_step || dt.length() <= min_step || !(db.dot(dt) < 0.0) {
-                match forward(k) {
+                match forward {
                     Some(f) => k = f,
                     None => break,
                 }
@@ -244,7 +242,7 @@ pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
             }
             // Where the two cross (nearest): the middle of the four ends;
             // `point` is the later one's place in the loop as it is now.
-            let place = alive[..kn].iter().filter(|&&a| a).count();
+            let place = ring.place(kn);
             found.push(RulingAt {
                 contour_loop: li,
                 point: place,
@@ -259,39 +257,86 @@ pub fn resolve_crossings(r: &mut LayerRulings, min_step: f64) -> Vec<RulingAt> {
             if drop_first {
                 // (The first ruling dropped: the walk goes on from the
                 // new first.)
-                let back = if before[k] < k { before[k] } else { kn };
-                unlink(k, &mut alive, &mut before, &mut after);
+                let back = if ring.before(k) < k {
+                    ring.before(k)
+                } else {
+                    kn
+                };
+                ring.drop(k);
                 k = back;
             } else {
-                unlink(kn, &mut alive, &mut before, &mut after);
+                ring.drop(kn);
             }
             left -= 1;
         }
-        if left < n {
-            keep_alive(&mut r.loops[li], &alive);
-            keep_alive(&mut r.by_cusp[li], &alive);
-            keep_alive(&mut r.shift[li], &alive);
-        }
+        ring.keep(&mut r.loops[li]);
+        ring.keep(&mut r.by_cusp[li]);
+        ring.keep(&mut r.shift[li]);
     }
     found
 }
 
-/// Takes ruling `i` out of the ring (`before`, `after`: each ruling's
-/// neighbours) and marks it dropped.
-fn unlink(i: usize, alive: &mut [bool], before: &mut [usize], after: &mut [usize]) {
-    alive[i] = false;
-    let (b, a) = (before[i], after[i]);
-    after[b] = a;
-    before[a] = b;
+/// A loop of `n` rulings as a ring of their indices, from which merged
+/// rulings are unlinked; its links are made at the first drop (most loops
+/// have no crossing).
+struct Ring {
+    n: usize,
+    /// Whether each ruling is still there, and each one's neighbours
+    /// before and after it.
+    links: Option<(Vec<bool>, Vec<usize>, Vec<usize>)>,
 }
 
-/// Keeps the items of `v` whose flag in `alive` is set, in order.
-fn keep_alive<T>(v: &mut Vec<T>, alive: &[bool]) {
-    let mut i = 0;
-    v.retain(|_| {
-        i += 1;
-        alive[i - 1]
-    });
+impl Ring {
+    fn new(n: usize) -> Self {
+        Self { n, links: None }
+    }
+
+    /// The ruling after `i`.
+    fn after(&self, i: usize) -> usize {
+        self.links.as_ref().map_or((i + 1) % self.n, |l| l.2[i])
+    }
+
+    /// The ruling before `i`.
+    fn before(&self, i: usize) -> usize {
+        self.links
+            .as_ref()
+            .map_or((i + self.n - 1) % self.n, |l| l.1[i])
+    }
+
+    /// Ruling `i`'s place in the loop as it is now.
+    fn place(&self, i: usize) -> usize {
+        self.links
+            .as_ref()
+            .map_or(i, |l| l.0[..i].iter().filter(|&&a| a).count())
+    }
+
+    /// Takes ruling `i` out.
+    fn drop(&mut self, i: usize) {
+        let n = self.n;
+        let (alive, before, after) = self.links.get_or_insert_with(|| {
+            (
+                vec![true; n],
+                (0..n).map(|i| (i + n - 1) % n).collect(),
+                (0..n).map(|i| (i + 1) % n).collect(),
+            )
+        });
+        alive[i] = false;
+        let (b, a) = (before[i], after[i]);
+        after[b] = a;
+        before[a] = b;
+    }
+
+    /// Keeps the items of `v` (one a ruling) whose rulings are still
+    /// there, in order.
+    fn keep<T>(&self, v: &mut Vec<T>) {
+        if let Some((alive, _, _)) = &self.links {
+            let mut i = 0;
+            v.retain(|_| {
+                i += 1;
+                alive[i - 1]
+            });
+        }
+    }
 }
 
 #[cfg(test)]
