@@ -1,7 +1,10 @@
 //! Boxes round a trimming curve's chords, in two levels, so a query near
 //! one part of a long curve skips the rest of it a group at a time.
 
+use glam::DVec3;
 use trusurf_geometry::Aabb;
+
+use super::BOUNDARY_CHUNK;
 
 /// Chunks of a boundary curve's chords per group box.
 pub const CHUNKS_PER_GROUP: usize = 8;
@@ -10,8 +13,8 @@ pub const CHUNKS_PER_GROUP: usize = 8;
 /// curve may stray outside it).
 pub(super) type Bounded = (Aabb, f64);
 
-/// A boundary curve's chord boxes: one per chunk of
-/// [`super::BOUNDARY_CHUNK`] chords, and one per group of
+/// A boundary curve's chord boxes: one per chunk of [`BOUNDARY_CHUNK`]
+/// chords, and one per group of
 /// [`CHUNKS_PER_GROUP`] chunks holding theirs (with the largest of their
 /// sagittas).
 #[derive(Clone, Debug, Default)]
@@ -29,9 +32,35 @@ pub(super) enum Offered<'a> {
     Chunk(usize, &'a Bounded),
 }
 
+/// The chords of chunk `k` of a curve sampled at `points` points: chord
+/// `i` runs from sample `i` to sample `i + 1`.
+pub(super) fn chords_of(k: usize, points: usize) -> std::ops::Range<usize> {
+    let first = k * BOUNDARY_CHUNK;
+    first..(first + BOUNDARY_CHUNK).min(points.saturating_sub(1))
+}
+
 impl ChunkBoxes {
+    /// The boxes of a curve's chords between its samples `(t, point)`,
+    /// each chord `i` with its sagitta `sags[i]`, [`BOUNDARY_CHUNK`] to a
+    /// chunk.
+    pub(super) fn of_chords(samples: &[(f64, DVec3)], sags: &[f64]) -> Self {
+        let chunks = (0..samples.len().saturating_sub(1).div_ceil(BOUNDARY_CHUNK))
+            .map(|k| {
+                let mut b = Aabb::EMPTY;
+                let mut most: f64 = 0.0;
+                for i in chords_of(k, samples.len()) {
+                    b.include(samples[i].1);
+                    b.include(samples[i + 1].1);
+                    most = most.max(sags[i]);
+                }
+                (b, most)
+            })
+            .collect();
+        Self::new(chunks)
+    }
+
     /// The boxes of `chunks`, grouped.
-    pub(super) fn new(chunks: Vec<Bounded>) -> Self {
+    fn new(chunks: Vec<Bounded>) -> Self {
         let groups = chunks
             .chunks(CHUNKS_PER_GROUP)
             .map(|g| {
@@ -73,7 +102,6 @@ impl ChunkBoxes {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::DVec3;
 
     /// The chunks a visit looks at are exactly those whose boxes pass the
     /// test, whichever groups they fall in: the groups only skip chunks

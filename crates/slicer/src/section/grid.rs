@@ -421,25 +421,7 @@ impl<'m> Sectioner<'m> {
         let boundary_boxes = boundary
             .iter()
             .zip(&boundary_sag)
-            .map(|((_, pts), sag)| {
-                super::boxes::ChunkBoxes::new(
-                    pts.windows(2)
-                        .zip(sag)
-                        .collect::<Vec<_>>()
-                        .chunks(BOUNDARY_CHUNK)
-                        .map(|chunk| {
-                            let mut b = Aabb::EMPTY;
-                            let mut most: f64 = 0.0;
-                            for (w, &sag) in chunk {
-                                b.include(w[0].1);
-                                b.include(w[1].1);
-                                most = most.max(sag);
-                            }
-                            (b, most)
-                        })
-                        .collect(),
-                )
-            })
+            .map(|((_, pts), sag)| super::boxes::ChunkBoxes::of_chords(pts, sag))
             .collect();
         let closed = s.closed_directions();
         let dom = s.domain();

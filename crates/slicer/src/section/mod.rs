@@ -750,10 +750,12 @@ impl<'m> Sectioner<'m> {
                     Offered::Group((b, _)) => outside(b) < limit,
                     Offered::Chunk(chunk, (b, _)) => {
                         if outside(b) < limit {
-                            let first = chunk * BOUNDARY_CHUNK;
-                            let last =
-                                (first + BOUNDARY_CHUNK).min(samples.len().saturating_sub(1));
-                            for (i, sample) in samples.iter().enumerate().take(last + 1).skip(first)
+                            let chords = boxes::chords_of(chunk, samples.len());
+                            for (i, sample) in samples
+                                .iter()
+                                .enumerate()
+                                .take(chords.end + 1)
+                                .skip(chords.start)
                             {
                                 let d = (sample.1 - x).length();
                                 if nearest.is_none_or(|(_, best)| d < best) {

@@ -556,9 +556,9 @@ impl<'m> Sectioner<'m> {
             // Whether chunk `k`'s chords leave the curve's pieces along
             // them farther than the limit (false: one comes within it).
             let chunk_far = |k: usize| {
-                let first = k * BOUNDARY_CHUNK;
-                let last = (first + BOUNDARY_CHUNK).min(pts.len().saturating_sub(1));
-                for (w, &sag) in (first..last).map(|s| (&pts[s..s + 2], &sags[s])) {
+                for (w, &sag) in
+                    super::boxes::chords_of(k, pts.len()).map(|s| (&pts[s..s + 2], &sags[s]))
+                {
                     if (w[0].1 - p).length() <= limit || (w[1].1 - p).length() <= limit {
                         return false;
                     }
