@@ -411,6 +411,12 @@ impl Planner<'_, '_> {
         let within = |j: &Judged| j.error <= self.allowed(j);
         let mut rejected = false;
         let mut rejections = 0;
+        // Once the exact lower bound has passed a sheet that the measure of
+        // the layer then rejects, the thinner sheets are measured without
+        // it: their errors lie where it missed that one's (the hammer's
+        // faces that meet with gaps, where it passed 29 thousand of the
+        // 43 thousand sheets it measured, 27 thousand of them over).
+        let mut bound = true;
         for pair in fits.chunks(2) {
             let (first, second) = (pair[0], pair.get(1).copied());
             let kept_first = memo.get(&(q, first)).cloned();
@@ -419,7 +425,7 @@ impl Planner<'_, '_> {
             }
             let kept_second = second.and_then(|i| memo.get(&(q, i)).cloned());
             let passed = AtomicBool::new(false);
-            let judge = |i: usize| self.judge(z, sheets[i].thickness, true);
+            let judge = |i: usize| self.judge_bounded(z, sheets[i].thickness, true, bound);
             let judge_first = || {
                 let a = kept_first.map_or_else(|| judge(first), Ok);
                 if a.as_ref().is_ok_and(within) {
@@ -449,9 +455,11 @@ impl Planner<'_, '_> {
             }
             rejected = true;
             rejections += 1;
+            bound &= !a.bound_missed;
             if let (Some(i), Some(b)) = (second, b) {
                 rejections += 1;
                 let b = b?;
+                bound &= !b.bound_missed;
                 memo.insert((q, i), b.clone());
                 if within(&b) {
                     return Ok((Some((i, b)), rejected));

@@ -422,6 +422,9 @@ struct Judged {
     /// Where neighbouring rulings crossed (merged), when judged by the
     /// exact error on the layer as it will be cut.
     crossings: Vec<RulingAt>,
+    /// Passed by the exact lower bound and then found over the tolerance
+    /// by the measure of the layer: the bound missed its error.
+    bound_missed: bool,
 }
 
 impl Judged {
@@ -439,7 +442,16 @@ impl Judged {
             open_gap: None,
             open: Vec::new(),
             crossings: Vec::new(),
+            bound_missed: false,
         }
+    }
+}
+
+/// The parts of an exact judgement, where there is one.
+fn unzip3<A, B>(x: Option<(A, B, bool)>) -> (Option<A>, Option<B>, bool) {
+    match x {
+        Some((a, b, c)) => (Some(a), Some(b), c),
+        None => (None, None, false),
     }
 }
 
@@ -924,6 +936,19 @@ impl<'s, 'm> Planner<'s, 'm> {
     /// at the first contour point over the tolerance (its error is then
     /// only a lower bound).
     fn judge(&self, z0: f64, t: f64, screen: bool) -> Result<Judged, PlanError> {
+        self.judge_bounded(z0, t, screen, true)
+    }
+
+    /// [`Self::judge`]; where `bound` is false, a screened candidate is
+    /// measured without the exact lower bound first (which only saves
+    /// time where it rejects: the judgement is the same).
+    fn judge_bounded(
+        &self,
+        z0: f64,
+        t: f64,
+        screen: bool,
+        bound: bool,
+    ) -> Result<Judged, PlanError> {
         let model = self.sectioner.model();
         let exact_mode = self.settings.inflection == Inflection::Exact;
         if self.settings.edges == Edges::Square {
@@ -966,12 +991,16 @@ impl<'s, 'm> Planner<'s, 'm> {
                 }
             }
             let exact = match mid.filter(|_| exact_mode) {
-                Some(c) => Some(self.exact_judgement(z0, t, &c.points, &c.per_loop, screen)?),
+                Some(c) => {
+                    Some(self.exact_judgement(z0, t, &c.points, &c.per_loop, screen, bound)?)
+                }
                 None => None,
             };
-            let (exact, crossings) = exact.unzip();
+            let (exact, crossings, bound_passed) = unzip3(exact);
+            let error = exact.as_ref().map_or(error, |e| e.judged);
             return Ok(Judged {
-                error: exact.as_ref().map_or(error, |e| e.judged),
+                bound_missed: bound_passed && error > self.settings.tolerance,
+                error,
                 predicted: error,
                 exact,
                 inflection: false,
@@ -1050,7 +1079,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         // By the exact error: measured until it is known to be over the
         // tolerance (screened candidates are rejected by that lower bound).
         let exact = if exact_mode {
-            Some(self.exact_judgement(z0, t, &pts, &per_loop, screen)?)
+            Some(self.exact_judgement(z0, t, &pts, &per_loop, screen, bound)?)
         } else {
             None
         };
@@ -1059,6 +1088,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         let rejected = exact
             .as_ref()
             .is_some_and(|e| screen && e.0.judged > self.settings.tolerance);
+        let bound_missed = rejected && exact.as_ref().is_some_and(|e| e.2);
         let inflection = inflection.unwrap_or_else(|| {
             !rejected
                 && pts
@@ -1067,7 +1097,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                     .any(|p| crosses(curvatures(p)))
         });
         let decisive = exact.as_ref().map_or(error, |e| e.0.judged);
-        let (exact, crossings) = exact.unzip();
+        let (exact, crossings, _) = unzip3(exact);
         Ok(Judged {
             error: decisive,
             predicted: error,
@@ -1079,15 +1109,17 @@ impl<'s, 'm> Planner<'s, 'm> {
             open_gap,
             open,
             crossings: crossings.unwrap_or_default(),
+            bound_missed,
         })
     }
 
     /// The exact error of the layer `[z0, z0 + t]` whose contour at
     /// mid-height (from the grid's crossings) is `pts`, and where its
     /// rulings crossed; with `screen`, measured only until it is known to
-    /// be over the tolerance: first on the rulings through `pts` alone (a
-    /// lower bound of the error: over the tolerance, the layer is rejected
-    /// at once), then on the rulings the cutter follows.
+    /// be over the tolerance: first (with `bound`) on the rulings through
+    /// `pts` alone (a lower bound of the error: over the tolerance, the
+    /// layer is rejected at once), then on the rulings the cutter follows;
+    /// with whether that bound was measured and passed the layer.
     fn exact_judgement(
         &self,
         z0: f64,
@@ -1095,19 +1127,22 @@ impl<'s, 'm> Planner<'s, 'm> {
         pts: &[PointGeometry],
         per_loop: &[usize],
         screen: bool,
-    ) -> Result<(ExactError, Vec<RulingAt>), PlanError> {
+        bound: bool,
+    ) -> Result<(ExactError, Vec<RulingAt>, bool), PlanError> {
         let limit = if screen {
             self.settings.tolerance
         } else {
             f64::INFINITY
         };
-        if screen {
+        let bounded = screen && bound;
+        if bounded {
             let (lower, _) = self.exact_of(z0, t, pts, per_loop, limit, Scope::Rulings);
             if lower.judged > limit {
-                return Ok((lower, Vec::new()));
+                return Ok((lower, Vec::new(), false));
             }
         }
-        self.exact_layer_within(z0, t, limit)
+        let (e, crossings) = self.exact_layer_within(z0, t, limit)?;
+        Ok((e, crossings, bounded))
     }
 
     /// The tolerance a judged layer must meet.

@@ -376,4 +376,53 @@ mod tests {
             "{compared} candidates compared, {within} within the tolerance"
         );
     }
+
+    /// A candidate measured without the exact lower bound first is judged
+    /// as with it (and as measured whole): within the tolerance or not.
+    /// The bound is said to have missed exactly where it passed a layer
+    /// the measure then rejects: on the hammer where its faces meet with
+    /// gaps wider than the tolerance (z = 23725.165: the 2, 1.5 and 1 mm
+    /// sheets, over by their top plane's in-plane difference between the
+    /// rulings through the grid's crossings).
+    #[test]
+    fn candidates_are_judged_alike_with_or_without_the_lower_bound() {
+        let Some(dir) = trusurf_testkit::fixtures_or_skip(
+            "candidates_are_judged_alike_with_or_without_the_lower_bound",
+        ) else {
+            return;
+        };
+        let m = trusurf_iges::read_file(&dir.join("real/occt/hammer.iges")).unwrap();
+        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+        let tol = 0.1;
+        let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
+        settings.inflection = Inflection::Exact;
+        let p = Planner::new(&s, settings).unwrap();
+        let mut missed = 0;
+        for z0 in [23725.165, 23725.365] {
+            for t in [4.0, 3.0, 2.0, 1.5, 1.0, 0.5, 0.2] {
+                let bounded = p.judge_bounded(z0, t, true, true).unwrap();
+                let unbounded = p.judge_bounded(z0, t, true, false).unwrap();
+                let whole = p.judge(z0, t, false).unwrap();
+                let over = whole.error > tol;
+                assert_eq!(bounded.error > tol, over, "[{z0}, +{t}]: with the bound");
+                assert_eq!(unbounded.error > tol, over, "[{z0}, +{t}]: without it");
+                assert!(!unbounded.bound_missed && !whole.bound_missed);
+                let c = p.contour(z0 + 0.5 * t).unwrap();
+                let (lower, _) = p.exact_of(z0, t, &c.points, &c.per_loop, tol, Scope::Rulings);
+                assert!(
+                    lower.judged <= whole.error + 1e-9,
+                    "[{z0}, +{t}]: lower bound"
+                );
+                assert_eq!(
+                    bounded.bound_missed,
+                    over && lower.judged <= tol,
+                    "[{z0}, +{t}]: lower bound {}, whole {}",
+                    lower.judged,
+                    whole.error
+                );
+                missed += usize::from(bounded.bound_missed);
+            }
+        }
+        assert!(missed >= 3, "the bound missed {missed} candidates");
+    }
 }
