@@ -997,10 +997,10 @@ impl<'s, 'm> Planner<'s, 'm> {
                 None => None,
             };
             let (exact, crossings, bound_passed) = unzip3(exact);
-            let error = exact.as_ref().map_or(error, |e| e.judged);
+            let decisive = exact.as_ref().map_or(error, |e| e.judged);
             return Ok(Judged {
-                bound_missed: bound_passed && error > self.settings.tolerance,
-                error,
+                bound_missed: bound_passed && decisive > self.settings.tolerance,
+                error: decisive,
                 predicted: error,
                 exact,
                 inflection: false,

@@ -377,6 +377,38 @@ mod tests {
         );
     }
 
+    /// Square edges judged by the exact error keep the conventional rule's
+    /// prediction beside it (the error that decides is the exact one).
+    #[test]
+    fn square_edges_by_the_exact_error_keep_their_prediction() {
+        let Some(dir) = trusurf_testkit::fixtures_or_skip(
+            "square_edges_by_the_exact_error_keep_their_prediction",
+        ) else {
+            return;
+        };
+        let m = trusurf_iges::read_file(&dir.join("revolved_3surf_b128.igs")).unwrap();
+        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+        let planner = |inflection| {
+            let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+            settings.edges = Edges::Square;
+            settings.inflection = inflection;
+            Planner::new(&s, settings).unwrap()
+        };
+        let (exact, predicted) = (planner(Inflection::Exact), planner(Inflection::None));
+        for (z0, t) in [(20.0, 0.5), (60.0, 1.0), (120.0, 2.0), (150.0, 0.2)] {
+            // (Measured whole: screened, either stops at its first point
+            // over the tolerance, by its own factor.)
+            let e = exact.judge(z0, t, false).unwrap();
+            let p = predicted.judge(z0, t, false).unwrap();
+            assert_eq!(e.predicted, p.predicted, "[{z0}, +{t}]");
+            assert_eq!(e.exact.as_ref().map(|x| x.judged), Some(e.error));
+            assert_ne!(
+                e.predicted, e.error,
+                "[{z0}, +{t}]: the exact error is another"
+            );
+        }
+    }
+
     /// A candidate measured without the exact lower bound first is judged
     /// as with it (and as measured whole): within the tolerance or not.
     /// The bound is said to have missed exactly where it passed a layer
