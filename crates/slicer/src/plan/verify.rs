@@ -377,6 +377,53 @@ mod tests {
         );
     }
 
+    /// A layer measured until it is known to be over a limit is over it
+    /// exactly when the layer measured whole is, and within it, it reads
+    /// what the whole measure reads (the measure stops once a loop's
+    /// ruling ends, a plane or the cusp height is over the limit).
+    #[test]
+    fn a_layer_measured_to_a_limit_is_over_it_as_the_whole_layer_is() {
+        let Some(dir) = trusurf_testkit::fixtures_or_skip(
+            "a_layer_measured_to_a_limit_is_over_it_as_the_whole_layer_is",
+        ) else {
+            return;
+        };
+        let m = trusurf_iges::read_file(&dir.join("wavy_vase_b128.igs")).unwrap();
+        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+        let mut settings = PlanSettings::new(0.05, ThicknessDb::default_db());
+        settings.inflection = Inflection::Exact;
+        let p = Planner::new(&s, settings).unwrap();
+        let mut over = 0;
+        for (z0, t) in [(10.0, 2.0), (47.0, 3.0), (90.0, 1.0), (133.0, 5.0)] {
+            let (whole, _) = p.exact_layer_within(z0, t, f64::INFINITY).unwrap();
+            for share in [0.3, 0.9, 0.999, 1.001, 1.5] {
+                let limit = share * whole.judged;
+                let (e, _) = p.exact_layer_within(z0, t, limit).unwrap();
+                assert_eq!(
+                    e.judged > limit,
+                    whole.judged > limit,
+                    "[{z0}, +{t}] at {limit}"
+                );
+                if e.judged <= limit {
+                    assert_eq!(
+                        (e.judged, e.inplane, e.cusp, e.outside, e.inside),
+                        (
+                            whole.judged,
+                            whole.inplane,
+                            whole.cusp,
+                            whole.outside,
+                            whole.inside
+                        ),
+                        "[{z0}, +{t}] at {limit}"
+                    );
+                } else {
+                    over += 1;
+                }
+            }
+        }
+        assert_eq!(over, 12, "layers over their limit");
+    }
+
     /// Square edges judged by the exact error keep the conventional rule's
     /// prediction beside it (the error that decides is the exact one).
     #[test]
