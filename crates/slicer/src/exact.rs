@@ -452,6 +452,23 @@ impl PlaneSection {
             section,
         }
     }
+
+    /// The memory it holds (bytes, about): its points and their index.
+    pub fn heap_bytes(&self) -> usize {
+        let points = self
+            .section
+            .loops
+            .iter()
+            .map(|l| l.points.len())
+            .sum::<usize>()
+            + self
+                .section
+                .open_pieces
+                .iter()
+                .map(|p| p.points.len())
+                .sum::<usize>();
+        points * std::mem::size_of::<SectionPoint>() + self.index.heap_bytes()
+    }
 }
 
 /// The exact in-plane difference at plane `z` between the CAD section

@@ -22,6 +22,15 @@ pub(crate) struct SegmentIndex {
     members: Vec<Member>,
 }
 
+impl SegmentIndex {
+    /// The memory the index holds (bytes, about).
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.segments.len() * std::mem::size_of::<Segment>()
+            + self.starts.len() * std::mem::size_of::<u32>()
+            + self.members.len() * std::mem::size_of::<Member>()
+    }
+}
+
 /// A segment in a cell: its first end, its vector and the reciprocal of
 /// that vector's squared length (0 for a segment of no length; made once,
 /// not divided by at every visit), and its index.

@@ -547,9 +547,11 @@ pub struct Planner<'s, 'm> {
     /// top and its number of closed loops (`crate::topology::Survey`), what
     /// a layer plane's section a hair inside the gap must show.
     gap_loops: Vec<(f64, f64, Option<usize>)>,
-    /// The exact sections at the last few layer planes measured (the
-    /// candidates of one layer share its bottom plane).
-    plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<PlaneSection>)>>,
+    /// The exact sections at the layer planes measured last (the
+    /// candidates of one layer share its bottom plane, and a plane is the
+    /// top of candidates of several layers below it), least recently used
+    /// first, with the memory each holds.
+    plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<PlaneSection>, usize)>>,
     /// How far inside each layer plane at a flat height (plane, side,
     /// thickness) its section is taken ([`Planner::inside_hair`]), as
     /// found.
@@ -702,10 +704,19 @@ type FilledGap = (Vec<Layer>, Vec<String>);
 /// `d` of it (else onto the section's nearest point).
 pub const VERTEX_SNAP_RATIO: f64 = 2.0;
 
-/// Layer-plane sections kept by [`Planner`] per worker thread (the gaps
-/// between layer boundaries are planned in parallel, each trying its
-/// candidates from one bottom plane).
+/// Layer-plane sections kept by [`Planner`] per worker thread at least
+/// (the gaps between layer boundaries are planned in parallel, each trying
+/// its candidates from one bottom plane)...
 const PLANE_SECTIONS_KEPT: usize = 4;
+/// ... and more while they hold less memory than this (bytes): a plane
+/// is met again as the top of candidates of the layers below it whose
+/// sheets end there (the hammer's 0.2 mm layers in its gaps meet each
+/// plane up to seven times, most of them 17 to 256 sections apart: kept
+/// four a thread, 77% of the sections of its guaranteed plan's first
+/// 100 s were traced again; kept within 64 MB, its plan takes 150 s
+/// instead of 176 s on two cores, and 280 MB at most instead of 191 MB;
+/// within 16 MB, 167 s; within 256 MB, 151 s and 626 MB).
+const PLANE_SECTIONS_BYTES: usize = 64 << 20;
 
 impl<'s, 'm> Planner<'s, 'm> {
     /// A planner over a prepared model.
