@@ -6,12 +6,14 @@
 //! inflection procedures, and the uniform and square-edged baselines.
 
 mod fill;
+mod kept;
 mod rulings;
 mod verify;
 
 use verify::{fill_actual, sum_up_actual};
 
 use serde::Serialize;
+use std::sync::Arc;
 use trusurf_geometry::Model;
 
 use crate::contour::{
@@ -551,7 +553,11 @@ pub struct Planner<'s, 'm> {
     /// candidates of one layer share its bottom plane, and a plane is the
     /// top of candidates of several layers below it), least recently used
     /// first, with the memory each holds.
-    plane_sections: std::sync::Mutex<Vec<(f64, std::sync::Arc<PlaneSection>, usize)>>,
+    plane_sections: kept::Kept<f64, PlaneSection>,
+    /// The analysed contours at the heights judged last (by height and
+    /// whether refined to the chord tolerance): a candidate's middle is
+    /// another's, and a layer laid is judged whole again.
+    contours: kept::Kept<(f64, bool), Contour>,
     /// How far inside each layer plane at a flat height (plane, side,
     /// thickness) its section is taken ([`Planner::inside_hair`]), as
     /// found.
@@ -717,6 +723,17 @@ const PLANE_SECTIONS_KEPT: usize = 4;
 /// instead of 176 s on two cores, and 280 MB at most instead of 191 MB;
 /// within 16 MB, 167 s; within 256 MB, 151 s and 626 MB).
 const PLANE_SECTIONS_BYTES: usize = 64 << 20;
+/// Analysed contours kept by [`Planner`] per worker thread at least, and
+/// more while they hold less memory than [`CONTOURS_BYTES`]: a candidate's
+/// middle is the middle of candidates of other layers, and each layer is
+/// judged again when laid or verified (of the hammer's guaranteed plan's
+/// contours, 65% of those through the grid's crossings and 62% of those
+/// refined were traced again in its first 80 s; kept within 64 MB, the
+/// plan takes 123 to 142 s instead of 157 to 162 s on two cores, and
+/// 428 to 502 MB of memory at most instead of 281 MB).
+const CONTOURS_KEPT: usize = 4;
+/// See [`CONTOURS_KEPT`] (bytes).
+const CONTOURS_BYTES: usize = 64 << 20;
 
 impl<'s, 'm> Planner<'s, 'm> {
     /// A planner over a prepared model.
@@ -766,7 +783,8 @@ impl<'s, 'm> Planner<'s, 'm> {
             inner_vertices,
             summits,
             gap_loops,
-            plane_sections: std::sync::Mutex::new(Vec::new()),
+            plane_sections: kept::Kept::new(PLANE_SECTIONS_KEPT, PLANE_SECTIONS_BYTES),
+            contours: kept::Kept::new(CONTOURS_KEPT, CONTOURS_BYTES),
             hairs: std::sync::Mutex::new(Vec::new()),
         })
     }
@@ -837,14 +855,25 @@ impl<'s, 'm> Planner<'s, 'm> {
 
     /// Contour points of the loops at height `z`: every exact crossing of
     /// the tracer's grid (or the user's points).
-    fn contour(&self, z: f64) -> Result<Contour, PlanError> {
+    fn contour(&self, z: f64) -> Result<Arc<Contour>, PlanError> {
         self.contour_with(z, false)
     }
 
     /// Contour points at height `z`; with `refined`, the contour traced
     /// to the chord tolerance (the rulings the cutter follows: straight
     /// between them, within the chord tolerance of the section).
-    fn contour_with(&self, z: f64, refined: bool) -> Result<Contour, PlanError> {
+    fn contour_with(&self, z: f64, refined: bool) -> Result<Arc<Contour>, PlanError> {
+        if let Some(c) = self.contours.get(&(z, refined)) {
+            return Ok(c);
+        }
+        let c = Arc::new(self.contour_traced(z, refined)?);
+        let bytes = c.points.len() * std::mem::size_of::<PointGeometry>();
+        self.contours.put((z, refined), c.clone(), bytes);
+        Ok(c)
+    }
+
+    /// [`Self::contour_with`], traced.
+    fn contour_traced(&self, z: f64, refined: bool) -> Result<Contour, PlanError> {
         let sec = self.sectioner.trace(z, refined);
         let open_gap = (!sec.open_pieces.is_empty())
             .then(|| sec.open_pieces.iter().map(|p| p.gap).fold(0.0, f64::max));
@@ -901,18 +930,18 @@ impl<'s, 'm> Planner<'s, 'm> {
 
     /// Like [`Self::contour_with`], but a height within the join tolerance
     /// of the part's bottom or top may have no contour (a pole, a point).
-    fn contour_near_ends(&self, z: f64, refined: bool) -> Result<Contour, PlanError> {
+    fn contour_near_ends(&self, z: f64, refined: bool) -> Result<Arc<Contour>, PlanError> {
         let (zmin, zmax) = self.sectioner.z_range();
         let band = self.sectioner.options().join_tolerance;
         match self.contour_with(z, refined) {
             Err(PlanError::NoContour { .. }) if z - zmin <= band || zmax - z <= band => {
-                Ok(Contour {
+                Ok(Arc::new(Contour {
                     points: Vec::new(),
                     per_loop: Vec::new(),
                     loops: 0,
                     open_gap: None,
                     open: Vec::new(),
-                })
+                }))
             }
             r => r,
         }
@@ -1039,13 +1068,14 @@ impl<'s, 'm> Planner<'s, 'm> {
                 return Ok(Judged::rejected(error));
             }
         }
+        let contour = self.contour(zm)?;
         let Contour {
             points: pts,
             per_loop,
             loops,
             open_gap,
             open,
-        } = self.contour(zm)?;
+        } = &*contour;
         let creases = pts.iter().filter(|p| p.crease).count();
         // Whether the layer holds an inflection: the curvature along the
         // cutting vector changing sign between its bottom, middle and top.
@@ -1090,7 +1120,7 @@ impl<'s, 'm> Planner<'s, 'm> {
         // By the exact error: measured until it is known to be over the
         // tolerance (screened candidates are rejected by that lower bound).
         let exact = if exact_mode {
-            Some(self.exact_judgement(z0, t, &pts, &per_loop, screen, bound)?)
+            Some(self.exact_judgement(z0, t, pts, per_loop, screen, bound)?)
         } else {
             None
         };
@@ -1114,11 +1144,11 @@ impl<'s, 'm> Planner<'s, 'm> {
             predicted: error,
             exact,
             inflection,
-            loops,
+            loops: *loops,
             points: pts.len(),
             creases,
-            open_gap,
-            open,
+            open_gap: *open_gap,
+            open: open.clone(),
             crossings: crossings.unwrap_or_default(),
             bound_missed,
         })

@@ -167,13 +167,8 @@ impl Planner<'_, '_> {
     /// ([`PLANE_SECTIONS_KEPT`], [`PLANE_SECTIONS_BYTES`]; the least
     /// recently used gives way first).
     pub(super) fn plane_section(&self, z: f64) -> std::sync::Arc<PlaneSection> {
-        if let Ok(mut kept) = self.plane_sections.lock() {
-            if let Some(i) = kept.iter().position(|k| k.0 == z) {
-                let hit = kept.remove(i);
-                let s = hit.1.clone();
-                kept.push(hit);
-                return s;
-            }
+        if let Some(s) = self.plane_sections.get(&z) {
+            return s;
         }
         // At a summit's own height the section holds the summit point (a
         // loop shrunk to it), which no tracing finds: the plane is traced
@@ -195,13 +190,7 @@ impl Planner<'_, '_> {
             None => self.sectioner.trace(z, true),
         };
         let s = std::sync::Arc::new(PlaneSection::new(section));
-        if let Ok(mut kept) = self.plane_sections.lock() {
-            kept.push((z, s.clone(), s.heap_bytes()));
-            keep_within(
-                &mut kept,
-                PLANE_SECTIONS_KEPT * rayon::current_num_threads(),
-            );
-        }
+        self.plane_sections.put(z, s.clone(), s.heap_bytes());
         s
     }
 
@@ -301,19 +290,6 @@ impl Planner<'_, '_> {
     }
 }
 
-/// Drops the first (least recently used) of `kept` (items with the memory
-/// each holds, last) while more than `least` are kept and they hold more
-/// than [`PLANE_SECTIONS_BYTES`].
-fn keep_within<T>(kept: &mut Vec<(f64, T, usize)>, least: usize) {
-    let mut bytes: usize = kept.iter().map(|k| k.2).sum();
-    let mut drop = 0;
-    while kept.len() - drop > least && bytes > PLANE_SECTIONS_BYTES {
-        bytes -= kept[drop].2;
-        drop += 1;
-    }
-    kept.drain(..drop);
-}
-
 /// The summary's exact-error totals from the layers' exact errors.
 pub(super) fn sum_up_actual(plan: &mut Plan, tol: f64) {
     plan.summary.max_actual_error = plan
@@ -394,25 +370,6 @@ mod tests {
             compared >= 60 && within >= 20,
             "{compared} candidates compared, {within} within the tolerance"
         );
-    }
-
-    /// The plane sections kept give way least recently used first, while
-    /// more than the least number are kept and they hold more than the
-    /// budget; the last used stays whatever its size.
-    #[test]
-    fn plane_sections_give_way_least_recently_used_first() {
-        let quarter = PLANE_SECTIONS_BYTES / 4;
-        let mut kept: Vec<(f64, (), usize)> = (0..6).map(|i| (i as f64, (), quarter)).collect();
-        keep_within(&mut kept, 2);
-        let z: Vec<f64> = kept.iter().map(|k| k.0).collect();
-        assert_eq!(z, [2.0, 3.0, 4.0, 5.0]);
-        kept.push((6.0, (), 3 * PLANE_SECTIONS_BYTES));
-        keep_within(&mut kept, 2);
-        let z: Vec<f64> = kept.iter().map(|k| k.0).collect();
-        assert_eq!(z, [5.0, 6.0], "the least number kept, over the budget");
-        let mut small: Vec<(f64, (), usize)> = (0..100).map(|i| (i as f64, (), 1)).collect();
-        keep_within(&mut small, 2);
-        assert_eq!(small.len(), 100, "within the budget, all are kept");
     }
 
     /// A layer measured until it is known to be over a limit is over it
