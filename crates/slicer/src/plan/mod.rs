@@ -1036,11 +1036,10 @@ impl<'s, 'm> Planner<'s, 'm> {
                 }
                 None => None,
             };
-            let (exact, crossings, bound_passed) = unzip3(exact);
-            let decisive = exact.as_ref().map_or(error, |e| e.judged);
+            let (exact, crossings, bound_missed) = unzip3(exact);
             return Ok(Judged {
-                bound_missed: bound_passed && decisive > self.settings.tolerance,
-                error: decisive,
+                bound_missed,
+                error: exact.as_ref().map_or(error, |e| e.judged),
                 predicted: error,
                 exact,
                 inflection: false,
@@ -1129,7 +1128,6 @@ impl<'s, 'm> Planner<'s, 'm> {
         let rejected = exact
             .as_ref()
             .is_some_and(|e| screen && e.0.judged > self.settings.tolerance);
-        let bound_missed = rejected && exact.as_ref().is_some_and(|e| e.2);
         let inflection = inflection.unwrap_or_else(|| {
             !rejected
                 && pts
@@ -1138,7 +1136,7 @@ impl<'s, 'm> Planner<'s, 'm> {
                     .any(|p| crosses(curvatures(p)))
         });
         let decisive = exact.as_ref().map_or(error, |e| e.0.judged);
-        let (exact, crossings, _) = unzip3(exact);
+        let (exact, crossings, bound_missed) = unzip3(exact);
         Ok(Judged {
             error: decisive,
             predicted: error,
@@ -1160,7 +1158,7 @@ impl<'s, 'm> Planner<'s, 'm> {
     /// be over the tolerance: first (with `bound`) on the rulings through
     /// `pts` alone (a lower bound of the error: over the tolerance, the
     /// layer is rejected at once), then on the rulings the cutter follows;
-    /// with whether that bound was measured and passed the layer.
+    /// with whether that bound passed a layer the measure then rejects.
     fn exact_judgement(
         &self,
         z0: f64,
@@ -1183,7 +1181,8 @@ impl<'s, 'm> Planner<'s, 'm> {
             }
         }
         let (e, crossings) = self.exact_layer_within(z0, t, limit)?;
-        Ok((e, crossings, bounded))
+        let missed = bounded && e.judged > limit;
+        Ok((e, crossings, missed))
     }
 
     /// The tolerance a judged layer must meet.

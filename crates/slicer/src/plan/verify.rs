@@ -322,6 +322,19 @@ mod tests {
     use super::*;
     use crate::{SectionOptions, ThicknessDb};
 
+    /// Runs `check` on a planner by the exact error at `tol` over the
+    /// fixture `name` (`test` says it is skipped without the fixtures).
+    fn with_exact_planner(test: &str, name: &str, tol: f64, check: impl FnOnce(&Planner<'_, '_>)) {
+        let Some(dir) = trusurf_testkit::fixtures_or_skip(test) else {
+            return;
+        };
+        let m = trusurf_iges::read_file(&dir.join(name)).unwrap();
+        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+        let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
+        settings.inflection = Inflection::Exact;
+        check(&Planner::new(&s, settings).unwrap());
+    }
+
     /// The lower bound that rejects candidates cheaply (the rulings
     /// through the grid's crossings, measured against the surface before
     /// their top plane is traced) rejects no layer whose whole exact error
@@ -332,28 +345,24 @@ mod tests {
     /// confirmed by a search of every face.)
     #[test]
     fn the_lower_bound_rejects_no_layer_within_the_tolerance() {
-        let Some(dir) = trusurf_testkit::fixtures_or_skip(
-            "the_lower_bound_rejects_no_layer_within_the_tolerance",
-        ) else {
-            return;
-        };
-        let m = trusurf_iges::read_file(&dir.join("twisted_loft_b128.igs")).unwrap();
-        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
         let tol = 0.1;
-        let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
-        settings.inflection = Inflection::Exact;
-        let p = Planner::new(&s, settings).unwrap();
-        let (mut compared, mut within) = (0, 0);
-        for k in 0..=20 {
-            let z0 = 145.001 + 0.4 * k as f64;
-            for t in [0.2, 0.5, 1.0, 2.0] {
-                let Ok(c) = p.contour(z0 + 0.5 * t) else {
-                    continue;
-                };
-                let (lower, _) = p.exact_of(z0, t, &c.points, &c.per_loop, tol, Scope::Rulings);
-                let (whole, _) = p.exact_layer(z0, t).unwrap();
-                if whole.judged <= tol {
-                    assert!(
+        with_exact_planner(
+            "the_lower_bound_rejects_no_layer_within_the_tolerance",
+            "twisted_loft_b128.igs",
+            tol,
+            |p| {
+                let (mut compared, mut within) = (0, 0);
+                for k in 0..=20 {
+                    let z0 = 145.001 + 0.4 * k as f64;
+                    for t in [0.2, 0.5, 1.0, 2.0] {
+                        let Ok(c) = p.contour(z0 + 0.5 * t) else {
+                            continue;
+                        };
+                        let (lower, _) =
+                            p.exact_of(z0, t, &c.points, &c.per_loop, tol, Scope::Rulings);
+                        let (whole, _) = p.exact_layer(z0, t).unwrap();
+                        if whole.judged <= tol {
+                            assert!(
                         lower.judged <= tol,
                         "[{z0}, {}]: lower bound {} at {:?} over the tolerance, the layer {}",
                         z0 + t,
@@ -361,14 +370,16 @@ mod tests {
                         lower.judged_at,
                         whole.judged
                     );
-                    within += 1;
+                            within += 1;
+                        }
+                        compared += 1;
+                    }
                 }
-                compared += 1;
-            }
-        }
-        assert!(
-            compared >= 60 && within >= 20,
-            "{compared} candidates compared, {within} within the tolerance"
+                assert!(
+                    compared >= 60 && within >= 20,
+                    "{compared} candidates compared, {within} within the tolerance"
+                );
+            },
         );
     }
 
@@ -378,45 +389,43 @@ mod tests {
     /// ruling ends, a plane or the cusp height is over the limit).
     #[test]
     fn a_layer_measured_to_a_limit_is_over_it_as_the_whole_layer_is() {
-        let Some(dir) = trusurf_testkit::fixtures_or_skip(
+        let tol = 0.05;
+        with_exact_planner(
             "a_layer_measured_to_a_limit_is_over_it_as_the_whole_layer_is",
-        ) else {
-            return;
-        };
-        let m = trusurf_iges::read_file(&dir.join("wavy_vase_b128.igs")).unwrap();
-        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
-        let mut settings = PlanSettings::new(0.05, ThicknessDb::default_db());
-        settings.inflection = Inflection::Exact;
-        let p = Planner::new(&s, settings).unwrap();
-        let mut over = 0;
-        for (z0, t) in [(10.0, 2.0), (47.0, 3.0), (90.0, 1.0), (133.0, 5.0)] {
-            let (whole, _) = p.exact_layer_within(z0, t, f64::INFINITY).unwrap();
-            for share in [0.3, 0.9, 0.999, 1.001, 1.5] {
-                let limit = share * whole.judged;
-                let (e, _) = p.exact_layer_within(z0, t, limit).unwrap();
-                assert_eq!(
-                    e.judged > limit,
-                    whole.judged > limit,
-                    "[{z0}, +{t}] at {limit}"
-                );
-                if e.judged <= limit {
-                    assert_eq!(
-                        (e.judged, e.inplane, e.cusp, e.outside, e.inside),
-                        (
-                            whole.judged,
-                            whole.inplane,
-                            whole.cusp,
-                            whole.outside,
-                            whole.inside
-                        ),
-                        "[{z0}, +{t}] at {limit}"
-                    );
-                } else {
-                    over += 1;
+            "wavy_vase_b128.igs",
+            tol,
+            |p| {
+                let mut over = 0;
+                for (z0, t) in [(10.0, 2.0), (47.0, 3.0), (90.0, 1.0), (133.0, 5.0)] {
+                    let (whole, _) = p.exact_layer_within(z0, t, f64::INFINITY).unwrap();
+                    for share in [0.3, 0.9, 0.999, 1.001, 1.5] {
+                        let limit = share * whole.judged;
+                        let (e, _) = p.exact_layer_within(z0, t, limit).unwrap();
+                        assert_eq!(
+                            e.judged > limit,
+                            whole.judged > limit,
+                            "[{z0}, +{t}] at {limit}"
+                        );
+                        if e.judged <= limit {
+                            assert_eq!(
+                                (e.judged, e.inplane, e.cusp, e.outside, e.inside),
+                                (
+                                    whole.judged,
+                                    whole.inplane,
+                                    whole.cusp,
+                                    whole.outside,
+                                    whole.inside
+                                ),
+                                "[{z0}, +{t}] at {limit}"
+                            );
+                        } else {
+                            over += 1;
+                        }
+                    }
                 }
-            }
-        }
-        assert_eq!(over, 12, "layers over their limit");
+                assert_eq!(over, 12, "layers over their limit");
+            },
+        );
     }
 
     /// Square edges judged by the exact error keep the conventional rule's
@@ -460,43 +469,41 @@ mod tests {
     /// rulings through the grid's crossings).
     #[test]
     fn candidates_are_judged_alike_with_or_without_the_lower_bound() {
-        let Some(dir) = trusurf_testkit::fixtures_or_skip(
-            "candidates_are_judged_alike_with_or_without_the_lower_bound",
-        ) else {
-            return;
-        };
-        let m = trusurf_iges::read_file(&dir.join("real/occt/hammer.iges")).unwrap();
-        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
         let tol = 0.1;
-        let mut settings = PlanSettings::new(tol, ThicknessDb::default_db());
-        settings.inflection = Inflection::Exact;
-        let p = Planner::new(&s, settings).unwrap();
-        let mut missed = 0;
-        for z0 in [23725.165, 23725.365] {
-            for t in [4.0, 3.0, 2.0, 1.5, 1.0, 0.5, 0.2] {
-                let bounded = p.judge_bounded(z0, t, true, true).unwrap();
-                let unbounded = p.judge_bounded(z0, t, true, false).unwrap();
-                let whole = p.judge(z0, t, false).unwrap();
-                let over = whole.error > tol;
-                assert_eq!(bounded.error > tol, over, "[{z0}, +{t}]: with the bound");
-                assert_eq!(unbounded.error > tol, over, "[{z0}, +{t}]: without it");
-                assert!(!unbounded.bound_missed && !whole.bound_missed);
-                let c = p.contour(z0 + 0.5 * t).unwrap();
-                let (lower, _) = p.exact_of(z0, t, &c.points, &c.per_loop, tol, Scope::Rulings);
-                assert!(
-                    lower.judged <= whole.error + 1e-9,
-                    "[{z0}, +{t}]: lower bound"
-                );
-                assert_eq!(
-                    bounded.bound_missed,
-                    over && lower.judged <= tol,
-                    "[{z0}, +{t}]: lower bound {}, whole {}",
-                    lower.judged,
-                    whole.error
-                );
-                missed += usize::from(bounded.bound_missed);
-            }
-        }
-        assert!(missed >= 3, "the bound missed {missed} candidates");
+        with_exact_planner(
+            "candidates_are_judged_alike_with_or_without_the_lower_bound",
+            "real/occt/hammer.iges",
+            tol,
+            |p| {
+                let mut missed = 0;
+                for z0 in [23725.165, 23725.365] {
+                    for t in [4.0, 3.0, 2.0, 1.5, 1.0, 0.5, 0.2] {
+                        let bounded = p.judge_bounded(z0, t, true, true).unwrap();
+                        let unbounded = p.judge_bounded(z0, t, true, false).unwrap();
+                        let whole = p.judge(z0, t, false).unwrap();
+                        let over = whole.error > tol;
+                        assert_eq!(bounded.error > tol, over, "[{z0}, +{t}]: with the bound");
+                        assert_eq!(unbounded.error > tol, over, "[{z0}, +{t}]: without it");
+                        assert!(!unbounded.bound_missed && !whole.bound_missed);
+                        let c = p.contour(z0 + 0.5 * t).unwrap();
+                        let (lower, _) =
+                            p.exact_of(z0, t, &c.points, &c.per_loop, tol, Scope::Rulings);
+                        assert!(
+                            lower.judged <= whole.error + 1e-9,
+                            "[{z0}, +{t}]: lower bound"
+                        );
+                        assert_eq!(
+                            bounded.bound_missed,
+                            over && lower.judged <= tol,
+                            "[{z0}, +{t}]: lower bound {}, whole {}",
+                            lower.judged,
+                            whole.error
+                        );
+                        missed += usize::from(bounded.bound_missed);
+                    }
+                }
+                assert!(missed >= 3, "the bound missed {missed} candidates");
+            },
+        );
     }
 }
