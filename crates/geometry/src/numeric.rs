@@ -41,10 +41,54 @@ pub fn golden_section_max(f: impl Fn(f64) -> f64, a: f64, b: f64, iters: usize) 
 /// higher than the bracket's middle.
 pub fn golden_section_max_within(
     f: impl Fn(f64) -> f64,
+    a: f64,
+    b: f64,
+    iters: usize,
+    value_tol: f64,
+) -> (f64, f64) {
+    golden_section_max_capped(f, a, b, iters, value_tol, None)
+}
+
+/// What a search for a maximum is looking for: values above `cutoff`
+/// only, of a function that rises at most `lipschitz` per unit of its
+/// argument (a distance from a set, along a segment that long).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ceiling {
+    /// The steepest the function can rise or fall (per unit of its
+    /// argument).
+    pub lipschitz: f64,
+    /// Values up to this one are not wanted.
+    pub cutoff: f64,
+}
+
+impl Ceiling {
+    /// The largest value `f` can take on `[a, b]`, from its value `fx` at
+    /// a point `x` inside it, the highest evaluated there (infinite where
+    /// it is not finite). (From the highest alone: a computed distance
+    /// can have a notch, where a foot jumped to a nearer point, that a
+    /// bound from a lower point would take for the function.)
+    pub fn highest_on(&self, (a, b): (f64, f64), (x, fx): (f64, f64)) -> f64 {
+        if fx.is_finite() {
+            fx + self.lipschitz * (x - a).abs().max((b - x).abs())
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// [`golden_section_max_within`], stopped too once nothing left in the
+/// bracket can rise above `ceiling`'s cutoff (by its Lipschitz bound from
+/// the highest point evaluated inside it): that point is then returned,
+/// at most the cutoff, where the whole search's result, also a value in
+/// the bracket, would be at most the cutoff too. Where the result is
+/// above the cutoff, it is the whole search's.
+pub fn golden_section_max_capped(
+    f: impl Fn(f64) -> f64,
     mut a: f64,
     mut b: f64,
     iters: usize,
     value_tol: f64,
+    ceiling: Option<Ceiling>,
 ) -> (f64, f64) {
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let mut c = b - g * (b - a);
@@ -53,6 +97,10 @@ pub fn golden_section_max_within(
     // (The bracket's ends' values, once they are points evaluated.)
     let (mut fa, mut fb) = (f64::NAN, f64::NAN);
     for _ in 0..iters {
+        let highest = if fc > fd { (c, fc) } else { (d, fd) };
+        if ceiling.is_some_and(|ceiling| ceiling.highest_on((a, b), highest) <= ceiling.cutoff) {
+            return highest;
+        }
         if fc > fd {
             (b, fb) = (d, fd);
             (d, fd) = (c, fc);
@@ -361,6 +409,61 @@ mod tests {
         let (t, v) = golden_section_max_within(notched, 0.0, 1.0, 30, 0.0);
         assert_eq!(v, highest.get(), "the best value evaluated");
         assert!((t - 0.3).abs() < 1e-6 && v > 1.0 - 1e-6, "{t} {v}");
+    }
+
+    /// Capped at a cutoff, the golden sections give the whole search's
+    /// result wherever it is above the cutoff, a notch by the peak
+    /// included; where it is not, a value at most the cutoff, in fewer
+    /// evaluations the farther the peak lies below it.
+    #[test]
+    fn a_search_capped_below_its_peak_is_the_whole_search() {
+        // Peaks of slope at most 1 on [0, 1] (1-Lipschitz): a kink at
+        // `top` of height `h`, one notched where the first golden point
+        // lies (0.618 on [0, 1]), and a smooth one.
+        let kink = |top: f64, h: f64| move |t: f64| h - (t - top).abs();
+        let notch = |f: &dyn Fn(f64) -> f64, t: f64| {
+            if (t - 0.618).abs() < 0.01 {
+                f(t) - 0.5
+            } else {
+                f(t)
+            }
+        };
+        let calls = std::cell::Cell::new(0);
+        let smooth = counted_peak(&calls);
+        for top in [0.1, 0.3, 0.6, 0.9] {
+            let plain = kink(top, 1.0);
+            let notched = |t: f64| notch(&plain, t);
+            let functions: [&dyn Fn(f64) -> f64; 3] = [&plain, &notched, &smooth];
+            for f in functions {
+                let whole = golden_section_max_within(f, 0.0, 1.0, 40, 1e-9);
+                for cutoff in [-1.0, 0.0, whole.1 - 1e-3, whole.1 - 1e-7] {
+                    let ceiling = Some(Ceiling {
+                        lipschitz: 1.0,
+                        cutoff,
+                    });
+                    let capped = golden_section_max_capped(f, 0.0, 1.0, 40, 1e-9, ceiling);
+                    assert_eq!(capped, whole, "{top} {cutoff}");
+                }
+            }
+        }
+        // Below the cutoff: at most it, and sooner the lower the peak.
+        calls.set(0);
+        let (_, peak) = golden_section_max_within(smooth, 0.0, 1.0, 40, 0.0);
+        let whole_calls = calls.get();
+        let mut previous = whole_calls;
+        for above in [1e-6, 1e-3, 0.1, 1.0] {
+            let cutoff = peak + above;
+            calls.set(0);
+            let ceiling = Some(Ceiling {
+                lipschitz: 3.3,
+                cutoff,
+            });
+            let (t, v) = golden_section_max_capped(smooth, 0.0, 1.0, 40, 0.0, ceiling);
+            assert!(v <= cutoff && v == smooth(t), "{cutoff}: {v}");
+            assert!(calls.get() - 1 <= previous, "{cutoff}: {}", calls.get());
+            previous = calls.get() - 1;
+        }
+        assert!(previous < whole_calls / 4, "{previous} of {whole_calls}");
     }
 
     /// Brent's search finds smooth peaks to its tolerance in a few

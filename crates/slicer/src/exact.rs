@@ -39,6 +39,11 @@ pub const PEAK_PARAMETER: f64 = 1e-9;
 /// Half-width (a fraction of an edge) of the bracket about the modelled
 /// peak of an edge's distance in which it is refined.
 pub const PEAK_BRACKET: f64 = 0.5;
+/// Half-width (a fraction of the ruling) of the bracket about a ruling's
+/// largest sample inside it (a quarter point of [`RULING_SAMPLES`]) in
+/// which its peak is refined: from the sample to the nearer end and to
+/// the middle.
+pub const RULING_BRACKET: f64 = 0.25;
 /// Share of the chord tolerance by which a modelled peak of a distance
 /// must rise above what is already measured to be refined: the exact
 /// errors are reported to this resolution (1e-9 mm at the default chord
@@ -360,6 +365,10 @@ enum PeakSearch {
     Golden {
         /// The resolution (mm) to which the peak is wanted.
         resolution: f64,
+        /// Where only a peak above a value is wanted, and how steeply the
+        /// distance can rise (the searched segment's length: a distance
+        /// is 1-Lipschitz in space).
+        ceiling: Option<trusurf_geometry::numeric::Ceiling>,
     },
 }
 
@@ -377,12 +386,16 @@ fn refine_max(
         PeakSearch::Brent => {
             trusurf_geometry::numeric::brent_max(value, a, b, t0, PEAK_PARAMETER, REFINE_STEPS)
         }
-        PeakSearch::Golden { resolution } => trusurf_geometry::numeric::golden_section_max_within(
+        PeakSearch::Golden {
+            resolution,
+            ceiling,
+        } => trusurf_geometry::numeric::golden_section_max_capped(
             value,
             a,
             b,
             REFINE_STEPS,
             resolution,
+            ceiling,
         ),
     };
     v.is_finite().then_some((t, v))
@@ -1536,7 +1549,30 @@ fn cusp(
             let rises = |peak: f64| peak > worst.0 + resolution;
             if t0 > 0.0 && t0 < 1.0 && interior_peak(&samples).is_none_or(rises) {
                 let f = |t: f64| Some(probe.on_ruling(t).abs());
-                if let Some((t, d)) = refine_max(&f, t0, 0.25, PeakSearch::Golden { resolution }) {
+                // The search stops once its peak can raise nothing: the
+                // layer's largest distances so far (on the peak's side,
+                // where the distance at `t0` is farther from zero than it
+                // can change over the bracket; else on either).
+                let length = probe.point(0.0).distance(probe.point(1.0));
+                let side = match worst.1 {
+                    d if d.abs() <= RULING_BRACKET * length => sides.outside.min(sides.inside),
+                    d if d > 0.0 => sides.outside,
+                    _ => sides.inside,
+                };
+                let judged_here = if r.by_cusp[li][k] {
+                    judged.value
+                } else {
+                    f64::INFINITY
+                };
+                let ceiling = trusurf_geometry::numeric::Ceiling {
+                    lipschitz: length,
+                    cutoff: best.value.min(sides.on_rulings).min(side).min(judged_here),
+                };
+                let search = PeakSearch::Golden {
+                    resolution,
+                    ceiling: Some(ceiling),
+                };
+                if let Some((t, d)) = refine_max(&f, t0, RULING_BRACKET, search) {
                     let x = probe.point(t);
                     // (Its side: the peak's sign, measured again.)
                     let signed = probe.on_ruling(t);
@@ -1643,8 +1679,11 @@ fn cusp(
             }
             let probe = &probes[k];
             let f = |s: f64| probe.strip_at(t, s).map(|x| sign * probe.distance(x));
-            if let Some((s, v)) = refine_max(&f, s, PEAK_BRACKET, PeakSearch::Golden { resolution })
-            {
+            let search = PeakSearch::Golden {
+                resolution,
+                ceiling: None,
+            };
+            if let Some((s, v)) = refine_max(&f, s, PEAK_BRACKET, search) {
                 let x = probe.strip_at(t, s).unwrap_or_else(|| probe.point(t));
                 take(
                     decisive(probe, k, sign * v, x, (&best, &judged)),
