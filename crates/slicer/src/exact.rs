@@ -1550,15 +1550,12 @@ fn cusp(
             if t0 > 0.0 && t0 < 1.0 && interior_peak(&samples).is_none_or(rises) {
                 let f = |t: f64| Some(probe.on_ruling(t).abs());
                 // The search stops once its peak can raise nothing: the
-                // layer's largest distances so far (on the peak's side,
-                // where the distance at `t0` is farther from zero than it
-                // can change over the bracket; else on either).
+                // layer's largest distances so far, the most outside and
+                // inside both (the computed distance's sign can jump
+                // where its size does not, so the peak's side is not
+                // taken for known).
                 let length = probe.point(0.0).distance(probe.point(1.0));
-                let side = match worst.1 {
-                    d if d.abs() <= RULING_BRACKET * length => sides.outside.min(sides.inside),
-                    d if d > 0.0 => sides.outside,
-                    _ => sides.inside,
-                };
+                let side = sides.outside.min(sides.inside);
                 let judged_here = if r.by_cusp[li][k] {
                     judged.value
                 } else {
