@@ -195,19 +195,43 @@ pub const SEAM_STEP_SHARE: f64 = 0.25;
 /// Deepest halving of one edge of a projected trimming polygon.
 pub const TRIM_POLYGON_MAX_DEPTH: usize = 12;
 
-/// A model-space trimming curve projected onto its surface, one polygon
-/// edge at a time: where the projection bends (a curve running into a
-/// tiny apex circle, whose parameter swings round it), the edge is halved.
-struct ProjectedChord<'a> {
+/// A trimming curve's inside-test polygon, one edge at a time: an edge is
+/// halved until its middle, mapped onto the surface, lies within `tol` of
+/// the curve's point there. For a model-space curve projected onto its
+/// surface, that point is the projection of the curve's (`projected`),
+/// and where the projection bends (a curve running into a tiny apex
+/// circle, whose parameter swings round it) the edge is halved too; for a
+/// parameter-space curve it is the curve's own point.
+struct PolygonChord<'a> {
     surface: &'a NurbsSurface,
     curve: &'a NurbsCurve,
-    opts: &'a ProjectOptions,
+    /// The projection's options, for a model-space curve; `None` for a
+    /// parameter-space one.
+    projected: Option<&'a ProjectOptions>,
     tol: f64,
 }
 
-impl ProjectedChord<'_> {
+impl PolygonChord<'_> {
+    /// The curve's parameters at `t`, from the edge's middle `mid`.
+    fn uv_at(&self, t: f64, mid: DVec2) -> DVec2 {
+        match self.projected {
+            Some(opts) => {
+                let pr = refine(self.surface, self.curve.point(t), mid.x, mid.y, opts);
+                DVec2::new(pr.u, pr.v)
+            }
+            None => self.curve.point(t).truncate(),
+        }
+    }
+
+    /// The surface's point at parameters `uv` (a parameter-space curve's
+    /// may lie a period round a closed direction).
+    fn surface_point(&self, uv: DVec2) -> DVec3 {
+        let (u, v) = self.surface.wrap_uv(uv.x, uv.y);
+        self.surface.point(u, v)
+    }
+
     /// Pushes the parameters strictly between `(t0, uv0)` and `(t1, uv1)`
-    /// that keep the polygon within the tolerance of the projected curve.
+    /// that keep the polygon within the tolerance of the curve.
     fn fill(&self, t0: f64, uv0: DVec2, t1: f64, uv1: DVec2, depth: usize, out: &mut Vec<DVec2>) {
         if depth >= TRIM_POLYGON_MAX_DEPTH {
             return;
@@ -222,15 +246,19 @@ impl ProjectedChord<'_> {
             let (a, b) = dom[k];
             let near = SEAM_STEP_SHARE * (b - a);
             let (lo, hi) = (uv0[k].min(uv1[k]), uv0[k].max(uv1[k]));
-            if closed[k] && lo - a <= near && b - hi <= near && hi - lo > 0.5 * (b - a) {
+            if self.projected.is_some()
+                && closed[k]
+                && lo - a <= near
+                && b - hi <= near
+                && hi - lo > 0.5 * (b - a)
+            {
                 return;
             }
         }
         let tm = 0.5 * (t0 + t1);
         let mid = 0.5 * (uv0 + uv1);
-        let pr = refine(self.surface, self.curve.point(tm), mid.x, mid.y, self.opts);
-        let uvm = DVec2::new(pr.u, pr.v);
-        if (self.surface.point(mid.x, mid.y) - pr.point).length() <= self.tol {
+        let uvm = self.uv_at(tm, mid);
+        if (self.surface_point(mid) - self.surface_point(uvm)).length() <= self.tol {
             return;
         }
         // A projection that jumps out of the edge's own parameter box (a
@@ -238,7 +266,8 @@ impl ProjectedChord<'_> {
         // bend to follow.
         let (lo, hi) = (uv0.min(uv1), uv0.max(uv1));
         let slack = TRIM_POLYGON_BEND_BOX * (hi - lo);
-        if uvm.cmplt(lo - slack).any() || uvm.cmpgt(hi + slack).any() {
+        if self.projected.is_some() && (uvm.cmplt(lo - slack).any() || uvm.cmpgt(hi + slack).any())
+        {
             return;
         }
         self.fill(t0, uv0, tm, uvm, depth + 1, out);
@@ -254,27 +283,38 @@ impl TrimLoop {
     pub fn new(surface: &NurbsSurface, uv: Vec<NurbsCurve>, model: Vec<NurbsCurve>) -> Self {
         let mut polygon = Vec::new();
         let mut breaks = Vec::new();
+        let b = surface.control_bbox();
+        let tol = TRIM_POLYGON_RELATIVE * (b.max - b.min).length();
         if !uv.is_empty() {
             for c in &uv {
                 if uv.len() > 1 {
                     breaks.push(polygon.len());
                 }
+                // (A line in parameter space is its own polygon.)
                 let per = if c.degree() == 1 {
                     1
                 } else {
                     TRIM_POLYGON_SAMPLES_PER_SPAN
                 };
-                polygon.extend(
-                    with_height_extremes(surface, c, c.sample(per))
-                        .into_iter()
-                        .map(|(_, p)| p.truncate()),
-                );
+                let chord = PolygonChord {
+                    surface,
+                    curve: c,
+                    projected: None,
+                    tol,
+                };
+                let mut prev: Option<(f64, DVec2)> = None;
+                for (t, p) in with_height_extremes(surface, c, c.sample(per)) {
+                    let uv = p.truncate();
+                    if let Some((t0, uv0)) = prev.filter(|_| c.degree() > 1) {
+                        chord.fill(t0, uv0, t, uv, 0, &mut polygon);
+                    }
+                    polygon.push(uv);
+                    prev = Some((t, uv));
+                }
             }
         } else if !model.is_empty() {
             let opts = ProjectOptions::default();
             let grid = SeedGrid::new(surface, &opts);
-            let b = surface.control_bbox();
-            let tol = TRIM_POLYGON_RELATIVE * (b.max - b.min).length();
             let mut last: Option<(f64, f64)> = None;
             for c in &model {
                 let per = if c.degree() == 1 {
@@ -292,10 +332,10 @@ impl TrimLoop {
                     last = Some((pr.u, pr.v));
                     let uv = DVec2::new(pr.u, pr.v);
                     if let Some((t0, uv0)) = prev {
-                        let chord = ProjectedChord {
+                        let chord = PolygonChord {
                             surface,
                             curve: c,
-                            opts: &opts,
+                            projected: Some(&opts),
                             tol,
                         };
                         chord.fill(t0, uv0, t, uv, 0, &mut polygon);
@@ -991,6 +1031,39 @@ mod tests {
         ] {
             let (u, v) = at(turn, v);
             assert_eq!(f.contains_uv(u, v), inside, "turn {turn}, v {v}");
+        }
+    }
+
+    /// A 100 mm square plate trimmed by a circle of radius 35 mm given in
+    /// parameter space (a rational arc of four quarter spans): its inside
+    /// test follows the circle to within the polygon's tolerance (some
+    /// 1.4e-4 mm here), all the way round. (Sampled at 24 points a span
+    /// alone, the polygon's chords fell 0.019 mm inside the circle, and a
+    /// point of the plate there counted as off it.)
+    #[test]
+    fn a_circle_trimmed_in_parameter_space_is_followed_to_the_tolerance() {
+        use std::f64::consts::TAU;
+        let size = 100.0;
+        let s = NurbsSurface::planar_patch(DVec3::ZERO, size * DVec3::X, size * DVec3::Y);
+        let (centre, r) = (DVec3::new(0.5, 0.5, 0.0), 0.35);
+        let circle = NurbsCurve::arc(centre, DVec3::X, DVec3::Y, r, 0.0, TAU).unwrap();
+        assert!(circle.breakpoints().len() >= 5, "a span a quarter at most");
+        let f = Face {
+            outer: Some(TrimLoop::new(&s, vec![circle], Vec::new())),
+            ..Face::untrimmed(s, FaceOrigin::default())
+        };
+        let b = f.surface.control_bbox();
+        let tol = TRIM_POLYGON_RELATIVE * (b.max - b.min).length();
+        // (Off the circle by three times the tolerance, in mm.)
+        let off = 3.0 * tol / size;
+        for k in 0..3600 {
+            let a = TAU * (k as f64 + 0.5) / 3600.0;
+            let at = |radius: f64| {
+                let q = centre.truncate() + radius * DVec2::new(a.cos(), a.sin());
+                f.contains_uv(q.x, q.y)
+            };
+            assert!(at(r - off), "inside at {:.3} degrees", a.to_degrees());
+            assert!(!at(r + off), "outside at {:.3} degrees", a.to_degrees());
         }
     }
 
