@@ -107,6 +107,28 @@ pub struct SeedGrid {
     us: Vec<f64>,
     vs: Vec<f64>,
     points: Vec<DVec3>,
+    /// Boxes of the points in runs of [`SEED_RUN`] in storage order (along
+    /// `u`, row by row), and of the runs' boxes in groups of
+    /// [`SEED_RUN`]: a run or group no nearer than the `k`-th nearest
+    /// point so far holds none nearer, so the scan skips it.
+    runs: Vec<(DVec3, DVec3)>,
+    groups: Vec<(DVec3, DVec3)>,
+}
+
+/// Seed points (and runs of them) per box of a [`SeedGrid`]'s scan.
+pub const SEED_RUN: usize = 8;
+
+/// The box of `items` (corners), empty for none.
+fn box_of(items: impl Iterator<Item = (DVec3, DVec3)>) -> (DVec3, DVec3) {
+    items.fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), (a, b)| (lo.min(a), hi.max(b)),
+    )
+}
+
+/// Squared distance from `p` to the box `(lo, hi)`.
+fn box_distance_squared(p: DVec3, (lo, hi): (DVec3, DVec3)) -> f64 {
+    (lo - p).max(p - hi).max(DVec3::ZERO).length_squared()
 }
 
 impl SeedGrid {
@@ -120,25 +142,59 @@ impl SeedGrid {
                 points.push(s.point(u, v));
             }
         }
-        Self { us, vs, points }
+        let runs: Vec<(DVec3, DVec3)> = points
+            .chunks(SEED_RUN)
+            .map(|c| box_of(c.iter().map(|&q| (q, q))))
+            .collect();
+        let groups = runs
+            .chunks(SEED_RUN)
+            .map(|c| box_of(c.iter().copied()))
+            .collect();
+        Self {
+            us,
+            vs,
+            points,
+            runs,
+            groups,
+        }
     }
 
     /// The `k` grid parameters nearest to `p`, `(distance², u, v, index)`.
+    /// (The points are taken in storage order, as a plain scan of them all
+    /// would, skipping the runs that cannot hold one nearer than the
+    /// `k`-th so far: the same candidates, in the same order.)
     fn nearest(&self, p: DVec3, k: usize, out: &mut Vec<(f64, f64, f64, usize)>) {
         out.clear();
         let same = SEED_COINCIDENCE * (1.0 + p.length());
-        for (idx, q) in self.points.iter().enumerate() {
-            let d = q.distance_squared(p);
-            if out.len() < k || d < out[out.len() - 1].0 {
-                // Grid points that coincide (a pole, a collapsed edge) give
-                // one candidate, so the others come from around them.
-                if out.iter().any(|e| self.points[e.3].distance(*q) <= same) {
+        // (Nothing is skipped until `k` are found.)
+        let beyond = |out: &Vec<(f64, f64, f64, usize)>, b: (DVec3, DVec3)| {
+            out.len() >= k && box_distance_squared(p, b) >= out[out.len() - 1].0
+        };
+        for (g, &group) in self.groups.iter().enumerate() {
+            if beyond(out, group) {
+                continue;
+            }
+            let first_run = g * SEED_RUN;
+            for (r, &run) in self.runs.iter().enumerate().skip(first_run).take(SEED_RUN) {
+                if beyond(out, run) {
                     continue;
                 }
-                let (i, j) = (idx % self.us.len(), idx / self.us.len());
-                let pos = out.partition_point(|e| e.0 <= d);
-                out.insert(pos, (d, self.us[i], self.vs[j], idx));
-                out.truncate(k);
+                let start = r * SEED_RUN;
+                for (idx, q) in self.points.iter().enumerate().skip(start).take(SEED_RUN) {
+                    let d = q.distance_squared(p);
+                    if out.len() < k || d < out[out.len() - 1].0 {
+                        // Grid points that coincide (a pole, a collapsed
+                        // edge) give one candidate, so the others come
+                        // from around them.
+                        if out.iter().any(|e| self.points[e.3].distance(*q) <= same) {
+                            continue;
+                        }
+                        let (i, j) = (idx % self.us.len(), idx / self.us.len());
+                        let pos = out.partition_point(|e| e.0 <= d);
+                        out.insert(pos, (d, self.us[i], self.vs[j], idx));
+                        out.truncate(k);
+                    }
+                }
             }
         }
     }
@@ -503,6 +559,51 @@ mod tests {
         // Held where the joint step was cut, it is off.
         let held = refine(&s, p, 0.5, 0.5, &ProjectOptions::default());
         assert!(held.distance > pr.distance + 1e-3, "{:?}", held.point);
+    }
+
+    /// The seed grid's scan that skips far runs of points picks the same
+    /// candidates, in the same order, as a plain scan of every point: on
+    /// a sphere (its poles' coincident points among them), from points
+    /// near and far, inside and out.
+    #[test]
+    fn the_seed_scan_skipping_far_runs_is_the_plain_scan() {
+        let arc =
+            NurbsCurve::arc(DVec3::ZERO, DVec3::X, DVec3::Z, 50.0, -PI / 2.0, PI / 2.0).unwrap();
+        let s = NurbsSurface::revolve(&arc, DVec3::ZERO, DVec3::Z, 0.0, TAU).unwrap();
+        let grid = SeedGrid::new(&s, &ProjectOptions::default());
+        assert!(
+            grid.points.len() > 4 * SEED_RUN * SEED_RUN,
+            "{}",
+            grid.points.len()
+        );
+        // The plain scan, as the grid's was before it skipped runs.
+        let plain = |p: DVec3, k: usize| {
+            let mut out: Vec<(f64, f64, f64, usize)> = Vec::new();
+            let same = SEED_COINCIDENCE * (1.0 + p.length());
+            for (idx, q) in grid.points.iter().enumerate() {
+                let d = q.distance_squared(p);
+                if out.len() < k || d < out[out.len() - 1].0 {
+                    if out.iter().any(|e| grid.points[e.3].distance(*q) <= same) {
+                        continue;
+                    }
+                    let (i, j) = (idx % grid.us.len(), idx / grid.us.len());
+                    let pos = out.partition_point(|e| e.0 <= d);
+                    out.insert(pos, (d, grid.us[i], grid.vs[j], idx));
+                    out.truncate(k);
+                }
+            }
+            out
+        };
+        let mut out = Vec::new();
+        for n in 0..400 {
+            let (a, b) = (0.37 * n as f64, 0.11 * n as f64);
+            let r = [0.0, 1.0, 30.0, 49.9, 50.0, 50.2, 80.0, 500.0][n % 8];
+            let p = r * DVec3::new(b.cos() * a.cos(), b.cos() * a.sin(), b.sin());
+            for k in [1, 4, 9] {
+                grid.nearest(p, k, &mut out);
+                assert_eq!(out, plain(p, k), "p {p}, k {k}");
+            }
+        }
     }
 
     #[test]
