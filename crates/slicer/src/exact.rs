@@ -135,6 +135,19 @@ pub enum Scope {
     Rulings,
 }
 
+impl Scope {
+    /// The distances from the surface a measure of this scope confirms by
+    /// a search of the whole model where they decide (see [`cusp`]): a
+    /// full measure's values are reported, so every one; the lower bound
+    /// only rejects layers, so those over `limit` (at most `tolerance`).
+    pub fn confirm_above(self, limit: f64, tolerance: f64) -> f64 {
+        match self {
+            Scope::Full => 0.0,
+            Scope::Rulings => limit.min(tolerance),
+        }
+    }
+}
+
 /// A layer's rulings: the contour at its cut height, loop by loop, and the
 /// heights it spans.
 #[derive(Clone, Debug)]
@@ -1024,24 +1037,38 @@ fn surface_distance(
                 + trusurf_geometry::numeric::SAME_POINT * (1.0 + x.length());
     let edge = at_edge(pr.u, pr.v);
     let on_edge = (edge[0] && !seams[0]) || (edge[1] && !seams[1]);
+    // A foot inside the face's trimmed region that the search of the whole
+    // face replaces by a nearer one outside it is still a point of the
+    // part: kept, for the nearest point of the trimmed face is either
+    // such an inner one or on the face's boundary.
+    let mut inner: Option<trusurf_geometry::Projection> = None;
     if lost || on_edge {
         let q = sectioner.closest_point(g.at.face, x, &project);
         if q.distance < pr.distance {
+            let face = &faces[g.at.face];
+            if face.contains_uv(pr.u, pr.v) && !face.contains_uv(q.u, q.v) {
+                inner = Some(pr);
+            }
             pr = q;
         }
     }
     // A foot off the face's trimmed region is no point of the part: the
     // nearest point of the face is then on its boundary, which it shares
-    // with its neighbours (measured below); the anchor bounds the distance.
-    let off_trim = !faces[g.at.face].contains_uv(pr.u, pr.v);
-    let own = if off_trim {
-        sectioner
-            .trim_distance(g.at.face, x)
-            .min(reach)
-            .copysign(signed(&pr))
-    } else {
-        signed(&pr)
-    };
+    // with its neighbours (measured below), or the inner foot kept above;
+    // the anchor bounds the distance.
+    let mut off_trim = !faces[g.at.face].contains_uv(pr.u, pr.v);
+    let mut own = signed(&pr);
+    if off_trim {
+        let boundary = sectioner.trim_distance(g.at.face, x).min(reach);
+        match inner {
+            Some(p) if p.distance <= boundary => {
+                pr = p;
+                off_trim = false;
+                own = signed(&pr);
+            }
+            _ => own = boundary.copysign(own),
+        }
+    }
     let own_foot = Foot {
         signed: own,
         uv: Some(DVec2::new(pr.u, pr.v)),
@@ -1064,10 +1091,20 @@ fn surface_distance(
             continue;
         }
         let q = sectioner.closest_point(fi, x, &project);
-        // (A foot outside the face's trimmed region is no point of the
-        // part: the nearest point of that face is on its boundary, which
-        // it shares with a face already measured.)
-        if q.distance < best.abs() && f.contains_uv(q.u, q.v) {
+        if q.distance >= best.abs() {
+            continue;
+        }
+        // A foot outside the face's trimmed region is no point of the
+        // part: the nearest point of that face is then on its boundary.
+        // Where faces meet, that is a neighbour's too, but across a gap
+        // between them it is not: the boundary is measured. (Its side, on
+        // a rim, is the own face's, as below.)
+        if !f.contains_uv(q.u, q.v) {
+            let rim = sectioner.trim_distance(fi, x);
+            if rim < best.abs() {
+                best = rim.copysign(own);
+            }
+        } else {
             // The other face is oriented by the contour point's normal,
             // but a horizontal face (the part's base or top, which the
             // layer's planes run beside) faces away from the contour
@@ -1161,6 +1198,10 @@ pub(crate) struct RulingProbe<'a> {
     /// the part, where known (their distances from the exact sections at
     /// the layer's planes); infinite otherwise.
     pub(crate) end_bounds: [f64; 2],
+    /// The last point this probe measured and its distance from the part
+    /// (found to a point of the part, so a bound of the true distance
+    /// there, as `end_bounds` are of the ends').
+    last: std::cell::Cell<Option<(DVec3, f64)>>,
 }
 
 impl<'a> RulingProbe<'a> {
@@ -1201,6 +1242,7 @@ impl<'a> RulingProbe<'a> {
             strip,
             to_param: std::cell::OnceCell::new(),
             end_bounds: [f64::INFINITY; 2],
+            last: std::cell::Cell::new(None),
         })
     }
 
@@ -1243,13 +1285,17 @@ impl<'a> RulingProbe<'a> {
     }
 
     /// A bound of the distance from `x` to the part: through either end
-    /// of the ruling whose own distance is bounded (`end_bounds`), by the
-    /// triangle inequality. (On a long ruling, nearly horizontal, the
+    /// of the ruling whose own distance is bounded (`end_bounds`), or the
+    /// last point measured, by the triangle inequality (a distance is
+    /// 1-Lipschitz: a foot farther than that from a point near the last
+    /// one is a far local minimum, as where a junction's ruling runs onto
+    /// the neighbouring face). (On a long ruling, nearly horizontal, the
     /// contour point is far from most of it, and a far local minimum of
     /// the distance could pass for the nearest point below that bound.)
     fn reach_bound(&self, x: DVec3) -> f64 {
         [(self.b0, self.end_bounds[0]), (self.b1, self.end_bounds[1])]
             .into_iter()
+            .chain(self.last.get())
             .map(|(end, d)| (x - end).length() + d)
             .fold(f64::INFINITY, f64::min)
     }
@@ -1258,7 +1304,7 @@ impl<'a> RulingProbe<'a> {
     /// projection started at `seed`; with `every_face`, the whole face and
     /// every other searched too.
     fn foot(&self, x: DVec3, seed: DVec2, every_face: bool) -> Foot {
-        surface_distance(
+        let foot = surface_distance(
             self.sectioner,
             self.g,
             self.anchor,
@@ -1267,7 +1313,9 @@ impl<'a> RulingProbe<'a> {
             self.reach_bound(x),
             every_face,
             self.face_sides,
-        )
+        );
+        self.last.set(Some((x, foot.signed.abs())));
+        foot
     }
 
     /// Signed distance from the point `x` (by this ruling) to the surface.
@@ -1313,22 +1361,44 @@ impl<'a> RulingProbe<'a> {
         Some((here.d, here.gradient?.dot(e), next.d, next.gradient?.dot(e)))
     }
 
-    /// The least and largest signed distance along the strip's two ends,
-    /// measured at [`STRIP_SAMPLES`] of the way along each; empty
-    /// (`+inf, -inf`) without a strip. (The placement moves rulings by
+    /// The signed distances along the strip's two ends, measured at
+    /// [`STRIP_SAMPLES`] of the way along each, with where, none confirmed
+    /// yet (`None` without a strip). (The placement moves rulings by
     /// these: measured values, smooth in the moves, where a model of the
     /// strip from its rulings' ends made the iteration diverge.)
-    pub(crate) fn strip_range(&self) -> (f64, f64) {
-        let mut range = (f64::INFINITY, f64::NEG_INFINITY);
-        for t in [0.0, 1.0] {
-            for s in STRIP_SAMPLES {
-                if let Some(x) = self.strip_at(t, s) {
-                    let d = self.distance(x);
-                    range = (range.0.min(d), range.1.max(d));
-                }
-            }
+    pub(crate) fn strip_measured(&self) -> [Option<Measured>; STRIP_POINTS] {
+        let mut measured = [None; STRIP_POINTS];
+        let points = [0.0, 1.0]
+            .into_iter()
+            .flat_map(|t| STRIP_SAMPLES.map(|s| self.strip_at(t, s)));
+        for (slot, x) in measured.iter_mut().zip(points) {
+            *slot = x.map(|x| Measured {
+                d: self.distance(x),
+                x,
+                confirmed: false,
+            });
         }
-        range
+        measured
+    }
+
+    /// The signed distances along the ruling at [`RULING_SAMPLES`], with
+    /// where, none confirmed yet.
+    pub(crate) fn ruling_measured(&self) -> [Option<Measured>; SAMPLES] {
+        self.samples().map(|x| {
+            x.map(|x| Measured {
+                d: x.d,
+                x: self.point(x.t),
+                confirmed: false,
+            })
+        })
+    }
+
+    /// Confirms `m` ([`Self::confirmed`]) unless it is already.
+    pub(crate) fn confirm(&self, m: &mut Measured) {
+        if !m.confirmed {
+            m.d = self.confirmed(m.x, m.d);
+            m.confirmed = true;
+        }
     }
 
     /// The signed distances along the ruling at [`RULING_SAMPLES`].
@@ -1407,6 +1477,18 @@ impl<'a> RulingProbe<'a> {
 /// Where along a strip's ends (a fraction of the way to the next ruling)
 /// the placement measures it.
 pub const STRIP_SAMPLES: [f64; 3] = [0.25, 0.5, 0.75];
+/// Points of a strip the placement measures: [`STRIP_SAMPLES`] along both
+/// of its ends.
+pub(crate) const STRIP_POINTS: usize = 2 * STRIP_SAMPLES.len();
+
+/// A signed distance to the surface measured at `x`, and whether it is
+/// confirmed by a search of the whole model ([`RulingProbe::confirm`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Measured {
+    pub(crate) d: f64,
+    pub(crate) x: DVec3,
+    pub(crate) confirmed: bool,
+}
 /// Samples of a ruling: at [`RULING_SAMPLES`].
 pub(crate) const SAMPLES: usize = RULING_SAMPLES.len();
 
@@ -1579,18 +1661,31 @@ fn cusp(
                     }
                 }
             }
-            let (value, confirmed) = decisive(&probe, k, worst.1, worst.3, (&best, &judged));
-            for &(d, x) in measured.iter().flatten() {
-                if confirmed && x == worst.3 {
-                    count(value, true, (&probe, k, x), true, &mut sides);
-                } else {
+            // The ruling's largest distance, confirmed where it decides:
+            // where the confirmation lowers it (a far local minimum of the
+            // distance), the next largest measured may decide instead.
+            // (Largest first, on the stack; ties in the order measured.)
+            measured.sort_by(|a, b| {
+                let size = |m: &Option<(f64, DVec3)>| m.map_or(f64::NEG_INFINITY, |m| m.0.abs());
+                size(b).total_cmp(&size(a))
+            });
+            let mut ruling_max: Option<(f64, DVec3)> = None;
+            for (d, x) in measured.into_iter().flatten() {
+                if ruling_max.is_some_and(|(v, _)| d.abs() <= v.abs()) {
                     count(d, false, (&probe, k, x), true, &mut sides);
+                    continue;
+                }
+                let (v, confirmed) = decisive(&probe, k, d, x, (&best, &judged));
+                count(v, confirmed, (&probe, k, x), true, &mut sides);
+                if ruling_max.is_none_or(|(w, _)| v.abs() > w.abs()) {
+                    ruling_max = Some((v, x));
                 }
             }
+            let (value, x) = ruling_max.unwrap_or((worst.1, worst.3));
             let at = RulingAt {
                 contour_loop: li,
                 point: k,
-                xyz: worst.3.to_array(),
+                xyz: x.to_array(),
             };
             best.consider(value.abs(), at);
             if r.by_cusp[li][k] {

@@ -23,7 +23,7 @@
 
 use serde::Serialize;
 
-use crate::exact::{LayerRulings, RulingAt, RulingProbe};
+use crate::exact::{LayerRulings, Measured, RulingAt, RulingProbe, SAMPLES, STRIP_POINTS};
 use crate::section::Sectioner;
 use glam::DVec3;
 
@@ -103,29 +103,22 @@ pub fn place(sectioner: &Sectioner<'_>, r: &mut LayerRulings, placement: Placeme
     let mut last: Vec<Vec<Option<(f64, f64)>>> =
         r.loops.iter().map(|l| vec![None; l.len()]).collect();
     let mut residual = 0.0;
+    // The passes measure the distances as found until they settle, then
+    // with each range's extremes confirmed by a search of the whole model
+    // until they settle again (most often at once: confirming is slow,
+    // and only where a far local minimum of the distance passed for the
+    // nearest point does it move a ruling).
+    let mut confirm = false;
     for _ in 0..PLACEMENT_PASSES {
         // Each ruling's signed range, and its strip's to the next one.
         let ranges: Vec<Vec<Option<Range>>> = (0..r.loops.len())
-            .map(|li| {
-                (0..r.loops[li].len())
-                    .map(|k| ruling_range(sectioner, r, li, k))
-                    .collect()
-            })
+            .map(|li| loop_ranges(sectioner, r, li, confirm))
             .collect();
         residual = 0.0f64;
         for (li, l) in ranges.iter().enumerate() {
-            let n = l.len();
-            for k in 0..n {
-                let Some(here) = l[k] else { continue };
-                // With the strip from the previous ruling.
-                let (mut lo, mut hi) = (
-                    here.ruling.0.min(here.strip.0),
-                    here.ruling.1.max(here.strip.1),
-                );
-                if let Some(prev) = l[(k + n - 1) % n].filter(|_| n > 1) {
-                    (lo, hi) = (lo.min(prev.strip.0), hi.max(prev.strip.1));
-                }
-                let c = placement.correction(lo, hi);
+            for (k, here) in l.iter().enumerate() {
+                let Some(here) = here else { continue };
+                let c = placement.correction(here.lo, here.hi);
                 residual = residual.max(c.abs());
                 if c == 0.0 {
                     continue;
@@ -149,42 +142,127 @@ pub fn place(sectioner: &Sectioner<'_>, r: &mut LayerRulings, placement: Placeme
             }
         }
         if residual <= settled {
-            break;
+            if confirm {
+                break;
+            }
+            // (The secant starts again: the confirmed distances are not
+            // the same function of the moves.)
+            confirm = true;
+            last.iter_mut().flatten().for_each(|l| *l = None);
         }
     }
     residual
 }
 
-/// The signed distances to the surface a ruling spans, and its strip to
-/// the next ruling.
+/// The signed distances to the surface a ruling spans, with its strips to
+/// both neighbours.
 #[derive(Clone, Copy)]
 struct Range {
-    ruling: (f64, f64),
-    /// Empty (`+inf..-inf`) without a strip.
-    strip: (f64, f64),
+    lo: f64,
+    hi: f64,
     /// Cosine between the move's direction and the normal.
     cos: f64,
 }
 
-/// The [`Range`] of ruling `k` of loop `li` (`None` when it cannot move):
-/// its own samples, and its strip to the next ruling along the layer's
-/// planes ([`RulingProbe::strip_range`]).
-fn ruling_range(sectioner: &Sectioner<'_>, r: &LayerRulings, li: usize, k: usize) -> Option<Range> {
-    let g = &r.loops[li][k];
-    let cos = LayerRulings::shift_direction(g).dot(g.normal);
-    if !(cos > MIN_SHIFT_COSINE) {
-        return None;
+/// A ruling's probe and its measured distances: its own and its strip's
+/// to the next ruling ([`RulingProbe::ruling_measured`],
+/// [`RulingProbe::strip_measured`]).
+struct RulingMeasure<'a> {
+    probe: RulingProbe<'a>,
+    ruling: [Option<Measured>; SAMPLES],
+    strip: [Option<Measured>; STRIP_POINTS],
+    cos: f64,
+}
+
+/// The [`Range`] of each ruling of loop `li` (`None` for one that cannot
+/// move): its own samples, and its strips to both neighbours along the
+/// layer's planes. With `confirm`, each range's two extremes are
+/// confirmed ([`RulingProbe::confirm`]: a far local minimum of the
+/// distance would move the ruling by what is no error); an extreme that
+/// its confirmation brings nearer the surface gives way to the next.
+fn loop_ranges(
+    sectioner: &Sectioner<'_>,
+    r: &LayerRulings,
+    li: usize,
+    confirm: bool,
+) -> Vec<Option<Range>> {
+    let n = r.loops[li].len();
+    let mut measures: Vec<Option<RulingMeasure<'_>>> = (0..n)
+        .map(|k| {
+            let g = &r.loops[li][k];
+            let cos = LayerRulings::shift_direction(g).dot(g.normal);
+            if !(cos > MIN_SHIFT_COSINE) {
+                return None;
+            }
+            let probe = RulingProbe::new(sectioner, r, li, k, true)?;
+            let ruling = probe.ruling_measured();
+            ruling.iter().any(Option::is_some).then(|| RulingMeasure {
+                strip: probe.strip_measured(),
+                ruling,
+                probe,
+                cos,
+            })
+        })
+        .collect();
+    // What bounds ruling `k`: its own distances, its strip's and the
+    // previous ruling's strip's, as (owner, on its strip).
+    let around = |k: usize| {
+        let prev = (n > 1).then(|| ((k + n - 1) % n, true));
+        [Some((k, false)), Some((k, true)), prev]
+            .into_iter()
+            .flatten()
+    };
+    // The most outside (`sign` 1) or inside (-1) of them, as (owner, on
+    // its strip, slot).
+    let extreme = |measures: &[Option<RulingMeasure<'_>>], k: usize, sign: f64| {
+        let mut most: Option<(f64, (usize, bool, usize))> = None;
+        for (owner, on_strip) in around(k) {
+            let Some(m) = &measures[owner] else { continue };
+            let values: &[Option<Measured>] = if on_strip { &m.strip } else { &m.ruling };
+            for (slot, v) in values.iter().enumerate() {
+                if let Some(v) = v {
+                    if most.is_none_or(|(best, _)| sign * v.d > best) {
+                        most = Some((sign * v.d, (owner, on_strip, slot)));
+                    }
+                }
+            }
+        }
+        most.map(|(_, at)| at)
+    };
+    let mut ranges = vec![None; n];
+    // (A confirmation for one ruling can change a neighbour's range: the
+    // sweep repeats until none is needed.)
+    let mut sweep = true;
+    while sweep {
+        sweep = false;
+        for k in 0..n {
+            let Some(cos) = measures[k].as_ref().map(|m| m.cos) else {
+                continue;
+            };
+            // (`None` only where nothing is measured, which a ruling
+            // kept is not.)
+            let mut side = |sign: f64| loop {
+                let (owner, on_strip, slot) = extreme(&measures, k, sign)?;
+                let m = measures[owner].as_mut()?;
+                let values: &mut [Option<Measured>] = if on_strip {
+                    &mut m.strip
+                } else {
+                    &mut m.ruling
+                };
+                let v = values[slot].as_mut()?;
+                if !confirm || v.confirmed {
+                    return Some(v.d);
+                }
+                m.probe.confirm(v);
+                sweep = true;
+            };
+            ranges[k] = side(1.0)
+                .zip(side(-1.0))
+                .map(|(hi, lo)| Range { lo, hi, cos });
+        }
+        sweep &= confirm;
     }
-    let probe = RulingProbe::new(sectioner, r, li, k, true)?;
-    let ruling = probe
-        .samples()
-        .iter()
-        .flatten()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
-            (lo.min(x.d), hi.max(x.d))
-        });
-    let strip = probe.strip_range();
-    ruling.0.is_finite().then_some(Range { ruling, strip, cos })
+    ranges
 }
 
 /// Finds neighbouring rulings of `r` that cross between the layer's

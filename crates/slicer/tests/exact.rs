@@ -1110,3 +1110,232 @@ fn a_layer_plane_by_a_trimmed_edge_is_measured_below_its_band() {
     let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
     assert_eq!(p.measured_plane(60.0, 59.0, 1.0), 60.0 - INSIDE_STEP);
 }
+
+/// The inside test of a face, independent of the code under test where
+/// the face allows: on a surface closed in neither direction whose loops
+/// all have parameter-space curves, the even-odd rule against those
+/// curves sampled at [`DENSE_TRIM_SAMPLES`] points each; elsewhere the
+/// face's own test (its polygons).
+struct InsideTest<'a> {
+    face: &'a trusurf_geometry::Face,
+    dense: Option<Vec<Vec<glam::DVec2>>>,
+}
+
+/// Samples of each parameter-space trimming curve in [`InsideTest`].
+const DENSE_TRIM_SAMPLES: usize = 20_000;
+
+impl<'a> InsideTest<'a> {
+    fn new(face: &'a trusurf_geometry::Face) -> Self {
+        let loops: Vec<_> = face.outer.iter().chain(&face.holes).collect();
+        let usable = face.surface.closed_directions() == [false, false]
+            && loops.iter().all(|l| !l.uv.is_empty());
+        let dense = usable.then(|| {
+            loops
+                .iter()
+                .map(|l| {
+                    l.uv.iter()
+                        .flat_map(|c| {
+                            let (a, b) = c.domain();
+                            (0..DENSE_TRIM_SAMPLES).map(move |k| {
+                                c.point(a + (b - a) * k as f64 / DENSE_TRIM_SAMPLES as f64)
+                                    .truncate()
+                            })
+                        })
+                        .collect()
+                })
+                .collect()
+        });
+        Self { face, dense }
+    }
+
+    fn contains(&self, u: f64, v: f64) -> bool {
+        let Some(loops) = &self.dense else {
+            return self.face.contains_uv(u, v);
+        };
+        let mut inside = false;
+        for poly in loops {
+            for (i, a) in poly.iter().enumerate() {
+                let b = poly[(i + 1) % poly.len()];
+                if (a.y > v) != (b.y > v) && u < a.x + (v - a.y) * (b.x - a.x) / (b.y - a.y) {
+                    inside = !inside;
+                }
+            }
+        }
+        inside
+    }
+}
+
+/// The distance from `x` to the model, found without the code under test:
+/// every face's trimmed region sampled on a 240 x 240 grid of its domain,
+/// the nearest dozen samples put on the surface by Newton's method (kept
+/// where inside the trimming, by [`InsideTest`]), and the trimming curves
+/// (in model space, else their parameter-space form on the surface)
+/// sampled at 4000 points each, the nearest refined by golden section
+/// between its neighbours.
+fn brute_force_distance(
+    m: &trusurf_geometry::Model,
+    tests: &[InsideTest<'_>],
+    x: glam::DVec3,
+) -> f64 {
+    use trusurf_geometry::project::{refine, ProjectOptions};
+    let n = 240;
+    let options = ProjectOptions {
+        step_tolerance: 1e-12,
+        slide_on_edges: true,
+        descend: true,
+        max_iterations: 200,
+        ..Default::default()
+    };
+    let mut best = f64::INFINITY;
+    for (f, inside) in m.faces.iter().zip(tests) {
+        let [(u0, u1), (v0, v1)] = f.surface.domain();
+        let mut samples: Vec<(f64, f64, f64)> = Vec::new();
+        for i in 0..=n {
+            for j in 0..=n {
+                let u = u0 + (u1 - u0) * i as f64 / n as f64;
+                let v = v0 + (v1 - v0) * j as f64 / n as f64;
+                // (Candidates by the face's own test, kept by the other.)
+                if f.contains_uv(u, v) {
+                    samples.push(((f.surface.point(u, v) - x).length(), u, v));
+                }
+            }
+        }
+        samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for &(d, u, v) in samples.iter().take(12) {
+            if inside.contains(u, v) {
+                best = best.min(d);
+            }
+            let p = refine(&f.surface, x, u, v, &options);
+            if inside.contains(p.u, p.v) {
+                best = best.min(p.distance);
+            }
+        }
+        for l in f.outer.iter().chain(&f.holes) {
+            let curves: Vec<Box<dyn Fn(f64) -> glam::DVec3 + '_>> = if l.model.is_empty() {
+                l.uv.iter()
+                    .map(|c| Box::new(|t| f.surface.point_along(c, t)) as Box<dyn Fn(f64) -> _>)
+                    .collect()
+            } else {
+                l.model
+                    .iter()
+                    .map(|c| Box::new(|t| c.point(t)) as Box<dyn Fn(f64) -> _>)
+                    .collect()
+            };
+            let domains = if l.model.is_empty() { &l.uv } else { &l.model };
+            for (c, (a, b)) in curves.iter().zip(domains.iter().map(|c| c.domain())) {
+                let count = 4000;
+                let at = |k: usize| a + (b - a) * k as f64 / count as f64;
+                let k = (0..=count)
+                    .min_by(|&i, &j| (c(at(i)) - x).length().total_cmp(&(c(at(j)) - x).length()))
+                    .unwrap_or(0);
+                let (mut lo, mut hi) = (at(k.saturating_sub(1)), at((k + 1).min(count)));
+                for _ in 0..80 {
+                    let (m1, m2) = (lo + (hi - lo) * 0.382, lo + (hi - lo) * 0.618);
+                    if (c(m1) - x).length() < (c(m2) - x).length() {
+                        hi = m2;
+                    } else {
+                        lo = m1;
+                    }
+                }
+                best = best.min((c(0.5 * (lo + hi)) - x).length());
+            }
+        }
+    }
+    best
+}
+
+/// On real files, every layer's cusp height is the distance from the
+/// surface at the point where it is reported (a far local minimum of the
+/// distance taken for the nearest point would report more), and it is
+/// the most outside or the most inside, whichever is more: the layers of
+/// guaranteed plans at 0.1 mm. (Before the
+/// trimming circles were followed to their tolerance, the base of
+/// `OCC8842_cone_Ideas.igs` read 0.032 mm where the layer's boundary
+/// runs on it; a ruling's largest distance that its confirmation lowered
+/// hid the next largest; a face's foot off its trimmed region counted
+/// for nothing across a gap between faces.)
+#[test]
+fn a_cusp_height_is_the_distance_at_its_point_on_real_files() {
+    let Some(dir) = fixtures_or_skip("a_cusp_height_is_the_distance_at_its_point_on_real_files")
+    else {
+        return;
+    };
+    let mut failures = Vec::new();
+    for name in [
+        "OCC8842_cone_Ideas.igs",
+        "OCC8842_cylinder_Ideas.igs",
+        "bug22566_test_Bad.igs",
+    ] {
+        let m = trusurf_iges::read_file(&dir.join("real/occt").join(name)).unwrap();
+        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+        let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+        settings.inflection = Inflection::Exact;
+        let p = Planner::new(&s, settings).unwrap();
+        let plan = p.plan(&mut |_| {}).unwrap();
+        let tests: Vec<InsideTest<'_>> = m.faces.iter().map(InsideTest::new).collect();
+        for l in &plan.layers {
+            let (e, _) = p.exact_layer(l.z_bottom, l.thickness).unwrap();
+            let sides = e.outside.max(e.inside);
+            if (e.cusp - sides).abs() > 1e-9 {
+                failures.push(format!(
+                    "{name} layer {}: cusp {} but most outside {} and inside {}",
+                    l.index, e.cusp, e.outside, e.inside
+                ));
+            }
+            let Some(at) = e.cusp_at else { continue };
+            let truth = brute_force_distance(&m, &tests, glam::DVec3::from_array(at.xyz));
+            if (truth - e.cusp).abs() > 1e-6 {
+                failures.push(format!(
+                    "{name} layer {}: cusp {} at {:?}, the distance there {truth}",
+                    l.index, e.cusp, at.xyz
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Two layers of `hammer.iges` (38 m long, 58 trimmed faces that meet with
+/// gaps) whose boundary runs along a junction and across a gap between
+/// faces: the cusp height is the most outside or inside, and the distance
+/// from the surface where it is reported. (The 3 mm layer at z = 23489.2
+/// read a cusp of 0.071 mm against 0.098 mm inside when the confirmation
+/// of a ruling's largest distance hid its next largest, itself a far local
+/// minimum; the 6 mm layer at z = 22853.0 read 0.236 mm outside where
+/// the nearest face's foot lay off its trimmed region and the face's
+/// edge, 0.003 mm away across a gap, was not measured.)
+#[test]
+fn hammer_layers_along_a_junction_and_a_gap_report_the_distance_there() {
+    let Some(dir) =
+        fixtures_or_skip("hammer_layers_along_a_junction_and_a_gap_report_the_distance_there")
+    else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/hammer.iges")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    let tests: Vec<InsideTest<'_>> = m.faces.iter().map(InsideTest::new).collect();
+    let mut failures = Vec::new();
+    for (z0, t) in [
+        (23489.20605179299, 3.0),
+        (22853.036979999997, 6.042310000004363),
+    ] {
+        let (e, _) = p.exact_layer(z0, t).unwrap();
+        let sides = e.outside.max(e.inside);
+        if (e.cusp - sides).abs() > 1e-9 {
+            failures.push(format!(
+                "z {z0}: cusp {} but most outside {} and inside {}",
+                e.cusp, e.outside, e.inside
+            ));
+        }
+        let at = e.cusp_at.expect("a cusp measured");
+        let truth = brute_force_distance(&m, &tests, glam::DVec3::from_array(at.xyz));
+        if (truth - e.cusp).abs() > 1e-6 {
+            failures.push(format!(
+                "z {z0}: cusp {} at {:?}, the distance there {truth}",
+                e.cusp, at.xyz
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
