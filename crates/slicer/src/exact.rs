@@ -135,19 +135,6 @@ pub enum Scope {
     Rulings,
 }
 
-impl Scope {
-    /// The distances from the surface a measure of this scope confirms by
-    /// a search of the whole model where they decide (see [`cusp`]): a
-    /// full measure's values are reported, so every one; the lower bound
-    /// only rejects layers, so those over `limit` (at most `tolerance`).
-    pub fn confirm_above(self, limit: f64, tolerance: f64) -> f64 {
-        match self {
-            Scope::Full => 0.0,
-            Scope::Rulings => limit.min(tolerance),
-        }
-    }
-}
-
 /// A layer's rulings: the contour at its cut height, loop by loop, and the
 /// heights it spans.
 #[derive(Clone, Debug)]
@@ -1539,6 +1526,13 @@ fn interior_peak(samples: &[Option<Sample>; SAMPLES]) -> Option<f64> {
 /// an end's gradient is not known). Returns the largest over all rulings,
 /// over those judged by the cusp, on the rulings alone, and the most
 /// outside and inside.
+///
+/// The searches are steered by the distances as found, some of which the
+/// end's confirmation can lower (a far local minimum of the distance
+/// taken for the nearest point): where it lowers any by more than the
+/// resolution, a search it cut short may have hidden a value above what
+/// is settled, and the layer is measured again with the searches steered
+/// by no more than the first measure settled.
 fn cusp(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
@@ -1547,9 +1541,49 @@ fn cusp(
     confirm_above: f64,
     scope: Scope,
 ) -> (PlaneError, PlaneError, Sides) {
-    let (mut best, mut judged) = (PlaneError::NONE, PlaneError::NONE);
-    let mut sides = Sides::default();
-    let mut unconfirmed: Vec<Unconfirmed> = Vec::new();
+    let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
+    let measure = |cap: &Largest| {
+        cusp_steered(
+            sectioner,
+            r,
+            ends_in_plane,
+            (limit, confirm_above),
+            scope,
+            cap,
+        )
+    };
+    let (found, settled, whole) = measure(&Largest::UNBOUNDED);
+    if whole && found.lowered_by(&settled, resolution) {
+        measure(&settled).1.into_parts()
+    } else {
+        settled.into_parts()
+    }
+}
+
+/// [`cusp`]'s measure, its searches steered by the distances found but
+/// never by more than `cap`; the largest distances found and settled, and
+/// whether the measure went to its end (not stopped over the limit).
+fn cusp_steered(
+    sectioner: &Sectioner<'_>,
+    r: &LayerRulings,
+    ends_in_plane: &[Vec<Vec<f64>>; 2],
+    (limit, confirm_above): (f64, f64),
+    scope: Scope,
+    cap: &Largest,
+) -> (Largest, Largest, bool) {
+    // The largest distances as found (they steer the searches and stop a
+    // measure over `limit`), and as settled: confirmed, or (for the lower
+    // bound, which only rejects) at most `confirm_above`. A full measure's
+    // values are reported: every other one is kept to be confirmed at the
+    // end, largest first, while it can still raise what is settled.
+    let mut found = Largest::default();
+    let mut settled = Largest::default();
+    // (A full measure keeps most of its distances: some six a ruling.)
+    let kept = match scope {
+        Scope::Full => r.loops.iter().map(Vec::len).sum::<usize>() * (SAMPLES + 2),
+        Scope::Rulings => 0,
+    };
+    let mut unconfirmed: Vec<Unconfirmed> = Vec::with_capacity(kept);
     let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
     let strips = scope == Scope::Full;
     for (li, l) in r.loops.iter().enumerate() {
@@ -1570,16 +1604,26 @@ fn cusp(
                 (d, false)
             }
         };
-        // The most outside, inside and on the rulings count a distance
-        // over `confirm_above` only once confirmed: kept for the end,
-        // where those that can still raise them are.
-        let mut count = |d: f64,
-                         confirmed: bool,
+        // A distance `d` at `x` by ruling `k`, on it or on its strip: found,
+        // and settled once confirmed (or, for the lower bound, where it is
+        // at most `confirm_above`), else kept for the end.
+        let mut count = |(d, confirmed): (f64, bool),
                          (probe, k, x): (&RulingProbe<'_>, usize, DVec3),
                          on_ruling: bool,
-                         sides: &mut Sides| {
+                         (found, settled): (&mut Largest, &mut Largest)| {
+            let at = RulingAt {
+                contour_loop: li,
+                point: k,
+                xyz: x.to_array(),
+            };
+            let by_cusp = r.by_cusp[li][k];
+            // (Found: confirmed, or too small to be confirmed at once; a
+            // larger one is confirmed at once where it would raise this.)
             if confirmed || d.abs() <= confirm_above {
-                sides.take(d, on_ruling);
+                found.take(d, at, by_cusp, on_ruling);
+            }
+            if confirmed || (scope == Scope::Rulings && d.abs() <= confirm_above) {
+                settled.take(d, at, by_cusp, on_ruling);
             } else {
                 unconfirmed.push(Unconfirmed {
                     d,
@@ -1596,11 +1640,7 @@ fn cusp(
         let mut ends = Vec::with_capacity(l.len());
         for k in 0..l.len() {
             let Some(mut probe) = RulingProbe::new(sectioner, r, li, k, strips) else {
-                return (
-                    PlaneError::UNBOUNDED,
-                    PlaneError::UNBOUNDED,
-                    Sides::UNBOUNDED,
-                );
+                return (Largest::UNBOUNDED, Largest::UNBOUNDED, false);
             };
             // Each end lies in a layer plane: its distance from the exact
             // section there (from a point of the part) bounds its distance
@@ -1610,8 +1650,8 @@ fn cusp(
                     probe.end_bounds[end] = d;
                 }
             }
-            // The largest distance on the ruling: (|d|, d, t, where).
-            let mut worst = (0.0f64, 0.0f64, 0.0f64, probe.point(0.0));
+            // The largest distance on the ruling's samples: (|d|, t).
+            let mut worst = (0.0f64, 0.0f64);
             let tangent = !r.by_cusp[li][k] && r.shift[li][k] == 0.0;
             let samples = probe.samples_hinted(&mut hints, tangent);
             // (Its samples and refined peak, signed, and where.)
@@ -1621,13 +1661,13 @@ fn cusp(
                 let at = probe.point(x.t);
                 measured[slot] = Some((x.d, at));
                 if x.d.abs() > worst.0 {
-                    worst = (x.d.abs(), x.d, x.t, at);
+                    worst = (x.d.abs(), x.t);
                 }
             }
             // An interior maximum along the ruling: refined, unless the
             // parabola through it and its neighbouring samples says that
             // it rises less than the resolution above them.
-            let t0 = worst.2;
+            let t0 = worst.1;
             let rises = |peak: f64| peak > worst.0 + resolution;
             if t0 > 0.0 && t0 < 1.0 && interior_peak(&samples).is_none_or(rises) {
                 let f = |t: f64| Some(probe.on_ruling(t).abs());
@@ -1637,62 +1677,49 @@ fn cusp(
                 // where its size does not, so the peak's side is not
                 // taken for known).
                 let length = probe.point(0.0).distance(probe.point(1.0));
-                let side = sides.outside.min(sides.inside);
+                let steer = found.capped(cap);
+                let side = steer.sides.outside.min(steer.sides.inside);
                 let judged_here = if r.by_cusp[li][k] {
-                    judged.value
+                    steer.judged.value
                 } else {
                     f64::INFINITY
                 };
                 let ceiling = trusurf_geometry::numeric::Ceiling {
                     lipschitz: length,
-                    cutoff: best.value.min(sides.on_rulings).min(side).min(judged_here),
+                    cutoff: steer
+                        .best
+                        .value
+                        .min(steer.sides.on_rulings)
+                        .min(side)
+                        .min(judged_here),
                 };
                 let search = PeakSearch::Golden {
                     resolution,
                     ceiling: Some(ceiling),
                 };
-                if let Some((t, d)) = refine_max(&f, t0, RULING_BRACKET, search) {
-                    let x = probe.point(t);
+                if let Some((t, _)) = refine_max(&f, t0, RULING_BRACKET, search) {
                     // (Its side: the peak's sign, measured again.)
-                    let signed = probe.on_ruling(t);
-                    measured[SAMPLES] = Some((signed, x));
-                    if d > worst.0 {
-                        worst = (d, signed, t, x);
-                    }
+                    measured[SAMPLES] = Some((probe.on_ruling(t), probe.point(t)));
                 }
             }
-            // The ruling's largest distance, confirmed where it decides:
-            // where the confirmation lowers it (a far local minimum of the
-            // distance), the next largest measured may decide instead.
-            // (Largest first, on the stack; ties in the order measured.)
+            // Each distance on the ruling, confirmed where it decides:
+            // largest first, so that where a confirmation lowers one (a
+            // far local minimum of the distance), the next may decide in
+            // its place. (On the stack; ties in the order measured.)
             measured.sort_by(|a, b| {
                 let size = |m: &Option<(f64, DVec3)>| m.map_or(f64::NEG_INFINITY, |m| m.0.abs());
                 size(b).total_cmp(&size(a))
             });
-            let mut ruling_max: Option<(f64, DVec3)> = None;
             for (d, x) in measured.into_iter().flatten() {
-                if ruling_max.is_some_and(|(v, _)| d.abs() <= v.abs()) {
-                    count(d, false, (&probe, k, x), true, &mut sides);
-                    continue;
-                }
-                let (v, confirmed) = decisive(&probe, k, d, x, (&best, &judged));
-                count(v, confirmed, (&probe, k, x), true, &mut sides);
-                if ruling_max.is_none_or(|(w, _)| v.abs() > w.abs()) {
-                    ruling_max = Some((v, x));
-                }
+                count(
+                    decisive(&probe, k, d, x, (&found.best, &found.judged)),
+                    (&probe, k, x),
+                    true,
+                    (&mut found, &mut settled),
+                );
             }
-            let (value, x) = ruling_max.unwrap_or((worst.1, worst.3));
-            let at = RulingAt {
-                contour_loop: li,
-                point: k,
-                xyz: x.to_array(),
-            };
-            best.consider(value.abs(), at);
-            if r.by_cusp[li][k] {
-                judged.consider(value.abs(), at);
-                if judged.value > limit {
-                    return (best, judged, sides);
-                }
+            if found.judged.value > limit {
+                return (found, settled, false);
             }
             ends.push([samples[0], samples[RULING_SAMPLES.len() - 1]]);
             probes.push(probe);
@@ -1701,22 +1728,6 @@ fn cusp(
         // of an edge cannot be made, else modelled, highest first.
         let n = probes.len();
         let mut peaks: Vec<(f64, f64, usize, f64, f64)> = Vec::new();
-        // A signed distance `d` at `x` on the strip after ruling `k`.
-        let mut take = |(d, confirmed): (f64, bool),
-                        (probe, k, x): (&RulingProbe<'_>, usize, DVec3),
-                        sides: &mut Sides,
-                        found: &mut [&mut PlaneError; 2]| {
-            count(d, confirmed, (probe, k, x), false, sides);
-            let at = RulingAt {
-                contour_loop: li,
-                point: k,
-                xyz: x.to_array(),
-            };
-            found[0].consider(d.abs(), at);
-            if r.by_cusp[li][k] {
-                found[1].consider(d.abs(), at);
-            }
-        };
         for (k, probe) in probes.iter().enumerate() {
             for (end, t) in [(0, 0.0), (1, 1.0)] {
                 let Some(x) = probe.strip_point(t) else {
@@ -1727,24 +1738,26 @@ fn cusp(
                     .and_then(|(a, b)| probe.strip_model(&a, &b, t));
                 match model {
                     Some((f0, g0, f1, g1)) => {
+                        let steer = found.capped(cap);
+                        let sides = &steer.sides;
                         let peak_up = hermite_peak(f0, g0, f1, g1).map(|p| (p, 1.0, sides.outside));
                         let peak_down =
                             hermite_peak(-f0, -g0, -f1, -g1).map(|p| (p, -1.0, sides.inside));
                         for ((v, s), sign, side) in peak_up.into_iter().chain(peak_down) {
                             // (A peak that would not be refined now never
                             // will be: what it is compared with only grows.)
-                            let counts = r.by_cusp[li][k] && v > judged.value + resolution;
-                            if v > best.value.min(side) + resolution || counts {
+                            let counts = r.by_cusp[li][k] && v > steer.judged.value + resolution;
+                            if v > steer.best.value.min(side) + resolution || counts {
                                 peaks.push((v, sign, k, t, s));
                             }
                         }
                     }
                     None => {
-                        take(
-                            decisive(probe, k, probe.distance(x), x, (&best, &judged)),
+                        count(
+                            decisive(probe, k, probe.distance(x), x, (&found.best, &found.judged)),
                             (probe, k, x),
-                            &mut sides,
-                            &mut [&mut best, &mut judged],
+                            false,
+                            (&mut found, &mut settled),
                         );
                     }
                 }
@@ -1752,21 +1765,23 @@ fn cusp(
         }
         for (bound, sign, k, t, s) in largest_first(peaks, |p| p.0) {
             // (Once nothing can be raised, nothing can by a later one.)
-            let settled = best
+            let steer = found.capped(cap);
+            let least = steer
+                .best
                 .value
-                .min(judged.value)
-                .min(sides.outside)
-                .min(sides.inside);
-            if bound <= settled + resolution {
+                .min(steer.judged.value)
+                .min(steer.sides.outside)
+                .min(steer.sides.inside);
+            if bound <= least + resolution {
                 break;
             }
             let side = if sign > 0.0 {
-                sides.outside
+                steer.sides.outside
             } else {
-                sides.inside
+                steer.sides.inside
             };
-            let counts = r.by_cusp[li][k] && bound > judged.value + resolution;
-            if bound <= best.value + resolution && bound <= side + resolution && !counts {
+            let counts = r.by_cusp[li][k] && bound > steer.judged.value + resolution;
+            if bound <= steer.best.value + resolution && bound <= side + resolution && !counts {
                 continue;
             }
             let probe = &probes[k];
@@ -1777,29 +1792,65 @@ fn cusp(
             };
             if let Some((s, v)) = refine_max(&f, s, PEAK_BRACKET, search) {
                 let x = probe.strip_at(t, s).unwrap_or_else(|| probe.point(t));
-                take(
-                    decisive(probe, k, sign * v, x, (&best, &judged)),
+                count(
+                    decisive(probe, k, sign * v, x, (&found.best, &found.judged)),
                     (probe, k, x),
-                    &mut sides,
-                    &mut [&mut best, &mut judged],
+                    false,
+                    (&mut found, &mut settled),
                 );
             }
-            if judged.value > limit {
-                return (best, judged, sides);
+            if found.judged.value > limit {
+                return (found, settled, false);
             }
         }
     }
     // The distances kept unconfirmed, largest first: each bounds its own
-    // confirmed value, so once one cannot raise what is confirmed, no
-    // later one can.
+    // confirmed value, so once one cannot raise what is settled by more
+    // than the resolution, no later one can. (Without that slack, where
+    // the distances are all but equal round the loop, as on a surface of
+    // revolution, each confirmation a rounding lower than the value found
+    // would call for the next.)
+    // Each of the largest distances is done once a distance that could
+    // raise it cannot by more than the resolution, or none is left that
+    // could (a layer all outside has none inside): the rest are not taken.
+    let relevant = |u: &Unconfirmed| {
+        [
+            true,
+            r.by_cusp[u.li][u.k],
+            u.on_ruling,
+            u.d > 0.0,
+            u.d < 0.0,
+        ]
+    };
+    let mut left = [0usize; 5];
+    for u in &unconfirmed {
+        for (n, is) in left.iter_mut().zip(relevant(u)) {
+            *n += usize::from(is);
+        }
+    }
+    let mut done = left.map(|n| n == 0);
     for u in largest_first(unconfirmed, |u| u.d.abs()) {
-        let size = u.d.abs();
-        if size <= sides.outside.min(sides.inside).min(sides.on_rulings) {
+        if done.iter().all(|&d| d) {
             break;
         }
-        if !sides.raised_by(u.d, u.on_ruling) {
+        let is = relevant(&u);
+        let values = settled.values();
+        let mut raises = false;
+        for q in 0..5 {
+            if is[q] && !done[q] {
+                if u.d.abs() <= values[q] + resolution {
+                    done[q] = true;
+                } else {
+                    raises = true;
+                }
+                left[q] -= 1;
+                done[q] |= left[q] == 0;
+            }
+        }
+        if !raises {
             continue;
         }
+        let by_cusp = is[1];
         let c = match RulingProbe::new(sectioner, r, u.li, u.k, strips) {
             Some(mut probe) => {
                 probe.end_bounds = u.end_bounds;
@@ -1807,9 +1858,91 @@ fn cusp(
             }
             None => u.d,
         };
-        sides.take(c, u.on_ruling);
+        let at = RulingAt {
+            contour_loop: u.li,
+            point: u.k,
+            xyz: u.x.to_array(),
+        };
+        settled.take(c, at, by_cusp, u.on_ruling);
     }
-    (best, judged, sides)
+    (found, settled, true)
+}
+
+/// A layer's largest distances from the surface: over its whole boundary
+/// (`best`), over what is judged by its cusp (`judged`), and on its
+/// rulings, outside and inside (`sides`).
+#[derive(Clone, Copy)]
+struct Largest {
+    best: PlaneError,
+    judged: PlaneError,
+    sides: Sides,
+}
+
+impl Default for Largest {
+    fn default() -> Self {
+        Self {
+            best: PlaneError::NONE,
+            judged: PlaneError::NONE,
+            sides: Sides::default(),
+        }
+    }
+}
+
+impl Largest {
+    const UNBOUNDED: Self = Self {
+        best: PlaneError::UNBOUNDED,
+        judged: PlaneError::UNBOUNDED,
+        sides: Sides::UNBOUNDED,
+    };
+
+    /// Counts the signed distance `d` at `at` (judged by the cusp there
+    /// or not; on a ruling, or on a strip).
+    fn take(&mut self, d: f64, at: RulingAt, by_cusp: bool, on_ruling: bool) {
+        self.best.consider(d.abs(), at);
+        if by_cusp {
+            self.judged.consider(d.abs(), at);
+        }
+        self.sides.take(d, on_ruling);
+    }
+
+    /// The largest over everything, judged by the cusp, on the rulings,
+    /// outside and inside.
+    fn values(&self) -> [f64; 5] {
+        [
+            self.best.value,
+            self.judged.value,
+            self.sides.on_rulings,
+            self.sides.outside,
+            self.sides.inside,
+        ]
+    }
+
+    /// Each of them no more than `cap`'s.
+    fn capped(&self, cap: &Self) -> Self {
+        let least = |a: PlaneError, b: &PlaneError| if b.value < a.value { *b } else { a };
+        Self {
+            best: least(self.best, &cap.best),
+            judged: least(self.judged, &cap.judged),
+            sides: Sides {
+                outside: self.sides.outside.min(cap.sides.outside),
+                inside: self.sides.inside.min(cap.sides.inside),
+                on_rulings: self.sides.on_rulings.min(cap.sides.on_rulings),
+            },
+        }
+    }
+
+    /// Whether any of `settled`'s is below this one's by more than
+    /// `resolution`.
+    fn lowered_by(&self, settled: &Self, resolution: f64) -> bool {
+        self.values()
+            .iter()
+            .zip(settled.values())
+            .any(|(&f, s)| f > s + resolution)
+    }
+
+    fn into_parts(self) -> (PlaneError, PlaneError, Sides) {
+        (self.best, self.judged, self.sides)
+    }
 }
 
 /// The most material outside and inside a layer (the largest signed
@@ -1836,11 +1969,6 @@ impl Sides {
         if on_ruling {
             self.on_rulings = self.on_rulings.max(d.abs());
         }
-    }
-
-    /// Whether counting `d` would raise any of them.
-    fn raised_by(&self, d: f64, on_ruling: bool) -> bool {
-        d > self.outside || -d > self.inside || (on_ruling && d.abs() > self.on_rulings)
     }
 }
 

@@ -1299,11 +1299,12 @@ fn a_cusp_height_is_the_distance_at_its_point_on_real_files() {
 /// gaps) whose boundary runs along a junction and across a gap between
 /// faces: the cusp height is the most outside or inside, and the distance
 /// from the surface where it is reported. (The 3 mm layer at z = 23489.2
-/// read a cusp of 0.071 mm against 0.098 mm inside when the confirmation
-/// of a ruling's largest distance hid its next largest, itself a far local
-/// minimum; the 6 mm layer at z = 22853.0 read 0.236 mm outside where
-/// the nearest face's foot lay off its trimmed region and the face's
-/// edge, 0.003 mm away across a gap, was not measured.)
+/// read 0.098 mm at a point 3.5e-6 mm from the surface while values under
+/// the tolerance were not confirmed, and a cusp of 0.071 mm against
+/// 0.098 mm inside when only a ruling's largest distance was; the 6 mm
+/// layer at z = 22853.0 read 0.236 mm outside where the nearest face's
+/// foot lay off its trimmed region and the face's edge, 0.003 mm away
+/// across a gap, was not measured.)
 #[test]
 fn hammer_layers_along_a_junction_and_a_gap_report_the_distance_there() {
     let Some(dir) =

@@ -157,7 +157,7 @@ impl Planner<'_, '_> {
             &bottom,
             || self.plane_section(zt),
             limit,
-            scope.confirm_above(limit, self.settings.tolerance),
+            limit.min(self.settings.tolerance),
             scope,
         );
         (e, crossings)
@@ -278,7 +278,7 @@ impl Planner<'_, '_> {
                     &bottom,
                     &top,
                     f64::INFINITY,
-                    Scope::Full.confirm_above(f64::INFINITY, self.settings.tolerance),
+                    self.settings.tolerance,
                     Scope::Full,
                 )
             })
