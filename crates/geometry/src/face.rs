@@ -1054,7 +1054,8 @@ mod tests {
         };
         let b = f.surface.control_bbox();
         let tol = TRIM_POLYGON_RELATIVE * (b.max - b.min).length();
-        // (Off the circle by three times the tolerance, in mm.)
+        // (Three times the tolerance off the circle, in parameters: the
+        // plate is `size` mm a unit.)
         let off = 3.0 * tol / size;
         for k in 0..3600 {
             let a = TAU * (k as f64 + 0.5) / 3600.0;
