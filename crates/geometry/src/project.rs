@@ -180,22 +180,35 @@ impl SeedGrid {
                     continue;
                 }
                 let start = r * SEED_RUN;
-                for (idx, q) in self.points.iter().enumerate().skip(start).take(SEED_RUN) {
-                    let d = q.distance_squared(p);
-                    if out.len() < k || d < out[out.len() - 1].0 {
-                        // Grid points that coincide (a pole, a collapsed
-                        // edge) give one candidate, so the others come
-                        // from around them.
-                        if out.iter().any(|e| self.points[e.3].distance(*q) <= same) {
-                            continue;
-                        }
-                        let (i, j) = (idx % self.us.len(), idx / self.us.len());
-                        let pos = out.partition_point(|e| e.0 <= d);
-                        out.insert(pos, (d, self.us[i], self.vs[j], idx));
-                        out.truncate(k);
-                    }
+                for idx in start..(start + SEED_RUN).min(self.points.len()) {
+                    self.offer(idx, p, (k, same), out);
                 }
             }
+        }
+    }
+
+    /// Offers grid point `idx` to `out`, the `k` nearest to `p` so far
+    /// (nearest first, `(distance², u, v, index)`): kept where it is
+    /// nearer than the `k`-th and coincides (within `same`) with none of
+    /// them. (Grid points that coincide, a pole or a collapsed edge, give
+    /// one candidate, so the others come from around them.)
+    fn offer(
+        &self,
+        idx: usize,
+        p: DVec3,
+        (k, same): (usize, f64),
+        out: &mut Vec<(f64, f64, f64, usize)>,
+    ) {
+        let q = self.points[idx];
+        let d = q.distance_squared(p);
+        if out.len() < k || d < out[out.len() - 1].0 {
+            if out.iter().any(|e| self.points[e.3].distance(q) <= same) {
+                return;
+            }
+            let (i, j) = (idx % self.us.len(), idx / self.us.len());
+            let pos = out.partition_point(|e| e.0 <= d);
+            out.insert(pos, (d, self.us[i], self.vs[j], idx));
+            out.truncate(k);
         }
     }
 }
@@ -576,21 +589,13 @@ mod tests {
             "{}",
             grid.points.len()
         );
-        // The plain scan, as the grid's was before it skipped runs.
+        // The plain scan, as the grid's was before it skipped runs: every
+        // point offered in storage order.
         let plain = |p: DVec3, k: usize| {
             let mut out: Vec<(f64, f64, f64, usize)> = Vec::new();
             let same = SEED_COINCIDENCE * (1.0 + p.length());
-            for (idx, q) in grid.points.iter().enumerate() {
-                let d = q.distance_squared(p);
-                if out.len() < k || d < out[out.len() - 1].0 {
-                    if out.iter().any(|e| grid.points[e.3].distance(*q) <= same) {
-                        continue;
-                    }
-                    let (i, j) = (idx % grid.us.len(), idx / grid.us.len());
-                    let pos = out.partition_point(|e| e.0 <= d);
-                    out.insert(pos, (d, grid.us[i], grid.vs[j], idx));
-                    out.truncate(k);
-                }
+            for idx in 0..grid.points.len() {
+                grid.offer(idx, p, (k, same), &mut out);
             }
             out
         };

@@ -1972,10 +1972,11 @@ impl Sides {
     }
 }
 
-/// A distance from the surface over the confirmation threshold, kept to be
-/// confirmed at the end of [`cusp`] if it can still raise [`Sides`]: where
-/// (by ruling `k` of loop `li`, at `x`), the bounds of its ruling's ends,
-/// and whether it is on the ruling (else on its strip).
+/// A distance from the surface not yet confirmed (in a full measure, any;
+/// in the lower bound, one over the confirmation threshold), kept to be
+/// confirmed at the end of [`cusp`] if it can still raise what is settled
+/// ([`Largest`]): where (by ruling `k` of loop `li`, at `x`), the bounds of
+/// its ruling's ends, and whether it is on the ruling (else on its strip).
 struct Unconfirmed {
     d: f64,
     li: usize,
@@ -1991,8 +1992,9 @@ struct Unconfirmed {
 /// then lower bounds (enough to reject the layer; `f64::INFINITY` for the
 /// full measurement). A distance from the surface over `confirm_above`
 /// that would raise the cusp height or the layer's measure is confirmed
-/// by a search of every face (the tolerance: the values that decide, or
-/// that a report shows over it).
+/// by a search of every face at once (the tolerance: the values that
+/// decide); a full measure confirms the others it reports at its end
+/// ([`cusp`]).
 pub fn exact_error(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
