@@ -1244,6 +1244,34 @@ fn brute_force_distance(
     best
 }
 
+/// What is wrong with the cusp height of `e` (of the layer `layer` of
+/// `m`): not the larger of the most outside and inside (to 1e-9 mm), or
+/// not the brute-force distance where it is reported (to 1e-6 mm).
+fn cusp_failures(
+    layer: &str,
+    m: &trusurf_geometry::Model,
+    tests: &[InsideTest<'_>],
+    e: &trusurf_slicer::exact::ExactError,
+) -> Vec<String> {
+    let mut failures = Vec::new();
+    if (e.cusp - e.outside.max(e.inside)).abs() > 1e-9 {
+        failures.push(format!(
+            "{layer}: cusp {} but most outside {} and inside {}",
+            e.cusp, e.outside, e.inside
+        ));
+    }
+    if let Some(at) = e.cusp_at {
+        let truth = brute_force_distance(m, tests, glam::DVec3::from_array(at.xyz));
+        if (truth - e.cusp).abs() > 1e-6 {
+            failures.push(format!(
+                "{layer}: cusp {} at {:?}, the distance there {truth}",
+                e.cusp, at.xyz
+            ));
+        }
+    }
+    failures
+}
+
 /// On real files, every layer's cusp height is the distance from the
 /// surface at the point where it is reported (a far local minimum of the
 /// distance taken for the nearest point would report more), and it is
@@ -1275,28 +1303,15 @@ fn a_cusp_height_is_the_distance_at_its_point_on_real_files() {
         let tests: Vec<InsideTest<'_>> = m.faces.iter().map(InsideTest::new).collect();
         for l in &plan.layers {
             let (e, _) = p.exact_layer(l.z_bottom, l.thickness).unwrap();
-            let sides = e.outside.max(e.inside);
-            if (e.cusp - sides).abs() > 1e-9 {
-                failures.push(format!(
-                    "{name} layer {}: cusp {} but most outside {} and inside {}",
-                    l.index, e.cusp, e.outside, e.inside
-                ));
-            }
-            let Some(at) = e.cusp_at else { continue };
-            let truth = brute_force_distance(&m, &tests, glam::DVec3::from_array(at.xyz));
-            if (truth - e.cusp).abs() > 1e-6 {
-                failures.push(format!(
-                    "{name} layer {}: cusp {} at {:?}, the distance there {truth}",
-                    l.index, e.cusp, at.xyz
-                ));
-            }
+            let layer = format!("{name} layer {}", l.index);
+            failures.extend(cusp_failures(&layer, &m, &tests, &e));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// Two layers of `hammer.iges` (38 m long, 58 trimmed faces that meet with
-/// gaps) whose boundary runs along a junction and across a gap between
+/// Two layers of `hammer.iges` (38 m long, 45 faces, whose trimming
+/// curves lie up to 2.5 mm off their surfaces, an exporter's sewing gap) whose boundary runs along a junction and across a gap between
 /// faces: the cusp height is the most outside or inside, and the distance
 /// from the surface where it is reported. (The 3 mm layer at z = 23489.2
 /// read 0.098 mm at a point 3.5e-6 mm from the surface while values under
@@ -1322,21 +1337,8 @@ fn hammer_layers_along_a_junction_and_a_gap_report_the_distance_there() {
         (22853.036979999997, 6.042310000004363),
     ] {
         let (e, _) = p.exact_layer(z0, t).unwrap();
-        let sides = e.outside.max(e.inside);
-        if (e.cusp - sides).abs() > 1e-9 {
-            failures.push(format!(
-                "z {z0}: cusp {} but most outside {} and inside {}",
-                e.cusp, e.outside, e.inside
-            ));
-        }
-        let at = e.cusp_at.expect("a cusp measured");
-        let truth = brute_force_distance(&m, &tests, glam::DVec3::from_array(at.xyz));
-        if (truth - e.cusp).abs() > 1e-6 {
-            failures.push(format!(
-                "z {z0}: cusp {} at {:?}, the distance there {truth}",
-                e.cusp, at.xyz
-            ));
-        }
+        assert!(e.cusp_at.is_some(), "z {z0}: no cusp measured");
+        failures.extend(cusp_failures(&format!("z {z0}"), &m, &tests, &e));
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
