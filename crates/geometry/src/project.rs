@@ -164,6 +164,19 @@ impl SeedGrid {
     /// would, skipping the runs that cannot hold one nearer than the
     /// `k`-th so far: the same candidates, in the same order.)
     fn nearest(&self, p: DVec3, k: usize, out: &mut Vec<(f64, f64, f64, usize)>) {
+        self.nearest_in(p, k, &|_, _| true, out);
+    }
+
+    /// [`Self::nearest`] among the grid parameters `(u, v)` that `region`
+    /// holds. (A run's box holds all its points, so one no nearer than
+    /// the `k`-th holds none of the region's nearer either.)
+    fn nearest_in(
+        &self,
+        p: DVec3,
+        k: usize,
+        region: &dyn Fn(f64, f64) -> bool,
+        out: &mut Vec<(f64, f64, f64, usize)>,
+    ) {
         out.clear();
         let same = SEED_COINCIDENCE * (1.0 + p.length());
         // (Nothing is skipped until `k` are found.)
@@ -181,7 +194,7 @@ impl SeedGrid {
                 }
                 let start = r * SEED_RUN;
                 for idx in start..(start + SEED_RUN).min(self.points.len()) {
-                    self.offer(idx, p, (k, same), out);
+                    self.offer(idx, p, (k, same), region, out);
                 }
             }
         }
@@ -189,23 +202,28 @@ impl SeedGrid {
 
     /// Offers grid point `idx` to `out`, the `k` nearest to `p` so far
     /// (nearest first, `(distance², u, v, index)`): kept where it is
-    /// nearer than the `k`-th and coincides (within `same`) with none of
-    /// them. (Grid points that coincide, a pole or a collapsed edge, give
-    /// one candidate, so the others come from around them.)
+    /// nearer than the `k`-th, `region` holds its parameters and it
+    /// coincides (within `same`) with none of them. (Grid points that
+    /// coincide, a pole or a collapsed edge, give one candidate, so the
+    /// others come from around them.)
     fn offer(
         &self,
         idx: usize,
         p: DVec3,
         (k, same): (usize, f64),
+        region: &dyn Fn(f64, f64) -> bool,
         out: &mut Vec<(f64, f64, f64, usize)>,
     ) {
         let q = self.points[idx];
         let d = q.distance_squared(p);
         if out.len() < k || d < out[out.len() - 1].0 {
+            let (i, j) = (idx % self.us.len(), idx / self.us.len());
+            if !region(self.us[i], self.vs[j]) {
+                return;
+            }
             if out.iter().any(|e| self.points[e.3].distance(q) <= same) {
                 return;
             }
-            let (i, j) = (idx % self.us.len(), idx / self.us.len());
             let pos = out.partition_point(|e| e.0 <= d);
             out.insert(pos, (d, self.us[i], self.vs[j], idx));
             out.truncate(k);
@@ -415,6 +433,29 @@ pub fn closest_point_with(
     best.unwrap_or_else(|| refine(s, p, s.domain()[0].0, s.domain()[1].0, options))
 }
 
+/// Closest point to `p` of the part of the surface that `region` holds
+/// (a trimmed face's region, by its parameters): refined from the grid
+/// seeds inside it, kept where the foot stays inside; `None` where none
+/// does. (The nearest point of a trimmed region is such a foot or on its
+/// boundary, which this leaves to the caller: where the whole surface's
+/// nearest point lies outside the region, another local minimum inside
+/// can be nearer than the boundary.)
+pub fn closest_point_within(
+    s: &NurbsSurface,
+    grid: &SeedGrid,
+    p: DVec3,
+    options: &ProjectOptions,
+    region: &dyn Fn(f64, f64) -> bool,
+) -> Option<Projection> {
+    let mut seeds = Vec::with_capacity(options.candidates);
+    grid.nearest_in(p, options.candidates.max(1), region, &mut seeds);
+    seeds
+        .iter()
+        .map(|&(_, u, v, _)| refine(s, p, u, v, options))
+        .filter(|pr| region(pr.u, pr.v))
+        .min_by(|a, b| a.distance.total_cmp(&b.distance))
+}
+
 /// Closest point of the surface to `p`.
 pub fn closest_point(s: &NurbsSurface, p: DVec3, options: &ProjectOptions) -> Projection {
     let grid = SeedGrid::new(s, options);
@@ -595,7 +636,7 @@ mod tests {
             let mut out: Vec<(f64, f64, f64, usize)> = Vec::new();
             let same = SEED_COINCIDENCE * (1.0 + p.length());
             for idx in 0..grid.points.len() {
-                grid.offer(idx, p, (k, same), &mut out);
+                grid.offer(idx, p, (k, same), &|_, _| true, &mut out);
             }
             out
         };
@@ -609,6 +650,45 @@ mod tests {
                 assert_eq!(out, plain(p, k), "p {p}, k {k}");
             }
         }
+    }
+
+    /// An elliptic cylinder (semi-axes 100 and 50 mm) and a point 5 mm off
+    /// its axis towards the minor axis's end at y = 50: the distance has
+    /// local minima at both ends of the minor axis (45 and 55 mm away).
+    /// Within the half y < 0, which the surface's nearest point is not in,
+    /// the nearest is the other minimum, inside that half, not its
+    /// boundary (the major axis's ends, 100 mm away).
+    #[test]
+    fn the_nearest_point_within_a_region_is_its_own_local_minimum() {
+        let line = NurbsCurve::line(DVec3::new(50.0, 0.0, -10.0), DVec3::new(50.0, 0.0, 10.0));
+        let s = NurbsSurface::revolve(&line, DVec3::ZERO, DVec3::Z, 0.0, TAU)
+            .unwrap()
+            .transformed(&glam::DAffine3::from_scale(DVec3::new(2.0, 1.0, 1.0)));
+        let options = ProjectOptions::default();
+        let grid = SeedGrid::new(&s, &options);
+        let p = DVec3::new(0.0, 5.0, 0.0);
+        let whole = closest_point_with(&s, &grid, p, &options);
+        assert!(
+            (whole.point - DVec3::new(0.0, 50.0, 0.0)).length() < 1e-6,
+            "{:?}",
+            whole.point
+        );
+        let below = |u: f64, v: f64| s.point(u, v).y < 0.0;
+        let within = closest_point_within(&s, &grid, p, &options, &below).unwrap();
+        assert!(
+            (within.point - DVec3::new(0.0, -50.0, 0.0)).length() < 1e-6
+                && (within.distance - 55.0).abs() < 1e-9,
+            "{:?} at {}",
+            within.point,
+            within.distance
+        );
+        // A region whose nearest point is on its boundary has no foot
+        // inside it: the whole surface's foot lies beyond.
+        let beside = |u: f64, v: f64| {
+            let q = s.point(u, v);
+            q.x > 60.0 && q.y > 0.0
+        };
+        assert!(closest_point_within(&s, &grid, p, &options, &beside).is_none());
     }
 
     #[test]

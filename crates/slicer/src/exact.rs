@@ -1027,14 +1027,27 @@ fn surface_distance(
     // A foot inside the face's trimmed region that the search of the whole
     // face replaces by a nearer one outside it is still a point of the
     // part: kept, for the nearest point of the trimmed face is either
-    // such an inner one or on the face's boundary.
+    // such an inner one or on the face's boundary. (Where the face is
+    // searched whole, the inner one is the nearest of the feet from the
+    // seeds inside the trimming: `bug22869_Spring.igs`'s helix lies 0.005
+    // mm from a point by the part, off its trimmed region, whose nearest
+    // point of the part is 0.21 mm away inside it, not the Newton foot's
+    // 0.34 mm.)
     let mut inner: Option<trusurf_geometry::Projection> = None;
     if lost || on_edge {
         let q = sectioner.closest_point(g.at.face, x, &project);
         if q.distance < pr.distance {
             let face = &faces[g.at.face];
-            if face.contains_uv(pr.u, pr.v) && !face.contains_uv(q.u, q.v) {
-                inner = Some(pr);
+            if !face.contains_uv(q.u, q.v) {
+                let within = lost
+                    .then(|| sectioner.closest_point_within(g.at.face, x, &project))
+                    .flatten();
+                inner = face
+                    .contains_uv(pr.u, pr.v)
+                    .then_some(pr)
+                    .into_iter()
+                    .chain(within)
+                    .min_by(|a, b| a.distance.total_cmp(&b.distance));
             }
             pr = q;
         }
@@ -1077,52 +1090,62 @@ fn surface_distance(
         if (b.min - x).max(x - b.max).max(DVec3::ZERO).length() >= best.abs() {
             continue;
         }
-        let q = sectioner.closest_point(fi, x, &project);
+        let mut q = sectioner.closest_point(fi, x, &project);
         if q.distance >= best.abs() {
             continue;
         }
         // A foot outside the face's trimmed region is no point of the
-        // part: the nearest point of that face is then on its boundary.
-        // Where faces meet, that is a neighbour's too, but across a gap
-        // between them it is not: the boundary is measured. (Its side, on
-        // a rim, is the own face's, as below.)
+        // part: the nearest point of that face is then on its boundary, or
+        // (searched whole) a foot from a seed inside it. Where faces meet,
+        // the boundary is a neighbour's too, but across a gap between them
+        // it is not: it is measured. (Its side, on a rim, is the own
+        // face's, as below.)
         if !f.contains_uv(q.u, q.v) {
             let rim = sectioner.trim_distance(fi, x);
-            if rim < best.abs() {
-                best = rim.copysign(own);
-            }
-        } else {
-            // The other face is oriented by the contour point's normal,
-            // but a horizontal face (the part's base or top, which the
-            // layer's planes run beside) faces away from the contour
-            // point's height where the point is right over it, and across
-            // a sharp edge (or off a horizontal face's rim) the normals
-            // say nothing: the side is the own face's.
-            best = match q.normal {
-                Some(n)
-                    if n.z.abs() >= HORIZONTAL_FACE_COSINE
-                        && (x.z - q.point.z).abs() >= HORIZONTAL_FACE_COSINE * q.distance =>
-                {
-                    let outward = if g.at.xyz.z >= q.point.z { -1.0 } else { 1.0 };
-                    q.distance.copysign((x.z - q.point.z) * outward)
-                }
-                Some(n)
-                    if n.z.abs() >= HORIZONTAL_FACE_COSINE
-                        || n.dot(g.normal).abs() < ORIENTING_COSINE =>
-                {
-                    // That face's own side, where it is known and the foot
-                    // is one along its normal (not on its rim).
-                    let along = (x - q.point).dot(n);
-                    match face_sides.get(fi) {
-                        Some(&side) if along.abs() >= ORIENTING_COSINE * q.distance => {
-                            q.distance.copysign(along * side)
-                        }
-                        _ => q.distance.copysign(own),
+            let within = lost
+                .then(|| sectioner.closest_point_within(fi, x, &project))
+                .flatten()
+                .filter(|w| w.distance < rim.min(best.abs()));
+            match within {
+                Some(w) => q = w,
+                None => {
+                    if rim < best.abs() {
+                        best = rim.copysign(own);
                     }
+                    continue;
                 }
-                _ => signed(&q),
-            };
+            }
         }
+        // The other face is oriented by the contour point's normal,
+        // but a horizontal face (the part's base or top, which the
+        // layer's planes run beside) faces away from the contour
+        // point's height where the point is right over it, and across
+        // a sharp edge (or off a horizontal face's rim) the normals
+        // say nothing: the side is the own face's.
+        best = match q.normal {
+            Some(n)
+                if n.z.abs() >= HORIZONTAL_FACE_COSINE
+                    && (x.z - q.point.z).abs() >= HORIZONTAL_FACE_COSINE * q.distance =>
+            {
+                let outward = if g.at.xyz.z >= q.point.z { -1.0 } else { 1.0 };
+                q.distance.copysign((x.z - q.point.z) * outward)
+            }
+            Some(n)
+                if n.z.abs() >= HORIZONTAL_FACE_COSINE
+                    || n.dot(g.normal).abs() < ORIENTING_COSINE =>
+            {
+                // That face's own side, where it is known and the foot
+                // is one along its normal (not on its rim).
+                let along = (x - q.point).dot(n);
+                match face_sides.get(fi) {
+                    Some(&side) if along.abs() >= ORIENTING_COSINE * q.distance => {
+                        q.distance.copysign(along * side)
+                    }
+                    _ => q.distance.copysign(own),
+                }
+            }
+            _ => signed(&q),
+        };
     }
     // (Nothing is farther than the anchor.)
     let best = if best.abs() > reach {
@@ -1467,6 +1490,10 @@ pub const STRIP_SAMPLES: [f64; 3] = [0.25, 0.5, 0.75];
 /// Points of a strip the placement measures: [`STRIP_SAMPLES`] along both
 /// of its ends.
 pub(crate) const STRIP_POINTS: usize = 2 * STRIP_SAMPLES.len();
+/// Points along a strip's end (evenly spaced, its rulings' ends left out)
+/// at which it is searched where its model does not hold (see
+/// [`cusp_steered`]) before the largest is refined.
+pub const STRIP_SCAN: usize = 7;
 
 /// A signed distance to the surface measured at `x`, and whether it is
 /// confirmed by a search of the whole model ([`RulingProbe::confirm`]).
@@ -1542,35 +1569,54 @@ fn cusp(
     scope: Scope,
 ) -> (PlaneError, PlaneError, Sides) {
     let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
-    let measure = |cap: &Largest| {
+    let measure = |cap: &Largest, suspect: &[EndOfRuling]| {
         cusp_steered(
             sectioner,
             r,
             ends_in_plane,
             (limit, confirm_above),
             scope,
-            cap,
+            (cap, suspect),
         )
     };
-    let (found, settled, whole) = measure(&Largest::UNBOUNDED);
-    if whole && found.lowered_by(&settled, resolution) {
-        measure(&settled).1.into_parts()
+    let (found, settled, whole, lowered) = measure(&Largest::UNBOUNDED, &[]);
+    if whole && (found.lowered_by(&settled, resolution) || !lowered.is_empty()) {
+        measure(&settled, &lowered).1.into_parts()
     } else {
         settled.into_parts()
     }
 }
 
+/// A ruling's end: its loop, its index in the loop, and which end (0 at
+/// the bottom plane, 1 at the top).
+type EndOfRuling = (usize, usize, usize);
+
 /// [`cusp`]'s measure, its searches steered by the distances found but
-/// never by more than `cap`; the largest distances found and settled, and
-/// whether the measure went to its end (not stopped over the limit).
+/// never by more than `cap`, and the strips beside the ruling ends in
+/// `suspect` searched with confirmed distances; the largest distances
+/// found and settled, whether the measure went to its end (not stopped
+/// over the limit), and the ruling ends whose distance the end's
+/// confirmation lowered by more than the resolution.
+///
+/// A strip's model (the cubic from its rulings' end distances and
+/// gradients) holds only where both ends' feet are the nearest points: a
+/// far local minimum's foot gives a value and a gradient of another part
+/// of the surface. So a strip beside an end whose confirmation lowered it
+/// is searched point by point instead, each distance confirmed: at once
+/// where the end is confirmed as it is measured, and in [`cusp`]'s second
+/// measure where it is confirmed at the end. (`hammer.iges`'s layer at
+/// z = 23476.13681: ruling 95 of loop 2 reads -0.0709 mm at its bottom
+/// end, a foot on a face beyond the one it lies on, -1.7e-6 mm confirmed;
+/// its strip's model to ruling 94 peaked at 0.0068 mm where the strip
+/// runs 0.0456 mm outside.)
 fn cusp_steered(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
     ends_in_plane: &[Vec<Vec<f64>>; 2],
     (limit, confirm_above): (f64, f64),
     scope: Scope,
-    cap: &Largest,
-) -> (Largest, Largest, bool) {
+    (cap, suspect): (&Largest, &[EndOfRuling]),
+) -> (Largest, Largest, bool, Vec<EndOfRuling>) {
     // The largest distances as found (they steer the searches and stop a
     // measure over `limit`), and as settled: confirmed, or (for the lower
     // bound, which only rejects) at most `confirm_above`. A full measure's
@@ -1586,6 +1632,9 @@ fn cusp_steered(
     let mut unconfirmed: Vec<Unconfirmed> = Vec::with_capacity(kept);
     let resolution = PEAK_RESOLUTION * sectioner.options().chord_tolerance;
     let strips = scope == Scope::Full;
+    // (Ends confirmed lower as they are measured, and at the end.)
+    let mut lowered_now: Vec<EndOfRuling> = Vec::new();
+    let mut lowered_at_end: Vec<EndOfRuling> = Vec::new();
     for (li, l) in r.loops.iter().enumerate() {
         // A distance `d` at `x` by ruling `k` (on it or on its strip) over
         // `confirm_above` that would raise the largest so far is confirmed
@@ -1609,7 +1658,7 @@ fn cusp_steered(
         // at most `confirm_above`), else kept for the end.
         let mut count = |(d, confirmed): (f64, bool),
                          (probe, k, x): (&RulingProbe<'_>, usize, DVec3),
-                         on_ruling: bool,
+                         (on_ruling, end): (bool, Option<usize>),
                          (found, settled): (&mut Largest, &mut Largest)| {
             let at = RulingAt {
                 contour_loop: li,
@@ -1632,6 +1681,7 @@ fn cusp_steered(
                     x,
                     end_bounds: probe.end_bounds,
                     on_ruling,
+                    end,
                 });
             }
         };
@@ -1640,7 +1690,7 @@ fn cusp_steered(
         let mut ends = Vec::with_capacity(l.len());
         for k in 0..l.len() {
             let Some(mut probe) = RulingProbe::new(sectioner, r, li, k, strips) else {
-                return (Largest::UNBOUNDED, Largest::UNBOUNDED, false);
+                return (Largest::UNBOUNDED, Largest::UNBOUNDED, false, Vec::new());
             };
             // Each end lies in a layer plane: its distance from the exact
             // section there (from a point of the part) bounds its distance
@@ -1654,12 +1704,18 @@ fn cusp_steered(
             let mut worst = (0.0f64, 0.0f64);
             let tangent = !r.by_cusp[li][k] && r.shift[li][k] == 0.0;
             let samples = probe.samples_hinted(&mut hints, tangent);
-            // (Its samples and refined peak, signed, and where.)
+            // (Its samples and refined peak, signed, and where; which end
+            // of the ruling.)
             let mut measured = [None; SAMPLES + 1];
             for (slot, x) in samples.iter().enumerate() {
                 let Some(x) = x else { continue };
                 let at = probe.point(x.t);
-                measured[slot] = Some((x.d, at));
+                let end = match slot {
+                    0 => Some(0),
+                    s if s == SAMPLES - 1 => Some(1),
+                    _ => None,
+                };
+                measured[slot] = Some((x.d, at, end));
                 if x.d.abs() > worst.0 {
                     worst = (x.d.abs(), x.t);
                 }
@@ -1699,7 +1755,7 @@ fn cusp_steered(
                 };
                 if let Some((t, _)) = refine_max(&f, t0, RULING_BRACKET, search) {
                     // (Its side: the peak's sign, measured again.)
-                    measured[SAMPLES] = Some((probe.on_ruling(t), probe.point(t)));
+                    measured[SAMPLES] = Some((probe.on_ruling(t), probe.point(t), None));
                 }
             }
             // Each distance on the ruling, confirmed where it decides:
@@ -1707,32 +1763,57 @@ fn cusp_steered(
             // far local minimum of the distance), the next may decide in
             // its place. (On the stack; ties in the order measured.)
             measured.sort_by(|a, b| {
-                let size = |m: &Option<(f64, DVec3)>| m.map_or(f64::NEG_INFINITY, |m| m.0.abs());
+                let size = |m: &Option<(f64, DVec3, Option<usize>)>| {
+                    m.map_or(f64::NEG_INFINITY, |m| m.0.abs())
+                };
                 size(b).total_cmp(&size(a))
             });
-            for (d, x) in measured.into_iter().flatten() {
+            for (d, x, end) in measured.into_iter().flatten() {
+                let (c, confirmed) = decisive(&probe, k, d, x, (&found.best, &found.judged));
+                if let Some(end) = end.filter(|_| confirmed && c.abs() < d.abs() - resolution) {
+                    lowered_now.push((li, k, end));
+                }
                 count(
-                    decisive(&probe, k, d, x, (&found.best, &found.judged)),
+                    (c, confirmed),
                     (&probe, k, x),
-                    true,
+                    (true, end),
                     (&mut found, &mut settled),
                 );
             }
             if found.judged.value > limit {
-                return (found, settled, false);
+                return (found, settled, false, Vec::new());
             }
             ends.push([samples[0], samples[RULING_SAMPLES.len() - 1]]);
             probes.push(probe);
         }
-        // The strips along the layer's planes: measured where the model
-        // of an edge cannot be made, else modelled, highest first.
+        // The strips along the layer's planes: searched point by point
+        // beside a suspect end, measured where the model of an edge cannot
+        // be made, else modelled, highest first.
         let n = probes.len();
+        let is_suspect = |k: usize, end: usize| {
+            let e = (li, k, end);
+            suspect.contains(&e) || lowered_now.contains(&e)
+        };
         let mut peaks: Vec<(f64, f64, usize, f64, f64)> = Vec::new();
         for (k, probe) in probes.iter().enumerate() {
             for (end, t) in [(0, 0.0), (1, 1.0)] {
                 let Some(x) = probe.strip_point(t) else {
                     continue;
                 };
+                if is_suspect(k, end) || is_suspect((k + 1) % n, end) {
+                    for (d, x) in strip_searched(probe, t, resolution) {
+                        count(
+                            (d, true),
+                            (probe, k, x),
+                            (false, None),
+                            (&mut found, &mut settled),
+                        );
+                    }
+                    if found.judged.value > limit {
+                        return (found, settled, false, Vec::new());
+                    }
+                    continue;
+                }
                 let model = ends[k][end]
                     .zip(ends[(k + 1) % n][end])
                     .and_then(|(a, b)| probe.strip_model(&a, &b, t));
@@ -1756,7 +1837,7 @@ fn cusp_steered(
                         count(
                             decisive(probe, k, probe.distance(x), x, (&found.best, &found.judged)),
                             (probe, k, x),
-                            false,
+                            (false, None),
                             (&mut found, &mut settled),
                         );
                     }
@@ -1795,12 +1876,12 @@ fn cusp_steered(
                 count(
                     decisive(probe, k, sign * v, x, (&found.best, &found.judged)),
                     (probe, k, x),
-                    false,
+                    (false, None),
                     (&mut found, &mut settled),
                 );
             }
             if found.judged.value > limit {
-                return (found, settled, false);
+                return (found, settled, false, Vec::new());
             }
         }
     }
@@ -1858,6 +1939,9 @@ fn cusp_steered(
             }
             None => u.d,
         };
+        if let Some(end) = u.end.filter(|_| c.abs() < u.d.abs() - resolution) {
+            lowered_at_end.push((u.li, u.k, end));
+        }
         let at = RulingAt {
             contour_loop: u.li,
             point: u.k,
@@ -1865,7 +1949,42 @@ fn cusp_steered(
         };
         settled.take(c, at, by_cusp, u.on_ruling);
     }
-    (found, settled, true)
+    (found, settled, true, lowered_at_end)
+}
+
+/// Points along a strip's end searched for the largest distance without a
+/// model: [`STRIP_SCAN`] points, each distance confirmed by a search of
+/// the whole model, and the largest refined between its neighbours.
+/// Signed distances, and where.
+fn strip_searched(
+    probe: &RulingProbe<'_>,
+    t: f64,
+    resolution: f64,
+) -> impl Iterator<Item = (f64, DVec3)> {
+    let at = |s: f64| {
+        probe
+            .strip_at(t, s)
+            .map(|x| (probe.confirmed(x, probe.distance(x)), x))
+    };
+    let step = 1.0 / (STRIP_SCAN + 1) as f64;
+    let scanned: Vec<(f64, f64, DVec3)> = (1..=STRIP_SCAN)
+        .filter_map(|i| {
+            let s = i as f64 * step;
+            at(s).map(|(d, x)| (s, d, x))
+        })
+        .collect();
+    let peak = scanned
+        .iter()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        .and_then(|&(s0, _, _)| {
+            let f = |s: f64| at(s).map(|(d, _)| d.abs());
+            let search = PeakSearch::Golden {
+                resolution,
+                ceiling: None,
+            };
+            refine_max(&f, s0, step, search).and_then(|(s, _)| at(s))
+        });
+    scanned.into_iter().map(|(_, d, x)| (d, x)).chain(peak)
 }
 
 /// A layer's largest distances from the surface: over its whole boundary
@@ -1984,6 +2103,9 @@ struct Unconfirmed {
     x: DVec3,
     end_bounds: [f64; 2],
     on_ruling: bool,
+    /// Which end of its ruling it is (0 at the bottom, 1 at the top),
+    /// where it is one.
+    end: Option<usize>,
 }
 
 /// The exact errors of a layer whose rulings are `r`; `bottom` and `top`

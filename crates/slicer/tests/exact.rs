@@ -1342,3 +1342,59 @@ fn hammer_layers_along_a_junction_and_a_gap_report_the_distance_there() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// A strip beside a ruling end whose first foot is a far local minimum:
+/// `hammer.iges`'s 5.07 mm layer at z = 23476.13681 (a layer of its plan at
+/// 0.1 mm), whose ruling 95 of loop 2 runs onto a face beyond the one it
+/// lies on. The strip at the bottom plane passing nearest a point by that
+/// ruling's end, sampled at 8 points by brute force: the cusp height is at
+/// least their largest distance from the part, and the distance where it
+/// is reported. (The strip's model, made from the far foot's value and
+/// gradient, peaked at 0.0068 mm, and the layer read 0.0081 mm where the
+/// strip runs 0.0676 mm outside.)
+#[test]
+fn a_strip_beside_a_far_foot_is_searched_on_real_files() {
+    use trusurf_geometry::glam::DVec3;
+    let Some(dir) = fixtures_or_skip("a_strip_beside_a_far_foot_is_searched_on_real_files") else {
+        return;
+    };
+    let m = trusurf_iges::read_file(&dir.join("real/occt/hammer.iges")).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+    let tests: Vec<InsideTest<'_>> = m.faces.iter().map(InsideTest::new).collect();
+    let (z0, t) = (23476.13681, 5.069241792989487);
+    let near = DVec3::new(1176.706, 21083.142, z0);
+    let (e, _) = p.exact_layer(z0, t).unwrap();
+    let r = p.rulings(z0, t).unwrap();
+    let end = |g: &trusurf_slicer::contour::PointGeometry| {
+        g.at.xyz + g.cutting * ((z0 - r.z_cut) / g.cutting.z)
+    };
+    // (The strip's ends, and how far it passes from the point.)
+    let mut nearest: Option<(f64, DVec3, DVec3)> = None;
+    for l in &r.loops {
+        let n = l.len();
+        for k in 0..n {
+            let (g, h) = (&l[k], &l[(k + 1) % n]);
+            if g.at.face != h.at.face {
+                continue;
+            }
+            let (a, b) = (end(g), end(h));
+            let along = ((near - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+            let d = (a.lerp(b, along) - near).length();
+            if nearest.is_none_or(|(e, _, _)| d < e) {
+                nearest = Some((d, a, b));
+            }
+        }
+    }
+    let (_, a, b) = nearest.expect("the layer has strips");
+    let independent = (1..=8)
+        .map(|i| brute_force_distance(&m, &tests, a.lerp(b, i as f64 / 9.0)))
+        .fold(0.0, f64::max);
+    let failures = cusp_failures(&format!("z {z0}"), &m, &tests, &e);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert!(
+        e.cusp >= independent - 1e-6 && independent > 0.05,
+        "cusp {} against {independent} by brute force along the strip",
+        e.cusp
+    );
+}

@@ -615,6 +615,23 @@ impl<'m> Sectioner<'m> {
         trusurf_geometry::project::closest_point_with(s, grid, x, options)
     }
 
+    /// The closest point to `x` of face `f`'s trimmed region, off its
+    /// boundary: [`Self::closest_point`] from the seeds inside the
+    /// trimming, kept where the foot stays inside (`None` where none
+    /// does; the boundary is [`Self::trim_distance`]'s).
+    pub fn closest_point_within(
+        &self,
+        f: usize,
+        x: DVec3,
+        options: &trusurf_geometry::ProjectOptions,
+    ) -> Option<trusurf_geometry::Projection> {
+        let face = &self.model.faces[f];
+        let s = &face.surface;
+        let grid = self.seed_grids[f].get_or_init(|| trusurf_geometry::SeedGrid::new(s, options));
+        let region = |u: f64, v: f64| face.contains_uv(u, v);
+        trusurf_geometry::project::closest_point_within(s, grid, x, options, &region)
+    }
+
     /// The model being sectioned.
     pub fn model(&self) -> &'m Model {
         self.model
