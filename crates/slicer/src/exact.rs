@@ -1490,6 +1490,13 @@ pub const STRIP_SAMPLES: [f64; 3] = [0.25, 0.5, 0.75];
 /// Points of a strip the placement measures: [`STRIP_SAMPLES`] along both
 /// of its ends.
 pub(crate) const STRIP_POINTS: usize = 2 * STRIP_SAMPLES.len();
+/// Least cosine between the distance's gradients (the oriented normals at
+/// the feet) at a strip's two ends for its model to be taken: below it the
+/// feet lie on parts of the surface turned more than 60 degrees apart
+/// across a strip a chord long on one face, a far foot or a fold the cubic
+/// cannot follow, and the strip is searched point by point (see
+/// [`cusp_steered`]).
+pub const STRIP_GRADIENT_COSINE: f64 = 0.5;
 /// Points along a strip's end (evenly spaced, its rulings' ends left out)
 /// at which it is searched where its model does not hold (see
 /// [`cusp_steered`]) before the largest is refined.
@@ -1787,12 +1794,20 @@ fn cusp_steered(
             probes.push(probe);
         }
         // The strips along the layer's planes: searched point by point
-        // beside a suspect end, measured where the model of an edge cannot
-        // be made, else modelled, highest first.
+        // beside a suspect end or where the gradients at its ends turn
+        // apart, measured where the model of an edge cannot be made, else
+        // modelled, highest first.
         let n = probes.len();
         let is_suspect = |k: usize, end: usize| {
             let e = (li, k, end);
             suspect.contains(&e) || lowered_now.contains(&e)
+        };
+        let turned = |a: Option<Sample>, b: Option<Sample>| match (a, b) {
+            (Some(a), Some(b)) => match (a.gradient, b.gradient) {
+                (Some(p), Some(q)) => p.dot(q) < STRIP_GRADIENT_COSINE,
+                _ => false,
+            },
+            _ => false,
         };
         let mut peaks: Vec<(f64, f64, usize, f64, f64)> = Vec::new();
         for (k, probe) in probes.iter().enumerate() {
@@ -1800,7 +1815,9 @@ fn cusp_steered(
                 let Some(x) = probe.strip_point(t) else {
                     continue;
                 };
-                if is_suspect(k, end) || is_suspect((k + 1) % n, end) {
+                let kn = (k + 1) % n;
+                if is_suspect(k, end) || is_suspect(kn, end) || turned(ends[k][end], ends[kn][end])
+                {
                     for (d, x) in strip_searched(probe, t, resolution) {
                         count(
                             (d, true),

@@ -1343,42 +1343,31 @@ fn hammer_layers_along_a_junction_and_a_gap_report_the_distance_there() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// A strip beside a ruling end whose first foot is a far local minimum:
-/// `hammer.iges`'s 5.07 mm layer at z = 23476.13681 (a layer of its plan at
-/// 0.1 mm), whose ruling 95 of loop 2 runs onto a face beyond the one it
-/// lies on. The strip at the bottom plane passing nearest a point by that
-/// ruling's end, sampled at 8 points by brute force: the cusp height is at
-/// least their largest distance from the part, and the distance where it
-/// is reported. (The strip's model, made from the far foot's value and
-/// gradient, peaked at 0.0068 mm, and the layer read 0.0081 mm where the
-/// strip runs 0.0676 mm outside.)
-#[test]
-fn a_strip_beside_a_far_foot_is_searched_on_real_files() {
-    use trusurf_geometry::glam::DVec3;
-    let Some(dir) = fixtures_or_skip("a_strip_beside_a_far_foot_is_searched_on_real_files") else {
-        return;
-    };
-    let m = trusurf_iges::read_file(&dir.join("real/occt/hammer.iges")).unwrap();
-    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
-    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
-    let tests: Vec<InsideTest<'_>> = m.faces.iter().map(InsideTest::new).collect();
-    let (z0, t) = (23476.13681, 5.069241792989487);
-    let near = DVec3::new(1176.706, 21083.142, z0);
-    let (e, _) = p.exact_layer(z0, t).unwrap();
-    let r = p.rulings(z0, t).unwrap();
-    let end = |g: &trusurf_slicer::contour::PointGeometry| {
-        g.at.xyz + g.cutting * ((z0 - r.z_cut) / g.cutting.z)
+/// The largest brute-force distance from the part of 8 points along the
+/// strip (between two rulings of one face) of the layer `(z0, t)` that
+/// passes nearest `near`, at the measured plane nearer it.
+fn strip_by_brute_force(
+    p: &Planner<'_, '_>,
+    (m, tests): (&trusurf_geometry::Model, &[InsideTest<'_>]),
+    (z0, t): (f64, f64),
+    near: glam::DVec3,
+) -> f64 {
+    let r = p.measured_rulings(z0, t).unwrap();
+    let z = if (near.z - r.z_bottom).abs() < (near.z - r.z_top).abs() {
+        r.z_bottom
+    } else {
+        r.z_top
     };
     // (The strip's ends, and how far it passes from the point.)
-    let mut nearest: Option<(f64, DVec3, DVec3)> = None;
-    for l in &r.loops {
+    let mut nearest: Option<(f64, glam::DVec3, glam::DVec3)> = None;
+    for (li, l) in r.loops.iter().enumerate() {
         let n = l.len();
         for k in 0..n {
-            let (g, h) = (&l[k], &l[(k + 1) % n]);
-            if g.at.face != h.at.face {
+            let ends = (r.end_at(li, k, z), r.end_at(li, (k + 1) % n, z));
+            let (Some(a), Some(b)) = ends else { continue };
+            if l[k].at.face != l[(k + 1) % n].at.face {
                 continue;
             }
-            let (a, b) = (end(g), end(h));
             let along = ((near - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
             let d = (a.lerp(b, along) - near).length();
             if nearest.is_none_or(|(e, _, _)| d < e) {
@@ -1387,14 +1376,61 @@ fn a_strip_beside_a_far_foot_is_searched_on_real_files() {
         }
     }
     let (_, a, b) = nearest.expect("the layer has strips");
-    let independent = (1..=8)
-        .map(|i| brute_force_distance(&m, &tests, a.lerp(b, i as f64 / 9.0)))
-        .fold(0.0, f64::max);
-    let failures = cusp_failures(&format!("z {z0}"), &m, &tests, &e);
+    (1..=8)
+        .map(|i| brute_force_distance(m, tests, a.lerp(b, i as f64 / 9.0)))
+        .fold(0.0, f64::max)
+}
+
+/// Strips whose model (the cubic from its rulings' end distances and
+/// gradients) does not hold, on real files: the cusp height is at least
+/// the largest distance from the part of 8 points along the strip by
+/// brute force, and the distance where it is reported.
+/// - `hammer.iges`'s 5.07 mm layer at z = 23476.13681 (a layer of its plan
+///   at 0.1 mm): ruling 95 of loop 2 runs onto a face beyond the one it
+///   lies on, and its first foot at the bottom plane is a far local
+///   minimum, -0.0709 mm where the end lies 1.7e-6 mm from the part. The
+///   strip's model from that foot's value and gradient peaked at 0.0068
+///   mm, and the layer read 0.0081 mm where the strip runs 0.0676 mm
+///   outside.
+/// - `occ22470.igs`'s 0.338 mm layer at z = 115.66 (its guaranteed plan at
+///   0.1 mm, under the step at z = 116): the gradients at a strip's ends
+///   at the top plane turn apart, and the layer read 0.1921 mm where the
+///   strip runs 0.1974 mm outside.
+#[test]
+fn a_strip_whose_model_fails_is_searched_on_real_files() {
+    use trusurf_geometry::glam::DVec3;
+    let Some(dir) = fixtures_or_skip("a_strip_whose_model_fails_is_searched_on_real_files") else {
+        return;
+    };
+    let mut failures = Vec::new();
+    for (name, (z0, t), near, over) in [
+        (
+            "hammer.iges",
+            (23476.13681, 5.069241792989487),
+            DVec3::new(1176.706, 21083.142, 23476.13681),
+            0.05,
+        ),
+        (
+            "occ22470.igs",
+            (115.66176948307874, 0.3382305169212003),
+            DVec3::new(115.0654899246249, 20.441696309582973, 115.99910957794513),
+            0.193,
+        ),
+    ] {
+        let m = trusurf_iges::read_file(&dir.join("real/occt").join(name)).unwrap();
+        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+        let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
+        let tests: Vec<InsideTest<'_>> = m.faces.iter().map(InsideTest::new).collect();
+        let (e, _) = p.exact_layer(z0, t).unwrap();
+        let independent = strip_by_brute_force(&p, (&m, &tests), (z0, t), near);
+        let layer = format!("{name} z {z0}");
+        failures.extend(cusp_failures(&layer, &m, &tests, &e));
+        if e.cusp < independent - 1e-6 || independent < over {
+            failures.push(format!(
+                "{layer}: cusp {} against {independent} by brute force along the strip",
+                e.cusp
+            ));
+        }
+    }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
-    assert!(
-        e.cusp >= independent - 1e-6 && independent > 0.05,
-        "cusp {} against {independent} by brute force along the strip",
-        e.cusp
-    );
 }

@@ -137,19 +137,8 @@ impl Planner<'_, '_> {
         limit: f64,
         scope: Scope,
     ) -> (ExactError, Vec<RulingAt>) {
-        let (zb, zt) = (
-            self.measured_plane(z0, z0, t),
-            self.measured_plane(z0 + t, z0, t),
-        );
-        // Judged as it will be cut: crossing neighbours merged between the
-        // layer's own planes (as `cut` merges them), measured at (zb, zt).
-        let mut rulings = self.rulings_of(z0, t, pts, per_loop, (zb, zt));
-        (rulings.z_bottom, rulings.z_top) = (z0, z0 + t);
-        let crossings = resolve_crossings(
-            &mut rulings,
-            CROSSING_MIN_STEP * self.sectioner.options().chord_tolerance,
-        );
-        (rulings.z_bottom, rulings.z_top) = (zb, zt);
+        let (rulings, crossings) = self.measured_rulings_of(z0, t, pts, per_loop);
+        let (zb, zt) = (rulings.z_bottom, rulings.z_top);
         let bottom = self.plane_section(zb);
         let e = exact_error_with(
             self.sectioner,
@@ -200,6 +189,40 @@ impl Planner<'_, '_> {
     pub fn exact_layer(&self, z0: f64, t: f64) -> Result<(ExactError, f64), PlanError> {
         let (e, _) = self.exact_layer_within(z0, t, f64::INFINITY)?;
         Ok((e, e.judged))
+    }
+
+    /// The rulings of the layer `[z0, z0 + t]` as [`Self::exact_layer`]
+    /// measures them: on the planes it is measured at
+    /// ([`Self::measured_plane`]), crossing neighbours merged.
+    pub fn measured_rulings(&self, z0: f64, t: f64) -> Result<LayerRulings, PlanError> {
+        let refined = self.settings.points.is_none();
+        let c = self.contour_near_ends(z0 + 0.5 * t, refined)?;
+        Ok(self.measured_rulings_of(z0, t, &c.points, &c.per_loop).0)
+    }
+
+    /// The rulings through `pts` (`per_loop` a loop) of the layer
+    /// `[z0, z0 + t]` as they are measured, and where they crossed.
+    fn measured_rulings_of(
+        &self,
+        z0: f64,
+        t: f64,
+        pts: &[PointGeometry],
+        per_loop: &[usize],
+    ) -> (LayerRulings, Vec<RulingAt>) {
+        let (zb, zt) = (
+            self.measured_plane(z0, z0, t),
+            self.measured_plane(z0 + t, z0, t),
+        );
+        // Judged as it will be cut: crossing neighbours merged between the
+        // layer's own planes (as `cut` merges them), measured at (zb, zt).
+        let mut rulings = self.rulings_of(z0, t, pts, per_loop, (zb, zt));
+        (rulings.z_bottom, rulings.z_top) = (z0, z0 + t);
+        let crossings = resolve_crossings(
+            &mut rulings,
+            CROSSING_MIN_STEP * self.sectioner.options().chord_tolerance,
+        );
+        (rulings.z_bottom, rulings.z_top) = (zb, zt);
+        (rulings, crossings)
     }
 
     /// [`Self::exact_layer`], stopping once the error is over `limit`;
