@@ -1029,10 +1029,10 @@ fn surface_distance(
     // part: kept, for the nearest point of the trimmed face is either
     // such an inner one or on the face's boundary. (Where the face is
     // searched whole, the inner one is the nearest of the feet from the
-    // seeds inside the trimming: `bug22869_Spring.igs`'s helix lies 0.005
-    // mm from a point by the part, off its trimmed region, whose nearest
-    // point of the part is 0.21 mm away inside it, not the Newton foot's
-    // 0.34 mm.)
+    // seeds inside the trimming too: a local minimum inside the region can
+    // be nearer than its boundary and than the Newton foot, as on an
+    // elliptic cylinder whose nearer minimum is off the region; one layer
+    // of `UKI60998.igs` reads 2.3e-7 mm less inside.)
     let mut inner: Option<trusurf_geometry::Projection> = None;
     if lost || on_edge {
         let q = sectioner.closest_point(g.at.face, x, &project);
@@ -1611,11 +1611,13 @@ type EndOfRuling = (usize, usize, usize);
 /// of the surface. So a strip beside an end whose confirmation lowered it
 /// is searched point by point instead, each distance confirmed: at once
 /// where the end is confirmed as it is measured, and in [`cusp`]'s second
-/// measure where it is confirmed at the end. (`hammer.iges`'s layer at
-/// z = 23476.13681: ruling 95 of loop 2 reads -0.0709 mm at its bottom
-/// end, a foot on a face beyond the one it lies on, -1.7e-6 mm confirmed;
-/// its strip's model to ruling 94 peaked at 0.0068 mm where the strip
-/// runs 0.0456 mm outside.)
+/// measure where it is confirmed at the end (an end lowered only at the
+/// end of the second measure keeps its strips' model). So is a strip
+/// whose ends' gradients turn apart ([`STRIP_GRADIENT_COSINE`]).
+/// (`hammer.iges`'s layer at z = 23476.13681: ruling 95 of loop 2 reads
+/// -0.0709 mm at its bottom end, a foot on a face beyond the one it lies
+/// on, -1.7e-6 mm confirmed; its strip's model to ruling 94 peaked at
+/// 0.0068 mm where the strip runs 0.0676 mm outside.)
 fn cusp_steered(
     sectioner: &Sectioner<'_>,
     r: &LayerRulings,
@@ -1832,7 +1834,7 @@ fn cusp_steered(
                     continue;
                 }
                 let model = ends[k][end]
-                    .zip(ends[(k + 1) % n][end])
+                    .zip(ends[kn][end])
                     .and_then(|(a, b)| probe.strip_model(&a, &b, t));
                 match model {
                     Some((f0, g0, f1, g1)) => {
