@@ -324,10 +324,23 @@ impl TrimLoop {
                 };
                 let mut prev: Option<(f64, DVec2)> = None;
                 for (t, p) in c.sample(per) {
+                    // (Continued from its neighbour where that lands on
+                    // the surface, else the nearer of that and a fresh
+                    // global projection, whose seeds can all lead to a
+                    // far local minimum: `bug22869_Spring.igs`'s base
+                    // curve, along its face's edge some 0.005 mm off the
+                    // surface, projected 3.3 mm away against 0.0045 mm
+                    // continued, and its polygon ran out there and back.)
                     let near = last.map(|(u, v)| refine(surface, p, u, v, &opts));
                     let pr = match near {
                         Some(n) if n.distance < TRIM_PROJECTION_CONTINUITY => n,
-                        _ => closest_point_with(surface, &grid, p, &opts),
+                        _ => {
+                            let global = closest_point_with(surface, &grid, p, &opts);
+                            match near {
+                                Some(n) if n.distance < global.distance => n,
+                                _ => global,
+                            }
+                        }
                     };
                     last = Some((pr.u, pr.v));
                     let uv = DVec2::new(pr.u, pr.v);

@@ -703,6 +703,37 @@ fn just_under_a_lying_cylinders_top_the_caps_close_the_loop() {
     }
 }
 
+/// What is wrong with the section of `s` at `z`, if anything: not one
+/// closed loop (an open piece or none), or its length or area not between
+/// those of the sections 0.05 mm below and above (to 1e-3 of theirs).
+fn closed_between_neighbours(s: &Sectioner<'_>, z: f64) -> Option<String> {
+    let sec = s.section(z);
+    if sec.loops.len() != 1 || !sec.open_pieces.is_empty() {
+        return Some(format!(
+            "z = {z}: {} loops, {} open",
+            sec.loops.len(),
+            sec.open_pieces.len()
+        ));
+    }
+    let (below, above) = (s.section(z - 0.05), s.section(z + 0.05));
+    let between = |f: &dyn Fn(&trusurf_slicer::Section) -> f64| {
+        let (a, b, x) = (f(&below), f(&above), f(&sec));
+        x >= a.min(b) - 1e-3 * a.abs() && x <= a.max(b) + 1e-3 * a.abs()
+    };
+    let area = |s: &trusurf_slicer::Section| s.loops.iter().map(|l| l.area).sum::<f64>();
+    (!(between(&|s| s.total_length()) && between(&area))).then(|| {
+        format!(
+            "z = {z}: length {} (below {}, above {}), area {} (below {}, above {})",
+            sec.total_length(),
+            below.total_length(),
+            above.total_length(),
+            area(&sec),
+            area(&below),
+            area(&above)
+        )
+    })
+}
+
 /// Where a trimming edge runs within a hair of a grid point, the section
 /// still closes: on occ22470 the wall face 0 is cut along a grid row with
 /// its grid points 4.2 mm apart, and near z = 74.4 its left trimming edge
@@ -722,29 +753,36 @@ fn a_trimming_edge_beside_a_grid_point_leaves_the_section_closed() {
     let model = trusurf_iges::read_file(&dir.join("real/occt/occ22470.igs")).unwrap();
     let (options, _) = SectionOptions::for_model(&model);
     let s = Sectioner::new(&model, options);
-    for z in [74.39, 74.4, 74.401, 83.2, 94.8] {
-        let sec = s.section(z);
-        assert!(
-            sec.loops.len() == 1 && sec.open_pieces.is_empty(),
-            "z = {z}: {} loops, {} open",
-            sec.loops.len(),
-            sec.open_pieces.len()
-        );
-        let (below, above) = (s.section(z - 0.05), s.section(z + 0.05));
-        let between = |f: &dyn Fn(&trusurf_slicer::Section) -> f64| {
-            let (a, b, x) = (f(&below), f(&above), f(&sec));
-            x >= a.min(b) - 1e-3 * a.abs() && x <= a.max(b) + 1e-3 * a.abs()
-        };
-        let area = |s: &trusurf_slicer::Section| s.loops.iter().map(|l| l.area).sum::<f64>();
-        assert!(
-            between(&|s| s.total_length()) && between(&area),
-            "z = {z}: length {} (below {}, above {}), area {} (below {}, above {})",
-            sec.total_length(),
-            below.total_length(),
-            above.total_length(),
-            area(&sec),
-            area(&below),
-            area(&above)
-        );
-    }
+    let failures: Vec<String> = [74.39, 74.4, 74.401, 83.2, 94.8]
+        .into_iter()
+        .filter_map(|z| closed_between_neighbours(&s, z))
+        .collect();
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// A trimming curve given in model space alone, projected onto its face
+/// where it runs along the face's edge a hair off the surface:
+/// `bug22869_Spring.igs`'s face 0 has its base curve some 0.005 mm off
+/// the surface along its edge at u = -pi. The fresh global projection,
+/// taken there instead of the one continued from the neighbouring point
+/// (0.0045 mm off), landed on a far point 3.3 mm away, and the polygon
+/// ran out to it and back: a slit some 0.03 wide in `u` across the face's
+/// region, which left its sections open by 1.6 to 4.7 mm at the heights
+/// of 16 layers of its plan at 0.1 mm and put a point 0.005 mm from the
+/// helix 0.34 mm from the part. Closed, each section's length and area
+/// lie between those 0.05 mm below and above.
+#[test]
+fn a_projected_trimming_curve_along_a_face_edge_leaves_no_slit() {
+    let Some(dir) = fixtures_or_skip("a_projected_trimming_curve_along_a_face_edge_leaves_no_slit")
+    else {
+        return;
+    };
+    let model = trusurf_iges::read_file(&dir.join("real/occt/bug22869_Spring.igs")).unwrap();
+    let (options, _) = SectionOptions::for_model(&model);
+    let s = Sectioner::new(&model, options);
+    let failures: Vec<String> = [1.0861, 1.4861, 3.1858, 5.5858]
+        .into_iter()
+        .filter_map(|z| closed_between_neighbours(&s, z))
+        .collect();
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
