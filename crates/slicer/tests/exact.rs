@@ -1281,7 +1281,9 @@ fn cusp_failures(
 /// `OCC8842_cone_Ideas.igs` read 0.032 mm where the layer's boundary
 /// runs on it; a ruling's largest distance that its confirmation lowered
 /// hid the next largest; a face's foot off its trimmed region counted
-/// for nothing across a gap between faces.)
+/// for nothing across a gap between faces; `bug22869_Spring.igs`'s
+/// projected trimming polygon had a slit across its face, and layer 11
+/// read 0.340 mm at a point 1.53 mm from the part by this brute force.)
 #[test]
 fn a_cusp_height_is_the_distance_at_its_point_on_real_files() {
     let Some(dir) = fixtures_or_skip("a_cusp_height_is_the_distance_at_its_point_on_real_files")
@@ -1293,6 +1295,7 @@ fn a_cusp_height_is_the_distance_at_its_point_on_real_files() {
         "OCC8842_cone_Ideas.igs",
         "OCC8842_cylinder_Ideas.igs",
         "bug22566_test_Bad.igs",
+        "bug22869_Spring.igs",
     ] {
         let m = trusurf_iges::read_file(&dir.join("real/occt").join(name)).unwrap();
         let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
