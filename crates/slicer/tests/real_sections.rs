@@ -745,19 +745,27 @@ fn closed_between_neighbours(s: &Sectioner<'_>, z: f64) -> Option<String> {
 /// of the sections 0.05 mm below and above.
 #[test]
 fn a_trimming_edge_beside_a_grid_point_leaves_the_section_closed() {
-    let Some(dir) =
-        fixtures_or_skip("a_trimming_edge_beside_a_grid_point_leaves_the_section_closed")
-    else {
+    sections_close_between_neighbours(
+        "a_trimming_edge_beside_a_grid_point_leaves_the_section_closed",
+        "occ22470.igs",
+        &[74.39, 74.4, 74.401, 83.2, 94.8],
+    );
+}
+
+/// Checks [`closed_between_neighbours`] at `heights` on the corpus's file
+/// `name` (for the test `test`, skipped without the fixtures).
+fn sections_close_between_neighbours(test: &str, name: &str, heights: &[f64]) {
+    let Some(dir) = fixtures_or_skip(test) else {
         return;
     };
-    let model = trusurf_iges::read_file(&dir.join("real/occt/occ22470.igs")).unwrap();
+    let model = trusurf_iges::read_file(&dir.join("real/occt").join(name)).unwrap();
     let (options, _) = SectionOptions::for_model(&model);
     let s = Sectioner::new(&model, options);
-    let failures: Vec<String> = [74.39, 74.4, 74.401, 83.2, 94.8]
-        .into_iter()
-        .filter_map(|z| closed_between_neighbours(&s, z))
+    let failures: Vec<String> = heights
+        .iter()
+        .filter_map(|&z| closed_between_neighbours(&s, z))
         .collect();
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert!(failures.is_empty(), "{name}: {}", failures.join("\n"));
 }
 
 /// A trimming curve given in model space alone, projected onto its face
@@ -773,16 +781,9 @@ fn a_trimming_edge_beside_a_grid_point_leaves_the_section_closed() {
 /// lie between those 0.05 mm below and above.
 #[test]
 fn a_projected_trimming_curve_along_a_face_edge_leaves_no_slit() {
-    let Some(dir) = fixtures_or_skip("a_projected_trimming_curve_along_a_face_edge_leaves_no_slit")
-    else {
-        return;
-    };
-    let model = trusurf_iges::read_file(&dir.join("real/occt/bug22869_Spring.igs")).unwrap();
-    let (options, _) = SectionOptions::for_model(&model);
-    let s = Sectioner::new(&model, options);
-    let failures: Vec<String> = [1.0861, 1.4861, 3.1858, 5.5858]
-        .into_iter()
-        .filter_map(|z| closed_between_neighbours(&s, z))
-        .collect();
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    sections_close_between_neighbours(
+        "a_projected_trimming_curve_along_a_face_edge_leaves_no_slit",
+        "bug22869_Spring.igs",
+        &[1.0861, 1.4861, 3.1858, 5.5858],
+    );
 }
