@@ -1272,6 +1272,21 @@ fn cusp_failures(
     failures
 }
 
+/// Calls `f` with the corpus's real file `name` (in `dir`), its planner at
+/// `settings` and the brute force's inside tests of its faces.
+fn on_real_file(
+    dir: &std::path::Path,
+    name: &str,
+    settings: PlanSettings,
+    f: impl FnOnce(&trusurf_geometry::Model, &Planner<'_, '_>, &[InsideTest<'_>]),
+) {
+    let m = trusurf_iges::read_file(&dir.join("real/occt").join(name)).unwrap();
+    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
+    let p = Planner::new(&s, settings).unwrap();
+    let tests: Vec<InsideTest<'_>> = m.faces.iter().map(InsideTest::new).collect();
+    f(&m, &p, &tests);
+}
+
 /// On real files, every layer's cusp height is the distance from the
 /// surface at the point where it is reported (a far local minimum of the
 /// distance taken for the nearest point would report more), and it is
@@ -1297,18 +1312,16 @@ fn a_cusp_height_is_the_distance_at_its_point_on_real_files() {
         "bug22566_test_Bad.igs",
         "bug22869_Spring.igs",
     ] {
-        let m = trusurf_iges::read_file(&dir.join("real/occt").join(name)).unwrap();
-        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
         let mut settings = PlanSettings::new(0.1, ThicknessDb::default_db());
         settings.inflection = Inflection::Exact;
-        let p = Planner::new(&s, settings).unwrap();
-        let plan = p.plan(&mut |_| {}).unwrap();
-        let tests: Vec<InsideTest<'_>> = m.faces.iter().map(InsideTest::new).collect();
-        for l in &plan.layers {
-            let (e, _) = p.exact_layer(l.z_bottom, l.thickness).unwrap();
-            let layer = format!("{name} layer {}", l.index);
-            failures.extend(cusp_failures(&layer, &m, &tests, &e));
-        }
+        on_real_file(&dir, name, settings, |m, p, tests| {
+            let plan = p.plan(&mut |_| {}).unwrap();
+            for l in &plan.layers {
+                let (e, _) = p.exact_layer(l.z_bottom, l.thickness).unwrap();
+                let layer = format!("{name} layer {}", l.index);
+                failures.extend(cusp_failures(&layer, m, tests, &e));
+            }
+        });
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
@@ -1330,19 +1343,18 @@ fn hammer_layers_along_a_junction_and_a_gap_report_the_distance_there() {
     else {
         return;
     };
-    let m = trusurf_iges::read_file(&dir.join("real/occt/hammer.iges")).unwrap();
-    let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
-    let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
-    let tests: Vec<InsideTest<'_>> = m.faces.iter().map(InsideTest::new).collect();
     let mut failures = Vec::new();
-    for (z0, t) in [
-        (23489.20605179299, 3.0),
-        (22853.036979999997, 6.042310000004363),
-    ] {
-        let (e, _) = p.exact_layer(z0, t).unwrap();
-        assert!(e.cusp_at.is_some(), "z {z0}: no cusp measured");
-        failures.extend(cusp_failures(&format!("z {z0}"), &m, &tests, &e));
-    }
+    let settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+    on_real_file(&dir, "hammer.iges", settings, |m, p, tests| {
+        for (z0, t) in [
+            (23489.20605179299, 3.0),
+            (22853.036979999997, 6.042310000004363),
+        ] {
+            let (e, _) = p.exact_layer(z0, t).unwrap();
+            assert!(e.cusp_at.is_some(), "z {z0}: no cusp measured");
+            failures.extend(cusp_failures(&format!("z {z0}"), m, tests, &e));
+        }
+    });
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
@@ -1420,20 +1432,19 @@ fn a_strip_whose_model_fails_is_searched_on_real_files() {
             0.193,
         ),
     ] {
-        let m = trusurf_iges::read_file(&dir.join("real/occt").join(name)).unwrap();
-        let s = Sectioner::new(&m, SectionOptions::for_model(&m).0);
-        let p = Planner::new(&s, PlanSettings::new(0.1, ThicknessDb::default_db())).unwrap();
-        let tests: Vec<InsideTest<'_>> = m.faces.iter().map(InsideTest::new).collect();
-        let (e, _) = p.exact_layer(z0, t).unwrap();
-        let independent = strip_by_brute_force(&p, (&m, &tests), (z0, t), near);
-        let layer = format!("{name} z {z0}");
-        failures.extend(cusp_failures(&layer, &m, &tests, &e));
-        if e.cusp < independent - 1e-6 || independent < over {
-            failures.push(format!(
-                "{layer}: cusp {} against {independent} by brute force along the strip",
-                e.cusp
-            ));
-        }
+        let settings = PlanSettings::new(0.1, ThicknessDb::default_db());
+        on_real_file(&dir, name, settings, |m, p, tests| {
+            let (e, _) = p.exact_layer(z0, t).unwrap();
+            let independent = strip_by_brute_force(p, (m, tests), (z0, t), near);
+            let layer = format!("{name} z {z0}");
+            failures.extend(cusp_failures(&layer, m, tests, &e));
+            if e.cusp < independent - 1e-6 || independent < over {
+                failures.push(format!(
+                    "{layer}: cusp {} against {independent} by brute force along the strip",
+                    e.cusp
+                ));
+            }
+        });
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
